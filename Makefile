@@ -1,0 +1,63 @@
+# erpf-sumo: every target sets up its own environment (.venv) first.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+SCENARIO ?= sumo_nets/highway3.sumocfg
+OUT ?= results
+
+.PHONY: help setup run test lint bench bench-risk sweep report paper nets figures clean
+
+help:
+	@echo "make run        set up .venv, run the default scenario ($(SCENARIO)) and print its summary"
+	@echo "make test       set up .venv and run the test suite"
+	@echo "make lint       ruff over the code"
+	@echo "make bench      benchmarks (risk model, controllers, import, sweep); writes results/bench.json"
+	@echo "make bench-risk risk-model benchmark only"
+	@echo "make sweep      Monte-Carlo sweep: paper scenarios x controllers x 20 seeds -> results/sweep"
+	@echo "make report     figures and report.md from results/sweep"
+	@echo "make paper      the paper's comparison table and figures from scratch"
+	@echo "make figures    risk-model figures (ellipse grid, ERPF vs RPF heatmap) into docs/img"
+	@echo "make nets       rebuild sumo_nets/*.net.xml from the plain node/edge files (netconvert)"
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	@touch $(STAMP)
+
+setup: $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/erpf-sumo run $(SCENARIO) --out $(OUT)/run
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check erpf_sumo ngsim_import tests bench
+
+bench-risk: $(STAMP)
+	$(PY) bench/bench_risk.py
+
+bench: $(STAMP)
+	$(PY) bench/run_all.py --out $(OUT)/bench.json
+
+sweep: $(STAMP)
+	$(VENV)/bin/erpf-sumo sweep --out $(OUT)/sweep
+
+report: $(STAMP)
+	$(VENV)/bin/erpf-sumo report $(OUT)/sweep
+
+paper: $(STAMP)
+	$(VENV)/bin/erpf-sumo sweep --seeds 20 --out $(OUT)/paper
+	$(VENV)/bin/erpf-sumo report $(OUT)/paper
+
+figures: $(STAMP)
+	$(VENV)/bin/erpf-sumo figures --out docs/img
+
+nets: $(STAMP)
+	$(PY) -m erpf_sumo.scenarios.build_nets
+
+clean:
+	rm -rf $(VENV) results build *.egg-info
