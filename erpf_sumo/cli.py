@@ -41,7 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             mod = importlib.import_module(modname)
         except ModuleNotFoundError as exc:
-            if exc.name == modname:  # that subcommand is not built yet
+            # That subcommand (or its package) is not part of this build.
+            if exc.name is not None and (modname + ".").startswith(exc.name + "."):
                 continue
             raise
         mod.register(sub)
