@@ -1,0 +1,162 @@
+"""Per-neighbour window of past distances, keyed by vehicle id (the paper's d-bar)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+class DistanceHistory:
+    """Ring buffers of the last ``n_history`` distances of each neighbour.
+
+    Bookkeeping rules (see docs/risk.md):
+
+    - First sight of an id: its window holds only the current sample, so dbar equals the
+      current distance (the paper's Step 2).
+    - The mean always includes the current sample and at most ``n_history`` samples.
+    - An id not passed to ``update`` keeps its window. If it reappears within
+      ``forget_after`` seconds of its last sample, the window continues (the samples it
+      missed are simply absent). If it was unseen for longer, its slot is freed and it
+      restarts as at first sight.
+    - Calling ``update`` twice at the same ``t`` replaces that instant's sample instead of
+      adding one (e.g. several planning passes in one control step).
+    - Time going backwards raises ``ValueError`` (call ``reset()`` between runs).
+
+    Storage is a preallocated (capacity, n_history) array; capacity only doubles when more
+    distinct ids are alive at once than ever before, so steady operation allocates nothing
+    but the returned (M,) array.
+
+    Parameters
+    ----------
+    n_history : int
+        Window length N_H [steps], >= 1.
+    forget_after : float
+        [s] Absence after which an id is forgotten, > 0.
+    capacity : int
+        Initial number of slots.
+    """
+
+    def __init__(self, n_history: int, forget_after: float, capacity: int = 16) -> None:
+        if int(n_history) != n_history or n_history < 1:
+            raise ValueError(f"n_history must be an integer >= 1, got {n_history!r}")
+        if not forget_after > 0 or not np.isfinite(forget_after):
+            raise ValueError(f"forget_after must be a finite number > 0, got {forget_after!r}")
+        self.n_history = int(n_history)
+        self.forget_after = float(forget_after)
+        self._cap = max(int(capacity), 1)
+        self._buf = np.zeros((self._cap, self.n_history))
+        self._count = np.zeros(self._cap, dtype=np.int64)  # samples held (<= n_history)
+        self._pos = np.zeros(self._cap, dtype=np.int64)  # index of the latest sample
+        self._last_t = np.full(self._cap, -np.inf)
+        self._slot: dict[str, int] = {}
+        self._free: list[int] = list(range(self._cap - 1, -1, -1))
+        self._t: float = -np.inf
+
+    def reset(self) -> None:
+        """Forget every id (keeps the allocated storage)."""
+        self._count[:] = 0
+        self._last_t[:] = -np.inf
+        self._slot.clear()
+        self._free = list(range(self._cap - 1, -1, -1))
+        self._t = -np.inf
+
+    def __len__(self) -> int:
+        """Number of ids currently remembered."""
+        return len(self._slot)
+
+    def __contains__(self, vid: object) -> bool:
+        return vid in self._slot
+
+    def samples(self, vid: str) -> int:
+        """Number of samples currently in ``vid``'s window (0 if unknown)."""
+        slot = self._slot.get(vid)
+        return 0 if slot is None else int(self._count[slot])
+
+    def update(self, t: float, ids: Sequence[str], d: ArrayLike) -> FloatArray:
+        """Add the distances observed at time ``t`` and return dbar for each id.
+
+        Parameters
+        ----------
+        t : float [s]
+            Current time (non-decreasing across calls).
+        ids : sequence of str, length M
+            Vehicle ids, unique.
+        d : (M,) float [m]
+            Current distances, finite.
+
+        Returns
+        -------
+        dbar : (M,) float [m]
+            Mean of each id's window including the current sample, aligned with ``ids``.
+        """
+        t = float(t)
+        d = np.asarray(d, dtype=float).reshape(-1)
+        m = len(ids)
+        if d.shape != (m,):
+            raise ValueError(f"d has shape {d.shape}, expected ({m},) to match ids")
+        if not np.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        if t < self._t:
+            raise ValueError(
+                f"time went backwards ({t} < {self._t}); call reset() before a new run"
+            )
+        if not np.all(np.isfinite(d)):
+            raise ValueError("d must be finite for every id")
+        if len(set(ids)) != m:
+            raise ValueError(f"ids must be unique, got {list(ids)!r}")
+        self._t = t
+        self._expire(t)
+
+        slots = np.empty(m, dtype=np.int64)
+        for j, vid in enumerate(ids):
+            slot = self._slot.get(vid)
+            if slot is None:
+                slot = self._alloc()
+                self._slot[vid] = slot
+                self._count[slot] = 0
+                self._pos[slot] = self.n_history - 1
+            slots[j] = slot
+        if m == 0:
+            return np.zeros(0)
+
+        same = self._last_t[slots] == t
+        advance = ~same
+        self._pos[slots] = np.where(advance, (self._pos[slots] + 1) % self.n_history,
+                                    self._pos[slots])
+        self._count[slots] = np.where(
+            advance, np.minimum(self._count[slots] + 1, self.n_history), self._count[slots]
+        )
+        self._buf[slots, self._pos[slots]] = d
+        self._last_t[slots] = t
+
+        # The ring holds stale values beyond `count`: mask them out of the mean.
+        cnt = self._count[slots]
+        rows = self._buf[slots]  # (M, n_history)
+        age = (self._pos[slots, None] - np.arange(self.n_history)[None, :]) % self.n_history
+        valid = age < cnt[:, None]
+        return np.sum(np.where(valid, rows, 0.0), axis=1) / cnt
+
+    def _expire(self, t: float) -> None:
+        if not self._slot:
+            return
+        stale = [vid for vid, s in self._slot.items() if t - self._last_t[s] > self.forget_after]
+        for vid in stale:
+            s = self._slot.pop(vid)
+            self._count[s] = 0
+            self._last_t[s] = -np.inf
+            self._free.append(s)
+
+    def _alloc(self) -> int:
+        if not self._free:
+            old = self._cap
+            self._cap = 2 * old
+            self._buf = np.concatenate([self._buf, np.zeros((old, self.n_history))])
+            self._count = np.concatenate([self._count, np.zeros(old, dtype=np.int64)])
+            self._pos = np.concatenate([self._pos, np.zeros(old, dtype=np.int64)])
+            self._last_t = np.concatenate([self._last_t, np.full(old, -np.inf)])
+            self._free = list(range(self._cap - 1, old - 1, -1))
+        return self._free.pop()
