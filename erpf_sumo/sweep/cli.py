@@ -1,0 +1,164 @@
+"""``erpf-sumo sweep``: the Monte-Carlo sweep command (a thin layer over :func:`run_sweep`)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from erpf_sumo.errors import UserError
+
+DEFAULT_SEEDS = 20
+DEFAULT_OUT = "results/sweep"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "sweep",
+        help="Monte-Carlo sweep: scenarios x controllers x seeds, resumable, into a Parquet store",
+        description=(
+            "Run every (scenario, controller, seed) combination, each run in its own worker "
+            "process, locally or on a Dask cluster, into a resumable Parquet store. "
+            "Re-running the same command skips finished runs. Default: the paper's matrix "
+            "(every paper scenario x every controller x 20 seeds) into results/sweep. "
+            "Arguments after a bare `--` go to SUMO."
+        ),
+    )
+    p.add_argument("--scenarios", nargs="+", metavar="NAME",
+                   help="scenario names or .sumocfg paths (default: every paper scenario)")
+    p.add_argument("--controllers", nargs="+", metavar="NAME",
+                   help="controller names (default: all registered controllers)")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seeds", type=int, metavar="N",
+                       help=f"seeds 0..N-1 (default {DEFAULT_SEEDS})")
+    seeds.add_argument("--seed-range", metavar="A:B", help="seeds A..B-1")
+    p.add_argument("--workers", type=int, metavar="K",
+                   help=f"local worker processes (default: the number of cores, {os.cpu_count()})")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask distributed cluster, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
+                   help=f"result store directory (default {DEFAULT_OUT})")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="parameter override passed to every run (repeatable); part of the run key")
+    p.add_argument("--end", type=float, metavar="SECONDS",
+                   help="simulation end time of every run (default: the scenario's)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="also re-run the runs stored as failed (finished runs are never re-run)")
+    p.add_argument("--runner", metavar="MODULE:FUNCTION",
+                   help="advanced: run function `f(RunSpec) -> result` instead of the SUMO runner")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=handle)
+
+
+def handle(args: argparse.Namespace) -> int:
+    from erpf_sumo.sweep.engine import run_sweep
+    from erpf_sumo.sweep.spec import build_matrix, parse_overrides, parse_seed_range
+    from erpf_sumo.sweep.store import ResultStore
+
+    run_fn = _load_runner(args.runner) if args.runner else None
+    if run_fn is not None and args.scenarios and args.controllers:
+        # A custom run function defines its own scenarios and controllers.
+        scenarios, configs, controllers = list(args.scenarios), {}, list(args.controllers)
+    else:
+        scenarios, configs = _scenarios(args.scenarios)
+        controllers = _controllers(args.controllers)
+    if args.seed_range:
+        seeds = parse_seed_range(args.seed_range)
+    else:
+        n = DEFAULT_SEEDS if args.seeds is None else args.seeds
+        if n < 1:
+            raise UserError(f"--seeds must be at least 1, got {n}")
+        seeds = range(n)
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers must be at least 1, got {args.workers}")
+    if args.end is not None and not args.end > 0:
+        raise UserError(f"--end must be a positive number of seconds, got {args.end}")
+    overrides = parse_overrides(args.overrides)
+    try:
+        specs = build_matrix(
+            scenarios, controllers, seeds, overrides=overrides, end=args.end,
+            sumo_args=tuple(getattr(args, "sumo_args", ()) or ()), configs=configs,
+        )
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    summary = run_sweep(
+        specs, args.out, workers=args.workers, scheduler=args.scheduler, run_fn=run_fn,
+        retry_failed=args.retry_failed, progress=not args.no_progress,
+    )
+    where = summary.scheduler or f"{summary.workers} local worker(s)"
+    print(
+        f"sweep: {summary.total} runs: {summary.skipped} already stored, {summary.done} done, "
+        f"{summary.failed} failed, in {summary.elapsed_s:.1f} s ({summary.runs_per_s:.2f} runs/s "
+        f"on {where}) -> {summary.out}"
+    )
+    status = ResultStore(args.out).statuses()
+    failed = [s.key for s in specs if status.get(s.key) == "failed"]
+    if failed:
+        runs = ResultStore(args.out).load_runs().set_index("run_key")
+        print(f"sweep: {len(failed)} run(s) of this matrix are stored as failed, e.g.:")
+        for key in failed[:5]:
+            err = str(runs.at[key, "error"]).splitlines()[0][:200]
+            print(f"  {key}: {err}")
+        print("sweep: the tracebacks are in the `traceback` column of "
+              f"{os.path.join(args.out, 'runs')}; re-run with --retry-failed to retry them")
+        return 1
+    return 0
+
+
+def _scenarios(names: list[str] | None) -> tuple[list[str], dict[str, str]]:
+    from pathlib import Path
+
+    from erpf_sumo.scenarios import PAPER_SCENARIOS, resolve_config
+
+    if not names:
+        return list(PAPER_SCENARIOS), {}
+    out: list[str] = []
+    configs: dict[str, str] = {}
+    for name in names:
+        path = Path(name)
+        if name.endswith(".sumocfg"):
+            if not path.is_file():
+                raise UserError(f"--scenarios: no such SUMO config file {name!r}")
+            out.append(path.stem)
+            configs[path.stem] = str(path.resolve())
+            continue
+        try:
+            resolve_config(name)
+        except Exception as exc:
+            raise UserError(
+                f"--scenarios: unknown scenario {name!r} ({exc}); valid: "
+                f"{', '.join(PAPER_SCENARIOS)}, or a path to a .sumocfg file"
+            ) from None
+        out.append(name)
+    if len(set(out)) != len(out):
+        raise UserError(f"--scenarios names a scenario twice: {out}")
+    return out, configs
+
+
+def _controllers(names: list[str] | None) -> list[str]:
+    from erpf_sumo.control import available
+
+    valid = available()
+    if not names:
+        return valid
+    bad = [n for n in names if n not in valid]
+    if bad:
+        raise UserError(f"--controllers: unknown {', '.join(bad)}; valid: {', '.join(valid)}")
+    if len(set(names)) != len(names):
+        raise UserError(f"--controllers names a controller twice: {names}")
+    return list(names)
+
+
+def _load_runner(text: str):
+    import importlib
+
+    mod_name, sep, fn_name = text.partition(":")
+    if not sep or not mod_name or not fn_name:
+        raise UserError(f"--runner {text!r} is not MODULE:FUNCTION")
+    try:
+        mod = importlib.import_module(mod_name)
+    except ImportError as exc:
+        raise UserError(f"--runner: cannot import module {mod_name!r} ({exc})") from None
+    fn = getattr(mod, fn_name, None)
+    if not callable(fn):
+        raise UserError(f"--runner: module {mod_name!r} has no function {fn_name!r}")
+    return fn

@@ -1,0 +1,212 @@
+"""Executing one run on a worker: call the run function, capture failures, encode the logs.
+
+This is the function a process-pool or Dask worker runs. It never raises for a failing
+run: the exception and its traceback travel back inside the :class:`RunOutcome` and are
+stored with the run. The per-step and per-neighbour logs are encoded to Parquet bytes
+here, on the worker, so that the client only writes bytes to disk.
+
+The run function is injectable: any picklable callable ``run_fn(spec) -> result`` where
+``result`` has ``summary`` (a JSON-able dict), ``steps`` (a DataFrame) and optionally
+``neighbours`` (a DataFrame or None). The default, :func:`run_real`, drives SUMO through
+``erpf_sumo.sim.runner.run_scenario``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import socket
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from erpf_sumo.sweep.spec import RunSpec
+
+RunFn = Callable[[RunSpec], Any]
+
+OK = "ok"
+FAILED = "failed"
+
+# libsumo holds one simulation per process. Pool workers run one task at a time anyway;
+# a Dask worker with several threads would run tasks concurrently in one process, so the
+# runs of one process are serialised on this lock.
+_PROCESS_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a worker sends back for one run.
+
+    Attributes
+    ----------
+    spec : RunSpec
+    row : dict
+        One row of the runs table: the run's summary fields plus the key columns
+        (``run_key, scenario, controller, seed, param_hash, overrides``) and
+        ``run_status`` ("ok" or "failed"), ``error``, ``traceback``, ``elapsed_s`` [s],
+        ``host``.
+    steps : bytes or None
+        Parquet-encoded per-step log (None when the run produced none).
+    neighbours : bytes or None
+        Parquet-encoded per-step, per-neighbour log.
+    """
+
+    spec: RunSpec
+    row: dict[str, Any]
+    steps: bytes | None
+    neighbours: bytes | None
+
+    @property
+    def ok(self) -> bool:
+        return self.row["run_status"] == OK
+
+
+def run_real(spec: RunSpec) -> Any:
+    """Run ``spec`` through SUMO with :func:`erpf_sumo.sim.runner.run_scenario`."""
+    from pathlib import Path
+
+    from erpf_sumo.scenarios import resolve_config
+    from erpf_sumo.sim.runner import RunConfig, run_scenario
+
+    config = Path(spec.config) if spec.config else resolve_config(spec.scenario)
+    cfg = RunConfig(
+        config=config,
+        controller=spec.controller,
+        ego_id=spec.ego_id,
+        seed=spec.seed,
+        end=spec.end,
+        overrides=dict(spec.overrides),
+        sumo_args=tuple(spec.sumo_args),
+    )
+    return run_scenario(cfg)
+
+
+def key_columns(spec: RunSpec) -> dict[str, Any]:
+    """The columns that identify a run, added to every table the store writes."""
+    return {
+        "run_key": spec.key,
+        "scenario": spec.scenario,
+        "controller": spec.controller,
+        "seed": spec.seed,
+        "param_hash": spec.param_hash,
+        "overrides": spec.overrides_label(),
+    }
+
+
+def execute_run(spec: RunSpec, run_fn: RunFn | None = None) -> RunOutcome:
+    """Run one spec and package the result; never raises for a failing run.
+
+    Parameters
+    ----------
+    spec : RunSpec
+    run_fn : callable, optional
+        ``run_fn(spec) -> result`` (see module docstring); default :func:`run_real`.
+    """
+    fn = run_real if run_fn is None else run_fn
+    t0 = time.perf_counter()
+    with _PROCESS_LOCK:
+        try:
+            result = fn(spec)
+            error = tb = None
+        except Exception as exc:  # every failure is recorded, none stops a sweep
+            result = getattr(exc, "partial", None)  # SimulationError carries the partial log
+            error = f"{type(exc).__name__}: {exc}"
+            tb = traceback.format_exc()
+            _close_libsumo_quietly()
+    elapsed = time.perf_counter() - t0
+
+    row: dict[str, Any] = {}
+    summary = getattr(result, "summary", None) if result is not None else None
+    if summary is not None and error is None:
+        row.update({str(k): _jsonable_scalar(v) for k, v in dict(summary).items()})
+    if "scenario" in row and row["scenario"] != spec.scenario:
+        row["scenario_config"] = row["scenario"]
+    row.update(key_columns(spec))
+    row.update(
+        {
+            "run_status": OK if error is None else FAILED,
+            "error": error,
+            "traceback": tb,
+            "elapsed_s": float(elapsed),
+            "host": socket.gethostname(),
+        }
+    )
+    steps = neighbours = None
+    if result is not None:
+        try:
+            steps = _encode_frame(getattr(result, "steps", None), spec)
+            neighbours = _encode_frame(getattr(result, "neighbours", None), spec)
+        except Exception as exc:
+            if error is None:
+                row["run_status"] = FAILED
+                row["error"] = f"could not encode the run's logs: {type(exc).__name__}: {exc}"
+                row["traceback"] = traceback.format_exc()
+            steps = neighbours = None
+    return RunOutcome(spec=spec, row=row, steps=steps, neighbours=neighbours)
+
+
+def _encode_frame(df: Any, spec: RunSpec) -> bytes | None:
+    if df is None:
+        return None
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    for name, value in reversed(list(key_columns(spec).items())):
+        if name in table.column_names:
+            table = table.drop_columns([name])
+        typ = pa.int64() if isinstance(value, int) else pa.string()
+        table = table.add_column(0, name, pa.array([value] * table.num_rows, type=typ))
+    buf = io.BytesIO()
+    pq.write_table(table, buf, compression="zstd")
+    return buf.getvalue()
+
+
+def _jsonable_scalar(v: Any) -> Any:
+    """Summary values as Parquet-friendly scalars: numbers, bools, strings, None; else JSON."""
+    if v is None or isinstance(v, (bool, str)):
+        return v
+    if isinstance(v, int):
+        return int(v)
+    if isinstance(v, float):
+        return float(v)
+    try:  # numpy scalars
+        import numpy as np
+
+        if isinstance(v, np.bool_):
+            return bool(v)
+        if isinstance(v, np.integer):
+            return int(v)
+        if isinstance(v, np.floating):
+            return float(v)
+    except ImportError:  # pragma: no cover - numpy is a dependency
+        pass
+    if isinstance(v, (list, tuple, dict)):
+        return json.dumps(v, default=_json_default)
+    return str(v)
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, float) and not math.isfinite(o):
+        return str(o)
+    try:
+        return o.item()
+    except AttributeError:
+        return str(o)
+
+
+def _close_libsumo_quietly() -> None:
+    # A run that raised may leave its simulation open; the next run in this worker
+    # process must be able to start one.
+    mod = sys.modules.get("libsumo")
+    if mod is None:
+        return
+    try:
+        mod.close()
+    except Exception:  # nothing was open
+        pass

@@ -1,0 +1,179 @@
+"""What one run of a sweep is, how it is keyed, and how a sweep matrix is built.
+
+A run is fully described by a :class:`RunSpec`. Its key, ``(scenario, controller, seed,
+param_hash)``, is what the result store files the run under; ``param_hash`` is a hash of
+every other field of the spec (config path, overrides, end time, extra SUMO arguments,
+ego id), so that two sweeps with different ``--set`` values never overwrite or skip each
+other's runs. The hash covers the *command-line* parameters only: after changing code or
+default parameters, sweep into a fresh directory.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+from erpf_sumo.errors import UserError
+
+# File-name-safe characters for the parts of a run key.
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation run of a sweep. Picklable; sent as is to pool or Dask workers.
+
+    Attributes
+    ----------
+    scenario : str
+        Scenario name (one of ``erpf_sumo.scenarios.PAPER_SCENARIOS``, or a name for
+        ``config``). File-name safe: letters, digits, ``_ . + -``.
+    controller : str
+        Controller name from the registry (``erpf_sumo.control.available()``).
+    seed : int
+        Seed of the run (SUMO ``--seed`` and the controller's generator), >= 0.
+    overrides : tuple of (str, str)
+        ``--set KEY=VALUE`` pairs, sorted by key, passed to the runner unchanged.
+    end : float or None [s]
+        Simulation end time; None: the scenario's own.
+    sumo_args : tuple of str
+        Extra SUMO command-line arguments (what follows ``--`` on the CLI).
+    config : str or None
+        Path of a ``.sumocfg``; None: resolved from ``scenario`` on the worker.
+    ego_id : str
+        SUMO id of the controlled vehicle.
+    """
+
+    scenario: str
+    controller: str
+    seed: int
+    overrides: tuple[tuple[str, str], ...] = ()
+    end: float | None = None
+    sumo_args: tuple[str, ...] = ()
+    config: str | None = None
+    ego_id: str = "ego"
+    _hash: str = field(default="", init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name in ("scenario", "controller"):
+            val = getattr(self, name)
+            if not isinstance(val, str) or not _NAME_RE.match(val):
+                raise ValueError(
+                    f"RunSpec.{name} must be a non-empty name of letters, digits and _.+- "
+                    f"(it names files), got {val!r}"
+                )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"RunSpec.seed must be an integer >= 0, got {self.seed!r}")
+        if self.end is not None and not (math.isfinite(self.end) and self.end > 0):
+            raise ValueError(f"RunSpec.end must be a positive number of seconds, got {self.end!r}")
+        ov = tuple((str(k), str(v)) for k, v in self.overrides)
+        keys = [k for k, _ in ov]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"RunSpec.overrides sets a key twice: {keys}")
+        object.__setattr__(self, "overrides", tuple(sorted(ov)))
+        object.__setattr__(self, "sumo_args", tuple(str(a) for a in self.sumo_args))
+        object.__setattr__(self, "_hash", _param_hash(self))
+
+    @property
+    def param_hash(self) -> str:
+        """12 hex digits of SHA-256 over every field except ``seed``."""
+        return self._hash
+
+    @property
+    def key(self) -> str:
+        """Run key, also the stem of the run's files: ``scenario__controller__seedNNNNN__hash``."""
+        return f"{self.scenario}__{self.controller}__seed{self.seed:05d}__{self.param_hash}"
+
+    def params(self) -> dict[str, object]:
+        """The hashed parameters, JSON-able (what makes two runs of one seed comparable)."""
+        return {
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "config": self.config,
+            "overrides": [list(p) for p in self.overrides],
+            "end": self.end,
+            "sumo_args": list(self.sumo_args),
+            "ego_id": self.ego_id,
+        }
+
+    def overrides_label(self) -> str:
+        """``k1=v1,k2=v2`` (empty when no overrides): a readable name of the parameter set."""
+        return ",".join(f"{k}={v}" for k, v in self.overrides)
+
+
+def _param_hash(spec: RunSpec) -> str:
+    blob = json.dumps(spec.params(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def build_matrix(
+    scenarios: Sequence[str],
+    controllers: Sequence[str],
+    seeds: Iterable[int],
+    *,
+    overrides: Mapping[str, str] | None = None,
+    end: float | None = None,
+    sumo_args: Sequence[str] = (),
+    configs: Mapping[str, str] | None = None,
+) -> list[RunSpec]:
+    """Every (scenario, controller, seed) combination, scenario-major.
+
+    Parameters
+    ----------
+    scenarios, controllers : sequence of str
+    seeds : iterable of int
+    overrides : mapping, optional
+        Applied to every run.
+    end : float, optional [s]
+    sumo_args : sequence of str
+    configs : mapping, optional
+        ``scenario -> .sumocfg path`` for scenarios that are not bundled.
+    """
+    seeds = list(seeds)
+    ov = tuple((overrides or {}).items())
+    configs = dict(configs or {})
+    return [
+        RunSpec(
+            scenario=s,
+            controller=c,
+            seed=int(k),
+            overrides=ov,
+            end=end,
+            sumo_args=tuple(sumo_args),
+            config=configs.get(s),
+        )
+        for s in scenarios
+        for c in controllers
+        for k in seeds
+    ]
+
+
+def parse_seed_range(text: str) -> range:
+    """``"A:B"`` -> ``range(A, B)`` (half-open, as in Python). Raises UserError."""
+    m = re.fullmatch(r"\s*(\d+)\s*:\s*(\d+)\s*", text)
+    if not m:
+        raise UserError(
+            f"--seed-range {text!r} is not A:B with integers 0 <= A < B (B excluded), e.g. 0:20"
+        )
+    a, b = int(m.group(1)), int(m.group(2))
+    if b <= a:
+        raise UserError(f"--seed-range {text!r} is empty: B must be larger than A (B excluded)")
+    return range(a, b)
+
+
+def parse_overrides(items: Sequence[str]) -> dict[str, str]:
+    """``["k=v", ...]`` from repeated ``--set`` options -> dict. Raises UserError."""
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise UserError(f"--set {item!r} is not KEY=VALUE (e.g. --set erpf.gamma=2.0)")
+        if key in out:
+            raise UserError(f"--set {key} is given twice ({out[key]!r} and {value!r}); keep one")
+        out[key] = value.strip()
+    return out

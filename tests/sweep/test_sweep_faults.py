@@ -1,0 +1,124 @@
+"""Failure capture, --retry-failed, worker crashes and a killed sweep (fault-injecting fakes).
+
+These need faults the real simulator cannot be made to produce on demand, so they use the
+deterministic fake run function of ``sweep_fakes``; everything else about the sweep (the
+process pool, the store, the CLI) is the real thing.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+from sweep_fakes import expected_summary, fake_run
+
+from erpf_sumo.sweep.engine import run_sweep
+from erpf_sumo.sweep.spec import build_matrix
+from erpf_sumo.sweep.store import ResultStore, is_timing_column
+
+HERE = Path(__file__).resolve().parent
+SCENARIOS = ["lane_change", "overtake"]
+CONTROLLERS = ["mpc", "erpf"]
+
+
+def _matrix(**overrides: str):
+    return build_matrix(SCENARIOS, CONTROLLERS, range(2), overrides=overrides)
+
+
+def test_failed_run_is_recorded_and_retried(tmp_path) -> None:
+    marker = tmp_path / "armed"
+    marker.touch()
+    specs = _matrix(**{"fake.fail_seed": "1", "fake.marker": str(marker)})
+    out = tmp_path / "store"
+    first = run_sweep(specs, out, workers=2, run_fn=fake_run, progress=False)
+    assert (first.total, first.done, first.failed, first.skipped) == (8, 4, 4, 0)
+    runs = pd.read_parquet(out / "runs")
+    assert len(runs) == 8 and runs["run_key"].is_unique
+    failed = runs[runs["run_status"] == "failed"]
+    assert sorted(failed["seed"]) == [1, 1, 1, 1]
+    assert failed["error"].str.contains("FakeSimulationError: injected failure for seed 1").all()
+    assert failed["traceback"].str.contains("raise FakeSimulationError").all()
+    assert failed["mean_speed_mps"].isna().all()  # summary columns exist, empty
+    # the partial log of a failed run is kept (10 of 40 steps)
+    key = failed["run_key"].iloc[0]
+    assert len(pd.read_parquet(out / "steps" / f"{key}.parquet")) == 10
+
+    # Without --retry-failed nothing is re-run; with it, only the failed runs are.
+    again = run_sweep(specs, out, workers=2, run_fn=fake_run, progress=False)
+    assert (again.executed, again.skipped) == (0, 8)
+    marker.unlink()
+    ok_mtimes = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*seed00000*")}
+    retry = run_sweep(specs, out, workers=2, run_fn=fake_run, retry_failed=True, progress=False)
+    assert (retry.done, retry.failed, retry.skipped) == (4, 0, 4)
+    assert {p: p.stat().st_mtime_ns for p in ok_mtimes} == ok_mtimes
+    runs = pd.read_parquet(out / "runs")
+    assert len(runs) == 8 and runs["run_key"].is_unique and (runs["run_status"] == "ok").all()
+    assert runs["error"].isna().all()
+    _assert_matches_direct_calls(runs, specs)
+
+
+def test_crashing_worker_process_fails_only_its_run(tmp_path) -> None:
+    marker = tmp_path / "armed"
+    marker.touch()
+    specs = _matrix(**{"fake.crash_seed": "1", "fake.marker": str(marker), "fake.sleep_s": "0.05"})
+    specs = [s for s in specs if s.seed == 0 or (s.scenario, s.controller) == ("overtake", "erpf")]
+    res = run_sweep(specs, tmp_path / "store", workers=2, run_fn=fake_run, progress=False)
+    assert (res.total, res.done, res.failed) == (5, 4, 1)
+    runs = pd.read_parquet(tmp_path / "store" / "runs")
+    bad = runs[runs["run_status"] == "failed"]
+    assert list(bad["seed"]) == [1] and list(bad["controller"]) == ["erpf"]
+    assert "died again when re-run alone" in bad["error"].iloc[0]
+    assert "BrokenProcessPool" in bad["error"].iloc[0]
+    _assert_matches_direct_calls(runs[runs["run_status"] == "ok"], specs)
+
+
+def test_killed_cli_sweep_resumes_without_duplicates(tmp_path) -> None:
+    out = tmp_path / "store"
+    cmd = [sys.executable, "-m", "erpf_sumo.cli", "sweep", "--scenarios", *SCENARIOS,
+           "--controllers", *CONTROLLERS, "--seeds", "2", "--workers", "1", "--out", str(out),
+           "--runner", "sweep_fakes:fake_run", "--set", "fake.sleep_s=0.4", "--no-progress"]
+    path = os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "PYTHONPATH": path}
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    runs_dir = out / "runs"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(runs_dir.glob("*.parquet"))) < 3:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its worker processes, mid-run
+    proc.wait(timeout=30)
+    landed = {p.name for p in runs_dir.glob("*.parquet")}
+    assert 3 <= len(landed) < 8
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert f"{len(landed)} already stored, {8 - len(landed)} done, 0 failed" in done.stdout
+    runs = pd.read_parquet(runs_dir)
+    assert len(runs) == 8 and runs["run_key"].is_unique
+    assert sorted(runs["run_key"]) == sorted(s.key for s in _matrix(**{"fake.sleep_s": "0.4"}))
+    assert not list(out.glob("*/.*.tmp"))
+    assert len(list((out / "steps").glob("*.parquet"))) == 8
+
+
+def _assert_matches_direct_calls(runs: pd.DataFrame, specs) -> None:
+    by_key = {s.key: s for s in specs}
+    for _, row in runs.iterrows():
+        want = expected_summary(by_key[row["run_key"]])
+        for k, v in want.items():
+            if not is_timing_column(k):
+                assert row[k] == v, (row["run_key"], k)
+
+
+def test_store_reads_back_what_the_sweep_wrote(tmp_path) -> None:
+    specs = _matrix()
+    run_sweep(specs, tmp_path, workers=2, run_fn=fake_run, progress=False)
+    store = ResultStore(tmp_path)
+    nb = store.load_log("neighbours")
+    assert len(nb) == 8 * 80 and set(nb["id"]) == {"hdv1", "hdv2"}
+    steps = store.load_log("steps", [specs[0].key])
+    assert len(steps) == 40 and (steps["run_key"] == specs[0].key).all()
