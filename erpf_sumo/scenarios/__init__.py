@@ -1,0 +1,64 @@
+"""The bundled scenario library and how scenario names resolve to ``.sumocfg`` files.
+
+Networks (``sumo_nets/*.net.xml``) are built by netconvert from the plain node/edge files
+in ``sumo_nets/src/`` (``make nets``); scenarios are ``sumo_nets/NAME.sumocfg`` with their
+vehicles and ego ``<param>`` settings in ``routes/NAME.rou.xml``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from erpf_sumo.errors import UserError
+
+PAPER_SCENARIOS: tuple[str, ...] = (
+    "lane_change",
+    "overtake",
+    "benchmark_overtake",
+    "uncertain_hdvs",
+    "highway3",
+)
+"""The paper's scenarios, in the paper's order; ``highway3`` is the default for ``make run``."""
+
+DEFAULT_SCENARIO = "highway3"
+
+
+def repo_root() -> Path:
+    """The checkout holding ``sumo_nets/`` and ``routes/``."""
+    return Path(__file__).resolve().parents[2]
+
+
+def nets_dir() -> Path:
+    return repo_root() / "sumo_nets"
+
+
+def bundled() -> list[str]:
+    """Names of every bundled scenario (``sumo_nets/*.sumocfg``), sorted."""
+    return sorted(p.stem for p in nets_dir().glob("*.sumocfg"))
+
+
+def resolve_config(name_or_path: str | Path) -> Path:
+    """Resolve a scenario argument to a ``.sumocfg`` path.
+
+    An existing path is returned as is; ``nets/NAME.sumocfg``, ``NAME.sumocfg`` and
+    ``NAME`` resolve to the bundled ``sumo_nets/NAME.sumocfg``.
+
+    Raises
+    ------
+    UserError
+        Nothing found; the message names every place tried and the bundled scenarios.
+    """
+    arg = Path(name_or_path)
+    tried = [arg]
+    if arg.is_file():
+        return arg
+    name = arg.name[: -len(".sumocfg")] if arg.name.endswith(".sumocfg") else arg.name
+    if len(arg.parts) == 1 or (len(arg.parts) == 2 and arg.parts[0] in ("nets", "sumo_nets")):
+        cand = nets_dir() / f"{name}.sumocfg"
+        tried.append(cand)
+        if cand.is_file():
+            return cand
+    raise UserError(
+        f"scenario {str(name_or_path)!r} not found (tried {', '.join(map(str, tried))}); "
+        f"give a .sumocfg path or one of the bundled scenarios: {', '.join(bundled())}"
+    )

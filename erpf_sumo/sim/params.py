@@ -1,0 +1,145 @@
+"""Scenario parameters: the settings that travel with a scenario as ``<param>`` on the ego.
+
+In a route file::
+
+    <vehicle id="ego" ...>
+        <param key="v_ref" value="30"/>
+        <param key="lane_policy" value="fixed"/>
+        <param key="target_lane" value="1"/>
+    </vehicle>
+
+``erpf-sumo run --set KEY=VALUE`` overrides any of them by name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+LANE_POLICIES = ("keep", "fixed", "overtake")
+
+
+@dataclass(frozen=True)
+class ScenarioParams:
+    """Typed, validated scenario settings (all may be set by ``<param>`` or ``--set``)."""
+
+    v_ref: float = float("nan")
+    """[m/s] Reference speed of the ego. NaN: the ego's departSpeed."""
+    home_lane: int = -1
+    """SUMO lane index (0 = rightmost) the ego keeps and returns to. -1: its departLane."""
+    lane_policy: str = "overtake"
+    """'keep' (stay in the home lane), 'fixed' (go to ``target_lane`` and stay), or
+    'overtake' (leave the home lane for a free adjacent lane when a slower leader blocks,
+    return when past it by ``return_gap``)."""
+    target_lane: int = -1
+    """SUMO lane index for lane_policy 'fixed'."""
+    return_gap: float = 10.0
+    """[m] Bumper-to-bumper gap ahead of the overtaken vehicle before returning home."""
+    block_headway: float = 3.0
+    """[s] A slower leader blocks when its bumper gap is below v_ego x this headway."""
+    block_speed_margin: float = 1.0
+    """[m/s] A leader blocks only if it is slower than v_ref by more than this."""
+    free_gap_front: float = 15.0
+    """[m] A target lane is free if no vehicle's bumper gap ahead of the ego is below this."""
+    free_gap_rear: float = 10.0
+    """[m] ... nor behind it below this (plus headway x closing speed of a faster follower)."""
+    control_period: float = 0.1
+    """[s] Controller period; a whole multiple of the SUMO step length."""
+    sensing_radius: float = 100.0
+    """[m] Radius of the context subscription around the ego (the vehicles it senses)."""
+    hdv_accel_rate: float = 0.0
+    """[1/s] Rate of random acceleration episodes per HDV (Poisson); 0 switches them off."""
+    hdv_accel_max: float = 2.0
+    """[m/s^2] Episode acceleration drawn uniformly from [-max, +max]."""
+    hdv_accel_duration: float = 1.0
+    """[s] Duration of one random acceleration episode."""
+    clearance_threshold: float = 2.0
+    """[m] Metric: time with footprint clearance below this is reported."""
+    ttc_threshold: float = 1.5
+    """[s] Metric: time with TTC below this is reported."""
+    lane_tolerance: float = 0.25
+    """[m] Metric: a lane change is complete once |y - target centre| is below this."""
+    x_origin: float = 0.0
+    """[m] Distance along the road edge of road-frame x = 0 (so vehicles behind fit)."""
+    road_edge: str = ""
+    """SUMO edge the road frame is built from; '' picks the edge with the most lanes."""
+    lateral_resolution: float = 0.25
+    """[m] SUMO sublane resolution (``--lateral-resolution``)."""
+
+    def __post_init__(self) -> None:
+        def positive(name: str) -> None:
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val > 0):
+                raise ValueError(f"scenario parameter {name!r} must be > 0, got {val!r}")
+
+        def non_negative(name: str) -> None:
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val >= 0):
+                raise ValueError(f"scenario parameter {name!r} must be >= 0, got {val!r}")
+
+        if not (math.isnan(self.v_ref) or (math.isfinite(self.v_ref) and self.v_ref >= 0)):
+            raise ValueError(f"scenario parameter 'v_ref' must be >= 0, got {self.v_ref!r}")
+        for name in ("control_period", "sensing_radius", "hdv_accel_duration", "ttc_threshold",
+                     "lane_tolerance", "lateral_resolution", "block_headway"):
+            positive(name)
+        for name in ("return_gap", "block_speed_margin", "free_gap_front", "free_gap_rear",
+                     "hdv_accel_rate", "hdv_accel_max", "clearance_threshold"):
+            non_negative(name)
+        if not math.isfinite(self.x_origin):
+            raise ValueError(f"scenario parameter 'x_origin' must be finite, got {self.x_origin}")
+        if self.lane_policy not in LANE_POLICIES:
+            raise ValueError(
+                f"scenario parameter 'lane_policy' must be one of {', '.join(LANE_POLICIES)}, "
+                f"got {self.lane_policy!r}"
+            )
+        if self.lane_policy == "fixed" and self.target_lane < 0:
+            raise ValueError("lane_policy 'fixed' needs scenario parameter 'target_lane' >= 0")
+        if self.home_lane < -1:
+            raise ValueError(f"scenario parameter 'home_lane' must be >= 0, got {self.home_lane}")
+
+    @staticmethod
+    def names() -> list[str]:
+        """Every parameter name, in declaration order."""
+        return [f.name for f in fields(ScenarioParams)]
+
+    def with_values(self, values: Mapping[str, Any], source: str = "--set") -> ScenarioParams:
+        """A copy with ``values`` (strings or typed) applied.
+
+        Raises
+        ------
+        ValueError
+            Unknown name (the message lists the valid ones), unparsable or invalid value;
+            the message names ``source``.
+        """
+        kinds = {f.name: f.type for f in fields(ScenarioParams)}
+        parsed: dict[str, Any] = {}
+        for key, raw in values.items():
+            if key not in kinds:
+                raise ValueError(
+                    f"{source}: unknown scenario parameter {key!r}; valid: {', '.join(kinds)}"
+                )
+            parsed[key] = _parse(key, kinds[key], raw, source)
+        try:
+            return dataclasses.replace(self, **parsed)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from None
+
+
+def _parse(key: str, kind: Any, raw: Any, source: str) -> Any:
+    kind = kind if isinstance(kind, str) else kind.__name__
+    try:
+        if kind == "float":
+            return float(raw)
+        if kind == "int":
+            if isinstance(raw, str):
+                return int(raw.strip())
+            if isinstance(raw, float) and not raw.is_integer():
+                raise ValueError
+            return int(raw)
+        return str(raw)
+    except (TypeError, ValueError):
+        raise ValueError(f"{source}: scenario parameter {key!r} needs a {kind}, got {raw!r}") \
+            from None

@@ -1,0 +1,146 @@
+"""The behaviour layer: which lane the ego aims for (``Observation.y_ref``).
+
+It is shared by every controller so that a comparison between controllers is fair: they
+all get the same lateral reference from the same rule, and differ only in how they plan.
+
+Policies (scenario parameter ``lane_policy``):
+
+``keep``
+    Always the home lane.
+``fixed``
+    Always ``target_lane`` (the lane-change scenario).
+``overtake``
+    Start in the home lane. When the home-lane leader *blocks* (slower than
+    ``v_ref - block_speed_margin`` and its bumper gap below ``v_ego * block_headway``), aim
+    for the first *free* adjacent lane, left before right. A lane is free when no vehicle
+    in it is closer than ``free_gap_front`` ahead or ``free_gap_rear + block_headway *
+    closing speed`` behind, and its own leader is not slower than the blocker. While in the
+    overtaking lane, return home once the home lane has nobody within ``return_gap`` behind
+    the ego (so the overtaken vehicle is passed by that gap) and no blocking leader ahead.
+
+A vehicle *occupies* a lane when its footprint reaches more than 0.3 m into it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from erpf_sumo.control.base import Neighbours, Road
+from erpf_sumo.sim.params import ScenarioParams
+
+_INTRUSION = 0.3  # [m] a footprint reaching this far into a lane occupies it
+
+
+class LaneReference:
+    """Target-lane selection for one run; call :meth:`update` once per control step.
+
+    Parameters
+    ----------
+    params : ScenarioParams
+    road : Road
+    home_lane : int
+        Lane index (0 = rightmost) of the home lane.
+    """
+
+    def __init__(self, params: ScenarioParams, road: Road, home_lane: int) -> None:
+        n = len(road.lane_centres)
+        for name, lane in (("home_lane", home_lane), ("target_lane", params.target_lane)):
+            if name == "target_lane" and params.lane_policy != "fixed":
+                continue
+            if not 0 <= lane < n:
+                raise ValueError(
+                    f"scenario parameter {name!r} = {lane} is not a lane of this road "
+                    f"(lanes 0..{n - 1})"
+                )
+        self.params = params
+        self.road = road
+        self.home_lane = home_lane
+        self.target = home_lane
+        self.reset()
+
+    def reset(self) -> None:
+        self.target = self.params.target_lane if self.params.lane_policy == "fixed" \
+            else self.home_lane
+
+    @property
+    def y_ref(self) -> float:
+        """[m] Road-frame y of the target lane's centre."""
+        return float(self.road.lane_centres[self.target])
+
+    # ------------------------------------------------------------------ helpers
+    def _occupancy(self, nb: Neighbours) -> NDArray[np.bool_]:
+        """(M, L) whether each neighbour occupies each lane."""
+        c = np.asarray(self.road.lane_centres)
+        half = 0.5 * self.road.lane_width
+        lo, hi = nb.y - 0.5 * nb.width, nb.y + 0.5 * nb.width
+        reach = np.minimum(hi[:, None], c[None, :] + half) - np.maximum(lo[:, None],
+                                                                        c[None, :] - half)
+        return reach > _INTRUSION
+
+    def _blocking_leader(self, lane_mask: NDArray[np.bool_], gap: NDArray[np.float64],
+                         ahead: NDArray[np.bool_], nb: Neighbours, v: float) -> int | None:
+        p = self.params
+        cand = np.flatnonzero(lane_mask & ahead)
+        if cand.size == 0:
+            return None
+        lead = int(cand[np.argmin(gap[cand])])
+        if nb.vx[lead] < p.v_ref - p.block_speed_margin and \
+                gap[lead] < max(v, 1.0) * p.block_headway:
+            return lead
+        return None
+
+    # ------------------------------------------------------------------ the policy
+    def update(self, x: float, v: float, ego_length: float, nb: Neighbours) -> int:
+        """Update and return the target lane from the ego state and the sensed vehicles.
+
+        Parameters
+        ----------
+        x, v : float [m, m/s]
+            Ego centre position along the road and speed.
+        ego_length : float [m]
+        nb : Neighbours
+        """
+        p = self.params
+        if p.lane_policy != "overtake" or len(nb) == 0:
+            if p.lane_policy == "overtake" and self.target != self.home_lane:
+                self.target = self.home_lane  # nobody sensed: the home lane is free
+            return self.target
+        occ = self._occupancy(nb)
+        dx = nb.x - x
+        ahead = dx > 0
+        gap = np.abs(dx) - 0.5 * (ego_length + nb.length)  # bumper to bumper
+        home = self.home_lane
+        if self.target == home:
+            lead = self._blocking_leader(occ[:, home], gap, ahead, nb, v)
+            if lead is None:
+                return self.target
+            n_lanes = len(self.road.lane_centres)
+            for lane in (home + 1, home - 1):
+                if not 0 <= lane < n_lanes:
+                    continue
+                in_lane = occ[:, lane]
+                closing_rear = np.maximum(nb.vx - v, 0.0)
+                front_ok = ~(in_lane & ahead & (gap < p.free_gap_front))
+                rear_ok = ~(in_lane & ~ahead &
+                            (gap < p.free_gap_rear + p.block_headway * closing_rear))
+                leaders = np.flatnonzero(in_lane & ahead)
+                slower = leaders.size > 0 and \
+                    nb.vx[leaders[np.argmin(gap[leaders])]] < nb.vx[lead]
+                if front_ok.all() and rear_ok.all() and not slower:
+                    self.target = lane
+                    break
+            return self.target
+        # In the overtaking lane: return when the home lane is clear behind by return_gap
+        # and has no blocking leader.
+        in_home = occ[:, home]
+        behind_close = in_home & ~ahead & (gap < p.return_gap)
+        beside = in_home & (gap < 0)
+        if behind_close.any() or beside.any():
+            return self.target
+        if self._blocking_leader(in_home, gap, ahead, nb, v) is not None:
+            return self.target
+        front_close = in_home & ahead & (gap < p.free_gap_front)
+        if not front_close.any():
+            self.target = home
+        return self.target

@@ -1,0 +1,692 @@
+"""The closed loop: SUMO (libsumo) drives the traffic, a registered controller drives the ego.
+
+One simulation per process (libsumo is a singleton). Each control period the runner
+
+1. reads the sensed vehicles from a context subscription around the ego (one call),
+2. maps them to the road frame (:mod:`erpf_sumo.sim.road`), asks the behaviour layer
+   (:mod:`erpf_sumo.sim.reference`) for the target lane, builds an
+   :class:`~erpf_sumo.control.base.Observation` and calls ``controller.step``;
+3. applies the command for the period: each SUMO step it integrates the point mass
+   (x, y, v) with (a, v_y), moves the ego with ``vehicle.moveToXY(keepRoute=2)`` and a
+   heading angle, sets SUMO's speed to match, calls ``simulationStep`` and checks where SUMO
+   put the ego and whether anything overlaps it.
+
+The ego's own speed and lane-change logic are off (speed mode 0, lane-change mode 0); the
+HDVs keep SUMO's car-following and SL2015 sublane lane changing, so they react to the ego.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Protocol
+
+import numpy as np
+
+from erpf_sumo.control.base import Command, Neighbours, Observation
+from erpf_sumo.errors import UserError
+from erpf_sumo.sim import geometry
+from erpf_sumo.sim.hdv import RandomAccelerations
+from erpf_sumo.sim.metrics import summarise
+from erpf_sumo.sim.params import ScenarioParams
+from erpf_sumo.sim.reference import LaneReference
+from erpf_sumo.sim.road import RoadFrame
+from erpf_sumo.sim.scenario import ScenarioFiles, read_scenario
+
+# SUMO options the coupling relies on; a user's extra arguments come after them.
+_BASE_OPTIONS = (
+    "--collision.action", "warn",
+    "--collision.mingap-factor", "0",
+    "--no-step-log", "true",
+    "--no-warnings", "true",
+    "--duration-log.disable", "true",
+)
+_END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of the road edge
+_DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One run.
+
+    Attributes
+    ----------
+    config : Path
+        A ``.sumocfg``.
+    controller : str
+        Registered controller name (see :func:`erpf_sumo.control.available`).
+    ego_id : str
+        The ego's vehicle id in the route files.
+    seed : int
+        SUMO's ``--seed`` and the seed of the HDV random-acceleration generator.
+    end : float | None [s]
+        Simulation end; None: the config's ``<end>`` (20 s if it has none).
+    overrides : Mapping[str, str]
+        ``--set KEY=VALUE``: scenario parameters (:class:`ScenarioParams`) or controller /
+        risk parameters by name.
+    sumo_args : tuple[str, ...]
+        Passed to SUMO unchanged, after the coupling's own options.
+    gui : bool
+        Run sumo-gui through traci instead of libsumo.
+    """
+
+    config: Path
+    controller: str = "erpf"
+    ego_id: str = "ego"
+    seed: int = 0
+    end: float | None = None
+    overrides: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    sumo_args: tuple[str, ...] = ()
+    gui: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "config", Path(self.config))
+        object.__setattr__(self, "overrides", MappingProxyType(dict(self.overrides)))
+        object.__setattr__(self, "sumo_args", tuple(self.sumo_args))
+        if self.end is not None and not (math.isfinite(self.end) and self.end > 0):
+            raise ValueError(f"RunConfig.end must be > 0 seconds, got {self.end!r}")
+        if not self.ego_id:
+            raise ValueError("RunConfig.ego_id must not be empty")
+
+
+@dataclass
+class RunResult:
+    """What a run produced.
+
+    Attributes
+    ----------
+    summary : dict
+        The metrics (:mod:`erpf_sumo.sim.metrics`), plus ``scenario``, ``controller``,
+        ``seed``, ``status`` ("completed" or "error") and ``error`` (message or "").
+        JSON-serialisable; units in the key names.
+    steps : pandas.DataFrame
+        One row per control step.
+    neighbours : pandas.DataFrame
+        One row per control step and sensed neighbour.
+    """
+
+    summary: dict[str, Any]
+    steps: Any
+    neighbours: Any
+
+
+class SimulationError(Exception):
+    """The simulation failed mid-run; ``partial`` holds whatever was logged until then."""
+
+    def __init__(self, message: str, partial: RunResult | None = None) -> None:
+        super().__init__(message)
+        self.partial = partial
+
+
+@dataclass
+class SimContext:
+    """What a :class:`StepHook` sees.
+
+    Attributes
+    ----------
+    traci : module
+        The libsumo (or, with --gui, traci) module of the running simulation.
+    road : RoadFrame
+    time : float [s]
+        Current simulation time.
+    step_length : float [s]
+    ego_id : str
+    params : ScenarioParams
+    controlled_ids : set[str]
+        Vehicles a hook moves itself: excluded from random acceleration episodes.
+    """
+
+    traci: Any
+    road: RoadFrame
+    time: float
+    step_length: float
+    ego_id: str
+    params: ScenarioParams
+    controlled_ids: set[str] = field(default_factory=set)
+
+
+class StepHook(Protocol):
+    """Extension point (e.g. NGSIM replay: recorded vehicles moved by moveToXY each step)."""
+
+    def on_start(self, ctx: SimContext) -> None:
+        """Called once, after the ego is in the simulation and before the first control step."""
+
+    def before_step(self, ctx: SimContext) -> None:
+        """Called before every ``simulationStep`` (``ctx.time`` is the current time)."""
+
+
+# ---------------------------------------------------------------------------- set-up
+def _split_overrides(
+    values: Mapping[str, str], controller: str, source: str
+) -> tuple[dict[str, str], dict[str, str]]:
+    """Split ``values`` into scenario and controller parameters (unknown names: UserError)."""
+    scen_names = ScenarioParams.names()
+    ctrl_names: list[str] | None
+    try:
+        from erpf_sumo.control.controllers import controller_params
+    except ImportError:  # the controller module does not list its parameters (yet)
+        ctrl_names = None
+    else:
+        from erpf_sumo.control.base import available
+
+        try:
+            ctrl_names = list(controller_params(controller))
+        except ValueError as exc:
+            # A controller registered elsewhere (not listed by the built-in module) gets its
+            # parameters checked by its own factory.
+            if controller not in available():
+                raise UserError(str(exc)) from None
+            ctrl_names = None
+    scen: dict[str, str] = {}
+    ctrl: dict[str, str] = {}
+    for key, val in values.items():
+        if key in scen_names:
+            scen[key] = val
+        elif ctrl_names is None or key in ctrl_names:
+            ctrl[key] = val
+        else:
+            raise UserError(
+                f"{source}: unknown parameter {key!r}. Scenario parameters: "
+                f"{', '.join(scen_names)}. Parameters of controller {controller!r}: "
+                f"{', '.join(ctrl_names) or 'none'}"
+            )
+    return scen, ctrl
+
+
+def _sumo_module(gui: bool) -> Any:
+    if not gui:
+        import libsumo
+
+        return libsumo
+    import shutil
+
+    import traci
+
+    if shutil.which("sumo-gui") is None:
+        try:
+            import sumo  # eclipse-sumo wheel
+
+            gui_bin = Path(sumo.SUMO_HOME) / "bin" / "sumo-gui"
+        except ImportError:
+            gui_bin = None
+        if gui_bin is None or not gui_bin.exists():
+            raise UserError("--gui needs sumo-gui, which is not installed here; "
+                            "install eclipse-sumo with its GUI or run without --gui")
+    return traci
+
+
+def _gui_binary() -> str:
+    import shutil
+
+    found = shutil.which("sumo-gui")
+    if found:
+        return found
+    import sumo
+
+    return str(Path(sumo.SUMO_HOME) / "bin" / "sumo-gui")
+
+
+def _close(tc: Any) -> None:
+    """Close the simulation if one is running (idempotent)."""
+    try:
+        if getattr(tc, "isLoaded", None) is None or tc.isLoaded():
+            tc.close()
+    except Exception:  # noqa: BLE001 - closing must never mask the original error
+        pass
+
+
+# ---------------------------------------------------------------------------- the logs
+class _Logs:
+    """Preallocated per-control-step and per-SUMO-step arrays (no pandas in the loop)."""
+
+    def __init__(self, n_ctrl: int, n_fine: int) -> None:
+        f = lambda n: np.full(n, np.nan)  # noqa: E731
+        self.k = 0
+        self.t, self.x, self.y, self.v, self.psi = f(n_ctrl), f(n_ctrl), f(n_ctrl), \
+            f(n_ctrl), f(n_ctrl)
+        self.accel, self.v_lat, self.y_ref = f(n_ctrl), f(n_ctrl), f(n_ctrl)
+        self.solve_time_s, self.min_clearance, self.min_ttc = f(n_ctrl), f(n_ctrl), f(n_ctrl)
+        self.pos_err = np.zeros(n_ctrl)
+        self.target_lane = np.full(n_ctrl, -1, dtype=np.int64)
+        self.lane = np.full(n_ctrl, -1, dtype=np.int64)
+        self.iterations = np.zeros(n_ctrl, dtype=np.int64)
+        self.n_nb = np.zeros(n_ctrl, dtype=np.int64)
+        self.collision_onsets = np.zeros(n_ctrl, dtype=np.int64)
+        self.sumo_collision_onsets = np.zeros(n_ctrl, dtype=np.int64)
+        self.fallback = np.zeros(n_ctrl, dtype=bool)
+        self.status = np.empty(n_ctrl, dtype=object)
+        self.j = 0
+        self.fine_t, self.fine_clear, self.fine_ttc = f(n_fine), f(n_fine), f(n_fine)
+        self.nb_chunks: list[dict[str, np.ndarray]] = []
+
+    def add_fine(self, t: float, clear: float, ttc: float) -> None:
+        if self.j < len(self.fine_t):
+            self.fine_t[self.j], self.fine_clear[self.j], self.fine_ttc[self.j] = t, clear, ttc
+            self.j += 1
+
+
+@dataclass
+class _Sensed:
+    """Sensed vehicles at one SUMO step, road frame, footprint centres. Arrays are (M,)."""
+
+    ids: tuple[str, ...]
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+    clearance: np.ndarray
+    overlap: np.ndarray
+    ttc: np.ndarray
+
+    def neighbours(self) -> Neighbours:
+        return Neighbours(self.ids, self.x, self.y, self.vx, self.vy, self.length, self.width)
+
+
+# ---------------------------------------------------------------------------- the run
+class _Run:
+    """State of one closed-loop run (an implementation detail of :func:`run_scenario`)."""
+
+    def __init__(self, cfg: RunConfig, hooks: Sequence[StepHook], progress: bool) -> None:
+        self.cfg = cfg
+        self.hooks = tuple(hooks)
+        self.progress = progress
+        self.files: ScenarioFiles = read_scenario(cfg.config, cfg.ego_id)
+        scen_file, ctrl_file = _split_overrides(
+            self.files.ego_params, cfg.controller,
+            f"{self.files.route_files[0]}: <param> of {cfg.ego_id!r}",
+        )
+        scen_set, ctrl_set = _split_overrides(cfg.overrides, cfg.controller, "--set")
+        try:
+            params = ScenarioParams().with_values(scen_file, f"<param> of {cfg.ego_id!r}")
+            self.params = params.with_values(scen_set, "--set")
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        from erpf_sumo.control.base import make_controller
+
+        try:
+            self.controller = make_controller(cfg.controller, **{**ctrl_file, **ctrl_set})
+        except (ValueError, TypeError) as exc:
+            raise UserError(f"controller {cfg.controller!r}: {exc}") from None
+        self.end = cfg.end if cfg.end is not None else (self.files.end or _DEFAULT_END)
+        if self.end <= self.files.ego_depart:
+            raise UserError(f"the run ends at {self.end} s, before the ego departs at "
+                            f"{self.files.ego_depart} s; raise --end")
+        self.tc = _sumo_module(cfg.gui)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.hdv = RandomAccelerations(self.params.hdv_accel_rate, self.params.hdv_accel_max,
+                                       self.params.hdv_accel_duration, self.rng)
+        self.logs: _Logs | None = None
+        self.error = ""
+        self.collisions = 0
+        self.sumo_collisions = 0
+        self._overlapping: set[str] = set()
+        self._sumo_colliding: set[str] = set()
+        self.t_wall0 = time.perf_counter()
+
+    # ------------------------------------------------------------------ SUMO start
+    def start(self) -> None:
+        cfg, tc = self.cfg, self.tc
+        binary = _gui_binary() if cfg.gui else "sumo"
+        cmd = [binary, "-c", str(cfg.config), "--seed", str(int(cfg.seed)),
+               "--lateral-resolution", repr(self.params.lateral_resolution),
+               *_BASE_OPTIONS, *cfg.sumo_args]
+        if cfg.gui:
+            cmd += ["--start", "true", "--quit-on-end", "true"]
+        _close(tc)  # one simulation per process: never run on top of a stale one
+        try:
+            tc.start(cmd)
+        except (tc.TraCIException, tc.FatalTraCIError) as exc:
+            _close(tc)
+            msg = str(exc).strip().replace("\n", ";")
+            raise UserError(f"SUMO could not load {cfg.config}: {msg}") from None
+        self.dt = float(tc.simulation.getDeltaT())
+        ratio = self.params.control_period / self.dt
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise UserError(
+                f"control_period {self.params.control_period} s must be a whole multiple of "
+                f"SUMO's step length {self.dt} s (set <step-length> in {cfg.config} or "
+                "--set control_period=...)"
+            )
+        self.n_sub = int(round(ratio))
+
+    def insert_ego(self) -> None:
+        tc, ego = self.tc, self.cfg.ego_id
+        # Step until the ego's depart time has passed; it must then be on the road.
+        while tc.simulation.getTime() < self.files.ego_depart + 0.5 * self.dt:
+            tc.simulationStep()
+        if ego not in tc.vehicle.getIDList():
+            pending = ego in tc.simulation.getPendingVehicles()
+            why = ("SUMO could not insert it (insertion blocked; set insertionChecks=\"none\" "
+                   "and a free departPos/departLane on the ego)") if pending else \
+                "it is not in the simulation"
+            raise SimulationError(
+                f"ego {ego!r} is not in the simulation at t={tc.simulation.getTime():.2f} s "
+                f"after its depart time {self.files.ego_depart} s: {why}",
+                None,
+            )
+        tc.vehicle.setSpeedMode(ego, 0)
+        tc.vehicle.setLaneChangeMode(ego, 0)
+        c = tc.constants
+        self.vars = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH, c.VAR_WIDTH)
+        tc.vehicle.subscribe(ego, list(self.vars))
+        tc.vehicle.subscribeContext(ego, c.CMD_GET_VEHICLE_VARIABLE,
+                                    self.params.sensing_radius, list(self.vars))
+        try:
+            self.road = RoadFrame.from_traci(tc, self.params.road_edge or None,
+                                             self.params.x_origin)
+        except UserError as exc:
+            raise UserError(f"{self.files.net_file or self.cfg.config}: {exc}") from None
+        res = tc.vehicle.getSubscriptionResults(ego)
+        self.ego_len, self.ego_w = float(res[c.VAR_LENGTH]), float(res[c.VAR_WIDTH])
+        fx, fy = self.road.to_road(*res[c.VAR_POSITION])
+        psi = float(self.road.heading_to_road(res[c.VAR_ANGLE]))
+        cx, cy = self.road.front_to_centre(fx, fy, psi, self.ego_len)
+        self.x, self.y, self.v, self.psi = float(cx), float(cy), float(res[c.VAR_SPEED]), psi
+        self.x_start = self.x
+        p = self.params
+        v_ref = p.v_ref if not math.isnan(p.v_ref) else self.v
+        home = p.home_lane if p.home_lane >= 0 else int(self.road.lane_index(self.y))
+        try:
+            self.params = p = dataclasses.replace(p, v_ref=v_ref, home_lane=home)
+        except ValueError as exc:
+            raise UserError(f"{self.cfg.config}: {exc}") from None
+        try:
+            self.reference = LaneReference(p, self.road.as_road(), home)
+        except ValueError as exc:
+            raise UserError(f"{self.cfg.config}: {exc}") from None
+        self.road_view = self.road.as_road()
+        self.ctx = SimContext(tc, self.road, float(tc.simulation.getTime()), self.dt, ego, p)
+        n_ctrl = int(math.ceil((self.end - self.ctx.time) / p.control_period + 1e-9)) + 1
+        self.logs = _Logs(n_ctrl, n_ctrl * self.n_sub + 1)
+        self.sensed = self._sense()
+        self._record_fine()
+
+    # ------------------------------------------------------------------ sensing
+    def _sense(self) -> _Sensed:
+        tc, c, road = self.tc, self.tc.constants, self.road
+        res = tc.vehicle.getContextSubscriptionResults(self.cfg.ego_id) or {}
+        ids = tuple(sorted(v for v in res if v != self.cfg.ego_id))
+        m = len(ids)
+        if m:
+            rows = [res[v] for v in ids]
+            pos = np.array([r[c.VAR_POSITION] for r in rows], dtype=float).reshape(m, 2)
+            ang = np.array([r[c.VAR_ANGLE] for r in rows], dtype=float)
+            spd = np.array([r[c.VAR_SPEED] for r in rows], dtype=float)
+            length = np.array([r[c.VAR_LENGTH] for r in rows], dtype=float)
+            width = np.array([r[c.VAR_WIDTH] for r in rows], dtype=float)
+        else:
+            pos = np.zeros((0, 2))
+            ang = spd = length = width = np.zeros(0)
+        fx, fy = road.to_road(pos[:, 0], pos[:, 1])
+        psi = road.heading_to_road(ang)
+        x, y = road.front_to_centre(fx, fy, psi, length)
+        vx, vy = spd * np.cos(psi), spd * np.sin(psi)
+        ego = (self.x, self.y, self.psi, self.ego_len, self.ego_w)
+        clear = geometry.clearance(ego, x, y, psi, length, width)
+        over = geometry.overlaps(ego, x, y, psi, length, width)
+        ttc = geometry.longitudinal_ttc(self.x, self.y, self.v, self.ego_len, self.ego_w,
+                                        x, y, vx, length, width)
+        return _Sensed(ids, x, y, psi, vx, vy, length, width, clear, over, ttc)
+
+    def _record_fine(self) -> None:
+        s, logs = self.sensed, self.logs
+        assert logs is not None
+        now = {i for i, o in zip(s.ids, s.overlap, strict=True) if o}
+        onsets = len(now - self._overlapping)
+        self._overlapping = now
+        cols = self.tc.simulation.getCollisions()
+        ego = self.cfg.ego_id
+        sumo_now = {c.victim if c.collider == ego else c.collider for c in cols
+                    if ego in (c.collider, c.victim)}
+        sumo_onsets = len(sumo_now - self._sumo_colliding)
+        self._sumo_colliding = sumo_now
+        self.collisions += onsets
+        self.sumo_collisions += sumo_onsets
+        k = min(logs.k, len(logs.t) - 1)
+        logs.collision_onsets[k] += onsets
+        logs.sumo_collision_onsets[k] += sumo_onsets
+        logs.add_fine(self.ctx.time,
+                      float(s.clearance.min()) if len(s.ids) else math.inf,
+                      float(s.ttc.min()) if len(s.ids) else math.inf)
+
+    # ------------------------------------------------------------------ one period
+    def control(self) -> Command:
+        s, logs, p = self.sensed, self.logs, self.params
+        assert logs is not None
+        nb = s.neighbours()
+        target = self.reference.update(self.x, self.v, self.ego_len, nb)
+        obs = Observation(self.ctx.time, self.x, self.y, self.v, self.ego_len, self.ego_w,
+                          self.road_view, p.v_ref, self.reference.y_ref, nb)
+        t0 = time.perf_counter()
+        cmd = self.controller.step(obs)
+        wall = time.perf_counter() - t0
+        if not (math.isfinite(cmd.accel) and math.isfinite(cmd.v_lat)):
+            raise SimulationError(
+                f"controller {self.cfg.controller!r} returned a non-finite command "
+                f"(accel={cmd.accel}, v_lat={cmd.v_lat}) at t={self.ctx.time:.2f} s"
+            )
+        k = logs.k
+        logs.t[k], logs.x[k], logs.y[k], logs.v[k], logs.psi[k] = \
+            self.ctx.time, self.x, self.y, self.v, self.psi
+        logs.accel[k], logs.v_lat[k], logs.y_ref[k] = cmd.accel, cmd.v_lat, obs.y_ref
+        logs.target_lane[k] = target
+        logs.lane[k] = int(self.road.lane_index(self.y))
+        logs.solve_time_s[k] = cmd.solve_time_s if cmd.solve_time_s > 0 else wall
+        logs.iterations[k] = cmd.iterations
+        logs.fallback[k] = cmd.is_fallback
+        logs.status[k] = cmd.status
+        logs.n_nb[k] = len(nb)
+        logs.min_clearance[k] = s.clearance.min() if len(nb) else np.inf
+        logs.min_ttc[k] = s.ttc.min() if len(nb) else np.inf
+        if len(nb):
+            chunk: dict[str, np.ndarray] = {
+                "step": np.full(len(nb), k), "t": np.full(len(nb), self.ctx.time),
+                "id": np.array(nb.ids, dtype=object), "x": s.x, "y": s.y, "vx": s.vx,
+                "vy": s.vy, "length": s.length, "width": s.width,
+                "distance_m": np.hypot(s.x - self.x, s.y - self.y),
+                "clearance_m": s.clearance, "overlap": s.overlap, "ttc_s": s.ttc,
+            }
+            for key, val in cmd.diagnostics.items():
+                arr = np.asarray(val) if not np.isscalar(val) else None
+                if arr is not None and arr.shape == (len(nb),):
+                    chunk[key] = arr.astype(float)
+            logs.nb_chunks.append(chunk)
+        logs.k += 1
+        return cmd
+
+    def advance(self, cmd: Command) -> None:
+        """Apply ``cmd`` for one control period (n_sub SUMO steps)."""
+        tc, ego, road, dt = self.tc, self.cfg.ego_id, self.road, self.dt
+        c = tc.constants
+        logs = self.logs
+        assert logs is not None
+        for _ in range(self.n_sub):
+            for hook in self.hooks:
+                hook.before_step(self.ctx)
+            if self.hdv.enabled:
+                ids = [v for v in tc.vehicle.getIDList()
+                       if v != ego and v not in self.ctx.controlled_ids]
+                self.hdv.step(tc, self.ctx.time, dt, ids)
+            v_new = max(self.v + cmd.accel * dt, 0.0)
+            # Exact for a constant acceleration until the speed reaches zero.
+            t_move = dt if cmd.accel >= 0 or self.v + cmd.accel * dt >= 0 else \
+                self.v / -cmd.accel
+            self.x += self.v * t_move + 0.5 * cmd.accel * t_move**2
+            self.y += cmd.v_lat * dt
+            self.psi = math.atan2(cmd.v_lat, v_new) if v_new > 0 or cmd.v_lat != 0 else 0.0
+            self.v = v_new
+            fx, fy = road.centre_to_front(self.x, self.y, self.psi, self.ego_len)
+            if float(fx) > road.x_end - _END_MARGIN:
+                raise SimulationError(
+                    f"ego {ego!r} reached the end of road edge {road.edge_id!r} at "
+                    f"t={self.ctx.time:.2f} s (x={float(fx):.1f} m of {road.x_end:.1f} m); "
+                    "shorten the run with --end or use a longer network"
+                )
+            sx, sy = road.to_sumo(fx, fy)
+            angle = float(road.heading_to_sumo(self.psi))
+            tc.vehicle.moveToXY(ego, "", -1, float(sx), float(sy), angle, 2)
+            tc.vehicle.setPreviousSpeed(ego, self.v)
+            tc.simulationStep()
+            self.ctx.time = float(tc.simulation.getTime())
+            res = tc.vehicle.getSubscriptionResults(ego)
+            if not res:
+                raise SimulationError(
+                    f"ego {ego!r} was removed from the simulation at t={self.ctx.time:.2f} s "
+                    "(it left the network, or something removed it)"
+                )
+            px, py = res[c.VAR_POSITION]
+            err = math.hypot(px - float(sx), py - float(sy))
+            k = max(logs.k - 1, 0)
+            logs.pos_err[k] = max(logs.pos_err[k], err)
+            self.sensed = self._sense()
+            self._record_fine()
+
+    # ------------------------------------------------------------------ results
+    def result(self, status: str) -> RunResult:
+        import pandas as pd
+
+        logs = self.logs
+        base = {
+            "scenario": self.cfg.config.stem, "config": str(self.cfg.config),
+            "controller": self.cfg.controller, "seed": int(self.cfg.seed),
+            "status": status, "error": self.error,
+        }
+        if logs is None:
+            summary = {**base, "collisions": 0, "sumo_collisions": 0, "steps": 0}
+            return RunResult(summary, pd.DataFrame(), pd.DataFrame())
+        k, j = logs.k, logs.j
+        p = self.params
+        summary = summarise(
+            t=logs.t[:k], x=logs.x[:k], y=logs.y[:k], v=logs.v[:k], accel=logs.accel[:k],
+            v_lat=logs.v_lat[:k], y_ref=logs.y_ref[:k], solve_time_s=logs.solve_time_s[:k],
+            fallback=logs.fallback[:k], x_final=self.x, x_start=self.x_start,
+            control_period=p.control_period, step_length=self.dt,
+            fine_clearance=logs.fine_clear[:j], fine_ttc=logs.fine_ttc[:j],
+            collisions=self.collisions, sumo_collisions=self.sumo_collisions,
+            v_ref=p.v_ref, clearance_threshold=p.clearance_threshold,
+            ttc_threshold=p.ttc_threshold, lane_tolerance=p.lane_tolerance,
+            y_home=float(self.road.lane_centres[p.home_lane]),
+        )
+        summary = {**base, **summary,
+                   "sim_time_s": float(self.ctx.time - (logs.t[0] if k else self.ctx.time)),
+                   "wall_time_s": float(time.perf_counter() - self.t_wall0),
+                   "control_period_s": p.control_period, "step_length_s": self.dt,
+                   "ego_position_error_max_m": float(logs.pos_err[:k].max()) if k else 0.0,
+                   "hdv_accel_episodes": int(self.hdv.episodes),
+                   "lane_policy": p.lane_policy, "home_lane": p.home_lane}
+        steps = pd.DataFrame({
+            "t": logs.t[:k], "x": logs.x[:k], "y": logs.y[:k], "v": logs.v[:k],
+            "psi": logs.psi[:k], "accel": logs.accel[:k], "v_lat": logs.v_lat[:k],
+            "y_ref": logs.y_ref[:k], "target_lane": logs.target_lane[:k],
+            "lane": logs.lane[:k], "solve_time_s": logs.solve_time_s[:k],
+            "iterations": logs.iterations[:k], "status": logs.status[:k].astype(str),
+            "fallback": logs.fallback[:k], "n_neighbours": logs.n_nb[:k],
+            "min_clearance_m": logs.min_clearance[:k], "min_ttc_s": logs.min_ttc[:k],
+            "collision_onsets": logs.collision_onsets[:k],
+            "sumo_collision_onsets": logs.sumo_collision_onsets[:k],
+            "ego_position_error_m": logs.pos_err[:k],
+        })
+        if logs.nb_chunks:
+            keys = list(dict.fromkeys(kk for ch in logs.nb_chunks for kk in ch))
+            cols = {}
+            for key in keys:
+                parts = [ch[key] if key in ch else np.full(len(ch["step"]), np.nan)
+                         for ch in logs.nb_chunks]
+                cols[key] = np.concatenate(parts)
+            neighbours = pd.DataFrame(cols)
+            neighbours["id"] = neighbours["id"].astype(str)
+        else:
+            neighbours = pd.DataFrame({c: [] for c in (
+                "step", "t", "id", "x", "y", "vx", "vy", "length", "width", "distance_m",
+                "clearance_m", "overlap", "ttc_s")})
+        return RunResult(summary, steps, neighbours)
+
+
+def run_scenario(
+    cfg: RunConfig, hooks: Sequence[StepHook] = (), progress: bool = False
+) -> RunResult:
+    """Run one closed-loop simulation.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+    hooks : sequence of StepHook
+        Called at the start and before every SUMO step (e.g. NGSIM replay).
+    progress : bool
+        Show a tqdm progress bar on stderr.
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    UserError
+        Bad input found before or while loading: missing/malformed files (naming file and
+        line), no ego, unknown parameter or controller, inconsistent step lengths.
+    SimulationError
+        The run failed after it started (ego not inserted or removed, ego at the end of the
+        road, SUMO raising, a non-finite command); ``.partial`` holds the logs so far.
+    """
+    run = _Run(cfg, hooks, progress)
+    tc = run.tc
+    try:
+        run.start()
+        try:
+            run.insert_ego()
+            for hook in run.hooks:
+                hook.on_start(run.ctx)
+            run.controller.reset()
+            n = len(run.logs.t) if run.logs is not None else 0
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=n, unit="step", desc=cfg.config.stem, leave=False)
+            eps = 1e-6
+            while run.ctx.time < run.end - eps and run.logs.k < n:
+                cmd = run.control()
+                run.advance(cmd)
+                if bar is not None:
+                    bar.update(1)
+            if bar is not None:
+                bar.close()
+        except SimulationError as exc:
+            run.error = str(exc)
+            exc.partial = run.result("error")
+            raise
+        except (tc.TraCIException, tc.FatalTraCIError) as exc:
+            run.error = f"SUMO raised at t={run.ctx.time if hasattr(run, 'ctx') else 0:.2f} s: " \
+                f"{str(exc).strip()}"
+            raise SimulationError(run.error, run.result("error")) from None
+        return run.result("completed")
+    finally:
+        _close(tc)
+
+
+def write_outputs(result: RunResult, out_dir: Path) -> None:
+    """Write ``summary.json``, ``steps.parquet`` and ``neighbours.parquet`` into ``out_dir``."""
+    import json
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, np.generic):
+            return clean(v.item())
+        return v
+
+    summary = {k: clean(v) for k, v in result.summary.items()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    result.steps.to_parquet(out / "steps.parquet", index=False)
+    result.neighbours.to_parquet(out / "neighbours.parquet", index=False)

@@ -1,0 +1,28 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Lane change 1 (paper): AV (0, 1.75) 30 m/s must move to lane 1 (y = 5.25 m) past HDV1 (50, 1.75) 12 m/s and HDV2 (40, 5.25) 20 m/s.
+     Positions are footprint centres in the road frame (x from x_origin = 100 m along the edge);
+     departPos is SUMO's front bumper, so departPos = 100 + x + 2.5. -->
+<routes>
+    <!-- Ego: its speed and lane changes are ours (speed mode 0, lane-change mode 0, moveToXY). -->
+    <vType id="ego_t" vClass="passenger" length="5.0" width="2.0" minGap="0" maxSpeed="60"
+           accel="5" decel="9" emergencyDecel="9" sigma="0" color="0,160,160"/>
+    <!-- HDVs: Krauss with driver imperfection (sigma), SL2015 sublane lane changing. Each HDV's
+         desired speed is its speedFactor x the 50 m/s lane speed limit. -->
+    <vType id="hdv_t" vClass="passenger" length="5.0" width="2.0" minGap="2.5" maxSpeed="60"
+           accel="2.6" decel="4.5" emergencyDecel="9" sigma="0.5" tau="1.0" speedDev="0"
+           carFollowModel="Krauss" laneChangeModel="SL2015" lcSublane="1.0" color="200,200,200"/>
+    <route id="r" edges="hw"/>
+    <!-- AV, paper (0, 1.75) m, 30 m/s; fixed target lane 1 -->
+    <vehicle id="ego" type="ego_t" route="r" depart="0" departPos="102.5" departLane="0" departSpeed="30" insertionChecks="none">
+        <param key="v_ref" value="30"/>
+        <param key="x_origin" value="100.0"/>
+        <param key="control_period" value="0.1"/>
+        <param key="sensing_radius" value="100"/>
+        <param key="lane_policy" value="fixed"/>
+        <param key="target_lane" value="1"/>
+    </vehicle>
+    <!-- HDV1 (50, 1.75) m, 12 m/s -->
+    <vehicle id="hdv1" type="hdv_t" route="r" depart="0" departPos="152.5" departLane="0" departSpeed="12" speedFactor="0.2400" insertionChecks="none"/>
+    <!-- HDV2 (40, 5.25) m, 20 m/s -->
+    <vehicle id="hdv2" type="hdv_t" route="r" depart="0" departPos="142.5" departLane="1" departSpeed="20" speedFactor="0.4000" insertionChecks="none"/>
+</routes>
