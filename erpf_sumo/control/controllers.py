@@ -1,3 +1,126 @@
-"""Built-in controllers, registered by name (filled in by the controller module)."""
+"""Built-in controllers, registered by name.
+
+============  ==================================================================
+name          what it is
+============  ==================================================================
+mpc           tracking MPC only (no risk term); risk reported, not optimised
+rpf           MPC + static RPF (eta == 1), no ellipses
+cbf           tracking MPC + discrete-time CBF-QP safety filter on u_0
+erpf-basic    MPC + RPF with history evolution factor (the paper's "Original")
+erpf          MPC + RPF with history factor + adaptive risk ellipses ("Improved")
+============  ==================================================================
+
+``make_controller(name, **overrides)`` (in :mod:`.base`) calls the factories below; each
+accepts every parameter of its groups by flat name (strings are converted by field type).
+:func:`controller_params` lists them with their defaults.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from erpf_sumo.control.base import register
+from erpf_sumo.control.params import CBFParams, MPCParams, defaults_of, split_overrides
+from erpf_sumo.risk.params import RiskParams
+
+#: (use_history, use_ellipse) of the risk-in-the-cost controllers.
+RISK_VARIANTS: dict[str, tuple[bool, bool]] = {
+    "rpf": (False, False),
+    "erpf-basic": (True, False),
+    "erpf": (True, True),
+}
+
+_GROUPS: dict[str, dict[str, type]] = {
+    "mpc": {"mpc": MPCParams, "risk": RiskParams},
+    "rpf": {"mpc": MPCParams, "risk": RiskParams},
+    "erpf-basic": {"mpc": MPCParams, "risk": RiskParams},
+    "erpf": {"mpc": MPCParams, "risk": RiskParams},
+    "cbf": {"mpc": MPCParams, "cbf": CBFParams, "risk": RiskParams},
+}
+
+
+def controller_params(name: str) -> dict[str, object]:
+    """Every parameter of controller ``name`` with its default (flat or ``group.field`` names).
+
+    Raises
+    ------
+    ValueError
+        Unknown controller name (the message lists the valid ones).
+    """
+    if name not in _GROUPS:
+        raise ValueError(
+            f"unknown controller {name!r}; valid controllers: {', '.join(sorted(_GROUPS))}"
+        )
+    return defaults_of(_GROUPS[name])
+
+
+def build_params(name: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Parameter objects of controller ``name`` with ``overrides`` applied.
+
+    The risk model's ``t_horizon`` and ``a_max`` (hardest deceleration) follow the MPC's
+    ``N * dt`` and ``-a_min`` unless given explicitly.
+    """
+    groups = _GROUPS[name]
+    split = split_overrides(groups, overrides)
+    mpc = MPCParams(**split["mpc"])
+    out: dict[str, Any] = {"mpc": mpc}
+    risk_kw = dict(split.get("risk", {}))
+    risk_kw.setdefault("t_horizon", mpc.N * mpc.dt)
+    risk_kw.setdefault("a_max", -mpc.a_min)
+    out["risk"] = RiskParams(**risk_kw)
+    if "cbf" in groups:
+        out["cbf"] = CBFParams(**split["cbf"])
+    return out
+
+
+def _risk_model(params: RiskParams, use_history: bool, use_ellipse: bool):
+    from erpf_sumo.risk.model import RiskModel
+
+    return RiskModel(params, use_history=use_history, use_ellipse=use_ellipse)
+
+
+@register("mpc")
+def make_mpc(**overrides: Any):
+    """Tracking MPC (no risk in the cost)."""
+    from erpf_sumo.control.mpc import RiskMPC
+
+    ps = build_params("mpc", overrides)
+    rm = _risk_model(ps["risk"], True, True) if ps["mpc"].report_risk else None
+    return RiskMPC("mpc", ps["mpc"], rm, risk_in_cost=False)
+
+
+def _make_risk(name: str, overrides: Mapping[str, Any]):
+    from erpf_sumo.control.mpc import RiskMPC
+
+    ps = build_params(name, overrides)
+    hist, ell = RISK_VARIANTS[name]
+    return RiskMPC(name, ps["mpc"], _risk_model(ps["risk"], hist, ell), risk_in_cost=True)
+
+
+@register("rpf")
+def make_rpf(**overrides: Any):
+    """MPC + static RPF (eta == 1)."""
+    return _make_risk("rpf", overrides)
+
+
+@register("erpf-basic")
+def make_erpf_basic(**overrides: Any):
+    """MPC + RPF with the history evolution factor (the paper's "Original")."""
+    return _make_risk("erpf-basic", overrides)
+
+
+@register("erpf")
+def make_erpf(**overrides: Any):
+    """MPC + ERPF with history factor and adaptive risk ellipses (the paper's "Improved")."""
+    return _make_risk("erpf", overrides)
+
+
+@register("cbf")
+def make_cbf(**overrides: Any):
+    """Tracking MPC + discrete-time CBF-QP safety filter on the first input."""
+    from erpf_sumo.control.cbf import CBFController
+
+    ps = build_params("cbf", overrides)
+    rm = _risk_model(ps["risk"], True, True) if ps["mpc"].report_risk else None
+    return CBFController("cbf", ps["mpc"], ps["cbf"], rm)

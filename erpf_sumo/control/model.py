@@ -1,0 +1,162 @@
+"""Point-mass model of the paper: s = (x, y, v), u = (a, v_y), s_{k+1} = A s_k + B u_k.
+
+Also the stacked (condensed) prediction S = calA s0 + calB U, the paper's H and g, the
+reference trajectory and an exact rollout.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from erpf_sumo.control.params import MPCParams
+
+FloatArray = NDArray[np.float64]
+
+NX = 3
+NU = 2
+
+
+def dynamics(dt: float) -> tuple[FloatArray, FloatArray]:
+    """A (3, 3) and B (3, 2) of the point mass for sample time ``dt`` [s]."""
+    A = np.array([[1.0, 0.0, dt], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    B = np.array([[0.0, 0.0], [0.0, dt], [dt, 0.0]])
+    return A, B
+
+
+def stacked(N: int, dt: float) -> tuple[FloatArray, FloatArray]:
+    """calA ((N+1)*3, 3) and calB ((N+1)*3, N*2) with S = calA s0 + calB U (S row-blocks k=0..N)."""
+    A, B = dynamics(dt)
+    calA = np.zeros(((N + 1) * NX, NX))
+    calB = np.zeros(((N + 1) * NX, N * NU))
+    powers = [np.eye(NX)]
+    for _ in range(N):
+        powers.append(A @ powers[-1])
+    for k in range(N + 1):
+        calA[k * NX : (k + 1) * NX] = powers[k]
+        for j in range(k):
+            calB[k * NX : (k + 1) * NX, j * NU : (j + 1) * NU] = powers[k - 1 - j] @ B
+    return calA, calB
+
+
+def weights(p: MPCParams) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Diagonals Q (3,), Q_N (3,), R (2,), R_d (2,)."""
+    return (
+        np.array([p.q_x, p.q_y, p.q_v]),
+        np.array([p.qN_x, p.qN_y, p.qN_v]),
+        np.array([p.r_a, p.r_vy]),
+        np.array([p.r_da, p.r_dvy]),
+    )
+
+
+def condensed_cost(
+    p: MPCParams, s0: FloatArray, s_ref: FloatArray, u_prev: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray, float]:
+    """The paper's H = 2(calB' calQ calB + calR) and g = 2 calB' calQ (calA s0 - S_ref).
+
+    With nonzero rate weights R_d the term sum_k |u_k - u_{k-1}|^2_{R_d} is added
+    (u_{-1} = ``u_prev``, or no k = 0 rate term when it is None); with R_d = 0 this is the
+    paper's formula exactly.
+
+    Returns
+    -------
+    H : (2N, 2N), g : (2N,), c : float
+        ``J_track(U) = 1/2 U'HU + g'U + c``.
+    """
+    N = p.N
+    calA, calB = stacked(N, p.dt)
+    Q, QN, R, Rd = weights(p)
+    qdiag = np.concatenate([np.tile(Q, N), QN])
+    rdiag = np.tile(R, N)
+    e0 = calA @ s0 - s_ref.reshape(-1)
+    H = 2.0 * (calB.T @ (qdiag[:, None] * calB) + np.diag(rdiag))
+    g = 2.0 * calB.T @ (qdiag * e0)
+    c = float(e0 @ (qdiag * e0))
+    D, d0 = _difference(N, u_prev)
+    rd = np.tile(Rd, N)
+    H += 2.0 * D.T @ (rd[:, None] * D)
+    g += 2.0 * D.T @ (rd * d0)
+    c += float(d0 @ (rd * d0))
+    return H, g, c
+
+
+def _difference(N: int, u_prev: FloatArray | None) -> tuple[FloatArray, FloatArray]:
+    """D (2N, 2N), d0 (2N,) with D U + d0 = (u_0 - u_{-1}, u_1 - u_0, ...)."""
+    D = np.eye(N * NU) - np.eye(N * NU, k=-NU)
+    d0 = np.zeros(N * NU)
+    if u_prev is None:
+        D[:NU] = 0.0
+    else:
+        d0[:NU] = -np.asarray(u_prev, dtype=float)
+    return D, d0
+
+
+def rollout(s0: FloatArray, U: FloatArray, dt: float) -> FloatArray:
+    """Exact states (N+1, 3) from ``s0`` (3,) under inputs ``U`` (N, 2), vectorised."""
+    N = U.shape[0]
+    S = np.empty((N + 1, NX))
+    S[0] = s0
+    v = s0[2] + dt * np.cumsum(U[:, 0])
+    S[1:, 2] = v
+    S[1:, 1] = s0[1] + dt * np.cumsum(U[:, 1])
+    # x_{k+1} = x_k + dt v_k with v_0 = s0[2]
+    vk = np.concatenate(([s0[2]], v[:-1]))
+    S[1:, 0] = s0[0] + dt * np.cumsum(vk)
+    return S
+
+
+def reference(p: MPCParams, s0: FloatArray, v_ref: float, y_ref: float) -> FloatArray:
+    """Reference states (N+1, 3): x rolls forward from x0 at v_ref, v = v_ref, y per ``y_ramp``."""
+    k = np.arange(p.N + 1, dtype=float)
+    ref = np.empty((p.N + 1, NX))
+    ref[:, 0] = s0[0] + k * p.dt * v_ref
+    ref[:, 2] = v_ref
+    if p.y_ramp == "step":
+        ref[:, 1] = y_ref
+    else:
+        tau = k / p.N
+        if p.y_ramp == "smooth":
+            tau = tau * tau * (3.0 - 2.0 * tau)
+        ref[:, 1] = s0[1] + tau * (y_ref - s0[1])
+    return ref
+
+
+def tracking_cost(
+    p: MPCParams, S: FloatArray, U: FloatArray, s_ref: FloatArray, u_prev: FloatArray | None
+) -> float:
+    """The tracking part of the paper's cost (with the optional rate term), evaluated exactly."""
+    Q, QN, R, Rd = weights(p)
+    e = S - s_ref
+    j = float(np.sum(e[:-1] ** 2 @ Q) + e[-1] ** 2 @ QN + np.sum(U**2 @ R))
+    dU = np.diff(U, axis=0)
+    j += float(np.sum(dU**2 @ Rd))
+    if u_prev is not None:
+        j += float((U[0] - u_prev) ** 2 @ Rd)
+    return j
+
+
+def rollout_batch(s0: FloatArray, U: FloatArray, dt: float) -> FloatArray:
+    """States (C, N+1, 3) from ``s0`` (3,) under C input sequences ``U`` (C, N, 2)."""
+    C, N, _ = U.shape
+    S = np.empty((C, N + 1, NX))
+    S[:, 0] = s0
+    v = s0[2] + dt * np.cumsum(U[:, :, 0], axis=1)
+    S[:, 1:, 2] = v
+    S[:, 1:, 1] = s0[1] + dt * np.cumsum(U[:, :, 1], axis=1)
+    vk = np.concatenate((np.full((C, 1), s0[2]), v[:, :-1]), axis=1)
+    S[:, 1:, 0] = s0[0] + dt * np.cumsum(vk, axis=1)
+    return S
+
+
+def tracking_cost_batch(
+    p: MPCParams, S: FloatArray, U: FloatArray, s_ref: FloatArray, u_prev: FloatArray | None
+) -> FloatArray:
+    """:func:`tracking_cost` of C plans at once: (C,)."""
+    Q, QN, R, Rd = weights(p)
+    e = S - s_ref[None]
+    j = np.sum(e[:, :-1] ** 2 @ Q, axis=1) + e[:, -1] ** 2 @ QN + np.sum(U**2 @ R, axis=1)
+    dU = np.diff(U, axis=1)
+    j += np.sum(dU**2 @ Rd, axis=1)
+    if u_prev is not None:
+        j += (U[:, 0] - u_prev) ** 2 @ Rd
+    return j

@@ -1,0 +1,393 @@
+"""The MPC controller core: tracking MPC, optionally with the (E)RPF risk term via SQP.
+
+One control step (``RiskMPC.step``)::
+
+    validate obs -> predict neighbours (N+1, M, 2) -> reference (N+1, 3)
+    -> risk snapshot (once per step: updates the distance history)
+    -> initial guess: previous plan's inputs shifted by one step, rolled out from s0
+    -> SQP passes: evaluate risk (value, grad, PSD curvature) at the plan positions
+                   -> convex QP (tracking + gamma * quadratic risk model) on OSQP
+                   -> Armijo backtracking on the true nonconvex objective
+                   -> stop on objective/step tolerance or after sqp_max_passes
+    -> command u_0, plan (N+1, 3), diagnostics
+
+A failed QP (any OSQP status but "solved", including the iteration limit) in the first
+pass triggers the fallback: the shifted previous plan if it is still collision-free under
+the new prediction, else the emergency manoeuvre (:func:`.safety.emergency_plan`). A failure
+in a later pass keeps the last accepted iterate, which is already a feasible QP solution.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from erpf_sumo.control.base import Command, Observation
+from erpf_sumo.control.model import (
+    NU,
+    reference,
+    rollout,
+    rollout_batch,
+    tracking_cost,
+    tracking_cost_batch,
+)
+from erpf_sumo.control.params import MPCParams
+from erpf_sumo.control.predict import ConstantVelocity, Predictor
+from erpf_sumo.control.qp import QPInputs, make_qp
+from erpf_sumo.control.safety import emergency_plan, plan_collides
+
+FloatArray = NDArray[np.float64]
+
+#: Tolerance to which returned plans satisfy the constraints: inputs exactly (clipped),
+#: step changes and states within FEAS_TOL (OSQP eps 1e-4 plus polishing gives ~1e-6).
+FEAS_TOL = 1e-3
+
+DIAG_KEYS = ("eta", "ef", "a", "b", "ttc", "twh", "risk")
+
+
+class RiskEvaluator(Protocol):
+    """What the controller needs from :class:`erpf_sumo.risk.model.RiskModel`."""
+
+    def reset(self) -> None: ...
+
+    def snapshot(self, t, ego_x, ego_y, ego_v, ego_length, ego_width,
+                 nb_ids, nb_x, nb_y, nb_vx, nb_vy, nb_length, nb_width) -> Any: ...
+
+    def evaluate(self, snap: Any, ego_xy: FloatArray, obs_xy: FloatArray) -> Any: ...
+
+
+@dataclass
+class StepProblem:
+    """Everything that defines one control step's optimisation problem (for benchmarks)."""
+
+    s0: FloatArray
+    s_ref: FloatArray
+    u_prev: FloatArray | None
+    y_lo: float
+    y_hi: float
+    pred: FloatArray  # (N+1, M, 2)
+    snap: Any
+    U_init: FloatArray  # (N, 2)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class RiskMPC:
+    """Tracking MPC with an optional risk term gamma * sum_{k=1..N} V(s_k).
+
+    Parameters
+    ----------
+    name : str
+        Registry name, reported as ``Command.diagnostics["controller"]``.
+    params : MPCParams
+    risk : RiskEvaluator or None
+        The risk model. None: no risk at all (no risk diagnostics either).
+    risk_in_cost : bool
+        True: the risk is part of the objective (rpf, erpf-basic, erpf). False: the risk is
+        only evaluated on the final plan for the diagnostics (mpc with ``report_risk``).
+    predictor : Predictor, optional
+        Defaults to :class:`ConstantVelocity`.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        params: MPCParams,
+        risk: RiskEvaluator | None = None,
+        risk_in_cost: bool = True,
+        predictor: Predictor | None = None,
+    ) -> None:
+        self.name = name
+        self.params = params
+        self.risk = risk
+        self.risk_in_cost = bool(risk_in_cost and risk is not None)
+        self.predictor: Predictor = predictor if predictor is not None else ConstantVelocity()
+        self.qp = make_qp(params)
+        self.last_problem: StepProblem | None = None
+        self.reset()
+
+    # ------------------------------------------------------------------ run state
+    def reset(self) -> None:
+        """Forget histories, warm starts and counters; the QP is set up again on first use."""
+        self.qp.reset()
+        if self.risk is not None:
+            self.risk.reset()
+        self._U_prev: FloatArray | None = None
+        self._u_applied: FloatArray | None = None
+        self.fallbacks = 0
+        self.qp_failures = 0
+        self.steps = 0
+
+    # ------------------------------------------------------------------ helpers
+    def _bounds(self, obs: Observation) -> tuple[float, float]:
+        half = 0.5 * obs.ego_width + self.params.y_margin
+        return float(obs.road.y_min + half), float(obs.road.y_max - half)
+
+    def _initial_guess(self) -> FloatArray:
+        if self._U_prev is None:
+            return np.zeros((self.params.N, NU))
+        return np.vstack([self._U_prev[1:], self._U_prev[-1:]])
+
+    def candidates(self, prob: StepProblem, lane_centres: FloatArray) -> FloatArray:
+        """Candidate input sequences (C, N, 2) for the multi-start; row 0 is ``prob.U_init``.
+
+        Longitudinal: the initial guess's a, a ramp (at the step-change bound) to a_min / 2 and
+        to a_min, speed clamped at 0. Lateral: the initial guess's v_y, and a smoothstep move
+        to each other lane centre that the road bounds allow, as fast as vy_max allows.
+        """
+        p = self.params
+        N, dt = p.N, p.dt
+        base = prob.U_init
+        a0 = base[0, 0] if prob.u_prev is None else prob.u_prev[0]
+        k = np.arange(1, N + 1, dtype=float)
+        longs = [base[:, 0]]
+        for target in (0.5 * p.a_min, p.a_min):
+            a_ramp = np.maximum(target, np.minimum(a0, 0.0) - p.da_max * k)
+            v = np.maximum(prob.s0[2] + dt * np.cumsum(a_ramp), 0.0)
+            longs.append(np.diff(np.concatenate(([prob.s0[2]], v))) / dt)
+        y0 = prob.s0[1]
+        lats = [base[:, 1]]
+        for c in np.asarray(lane_centres, dtype=float):
+            if abs(c - y0) < 0.5 or not (prob.y_lo <= c <= prob.y_hi):
+                continue
+            dy = c - y0
+            T = max(1.5 * abs(dy) / p.vy_max, np.sqrt(6.0 * abs(dy) * dt / p.dvy_max), 2 * dt)
+            tau = np.minimum(np.arange(N + 1) * dt / T, 1.0)
+            y = y0 + dy * tau * tau * (3.0 - 2.0 * tau)
+            lats.append(np.diff(y) / dt)
+        C = len(longs) * len(lats)
+        out = np.empty((C, N, NU))
+        out[:, :, 0] = np.repeat(np.array(longs), len(lats), axis=0)
+        out[:, :, 1] = np.tile(np.array(lats), (len(longs), 1))
+        return out
+
+    def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> tuple[FloatArray, int]:
+        """The candidate of :meth:`candidates` with the lowest true objective, and its index."""
+        p = self.params
+        cand = self.candidates(prob, lane_centres)
+        C = cand.shape[0]
+        if C == 1:
+            return cand[0], 0
+        S = rollout_batch(prob.s0, cand, p.dt)
+        J = tracking_cost_batch(p, S, cand, prob.s_ref, prob.u_prev)
+        m = prob.pred.shape[1]
+        obs = np.broadcast_to(prob.pred[None, 1:], (C, p.N, m, 2)).reshape(C * p.N, m, 2)
+        ev = self.risk.evaluate(prob.snap, S[:, 1:, :2].reshape(C * p.N, 2), obs)
+        J = J + p.gamma * np.asarray(ev.per_step).reshape(C, p.N).sum(axis=1)
+        i = int(np.argmin(J))
+        return cand[i], i
+
+    def _clip(self, U: FloatArray) -> FloatArray:
+        p = self.params
+        return np.clip(U, [p.a_min, -p.vy_max], [p.a_max, p.vy_max])
+
+    def objective(
+        self, U: FloatArray, prob: StepProblem
+    ) -> tuple[float, Any, FloatArray]:
+        """True (nonconvex) objective J(U) = tracking + gamma * risk; also the risk evaluation
+        (None without risk) and the states (N+1, 3)."""
+        p = self.params
+        S = rollout(prob.s0, U, p.dt)
+        j = tracking_cost(p, S, U, prob.s_ref, prob.u_prev)
+        ev = None
+        if self.risk_in_cost and prob.pred.shape[1] > 0:
+            ev = self.risk.evaluate(prob.snap, S[1:, :2], prob.pred[1:])
+            j += p.gamma * float(ev.value)
+        return j, ev, S
+
+    def feasible(self, U: FloatArray, S: FloatArray, prob: StepProblem, tol: float = FEAS_TOL
+                 ) -> bool:
+        """Inputs, step changes and states within their bounds (+ ``tol``)."""
+        p = self.params
+        if np.any(U[:, 0] < p.a_min - tol) or np.any(U[:, 0] > p.a_max + tol):
+            return False
+        if np.any(np.abs(U[:, 1]) > p.vy_max + tol):
+            return False
+        dU = np.diff(U, axis=0)
+        if prob.u_prev is not None:
+            dU = np.vstack([U[:1] - prob.u_prev, dU])
+        if np.any(np.abs(dU[:, 0]) > p.da_max + tol) or np.any(np.abs(dU[:, 1]) > p.dvy_max + tol):
+            return False
+        y, v = S[1:, 1], S[1:, 2]
+        if np.any(y < prob.y_lo - tol) or np.any(y > prob.y_hi + tol):
+            return False
+        return not (np.any(v < -tol) or np.any(v > p.v_max + tol))
+
+    # ------------------------------------------------------------------ the step
+    def prepare(self, obs: Observation) -> StepProblem:
+        """Validate ``obs`` and build this step's problem (updates the risk history once)."""
+        obs.validate()
+        p = self.params
+        s0 = np.array([obs.x, obs.y, obs.v], dtype=float)
+        y_lo, y_hi = self._bounds(obs)
+        nb = obs.neighbours
+        pred = self.predictor.predict(nb, p.N, p.dt)
+        s_ref = reference(p, s0, obs.v_ref, obs.y_ref)
+        snap = None
+        if self.risk is not None:
+            snap = self.risk.snapshot(
+                obs.t, obs.x, obs.y, obs.v, obs.ego_length, obs.ego_width,
+                nb.ids, np.asarray(nb.x, float), np.asarray(nb.y, float),
+                np.asarray(nb.vx, float), np.asarray(nb.vy, float),
+                np.asarray(nb.length, float), np.asarray(nb.width, float),
+            )
+        prob = StepProblem(
+            s0=s0, s_ref=s_ref,
+            u_prev=None if self._u_applied is None else self._u_applied.copy(),
+            y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
+        )
+        prob.extra["start"] = 0
+        if p.multi_start and self.risk_in_cost and len(nb) > 0:
+            prob.U_init, prob.extra["start"] = self.pick_start(prob, obs.road.lane_centres)
+        return prob
+
+    def solve(self, prob: StepProblem) -> dict[str, Any]:
+        """Run the SQP (or the single tracking QP) on ``prob``.
+
+        Returns
+        -------
+        dict with ``ok`` (a QP was solved), ``U`` (N, 2), ``J``, ``ev``, ``passes``,
+        ``iterations``, ``qp_status``.
+        """
+        p = self.params
+        U = prob.U_init
+        if not (self.risk_in_cost and prob.pred.shape[1] > 0):
+            r = self.qp.solve(QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo, prob.y_hi))
+            out = dict(ok=r.ok, U=r.U, passes=1, iterations=r.iterations, qp_status=r.status,
+                       ev=None, J=np.nan)
+            if r.ok:
+                out["J"] = self.objective(r.U, prob)[0]
+            return out
+
+        J, ev, S = self.objective(U, prob)
+        feas = self.feasible(U, S, prob)
+        ok = False
+        iters = 0
+        passes = 0
+        status = "not run"
+        gamma = p.gamma
+        for _ in range(p.sqp_max_passes):
+            passes += 1
+            P_bar = S[1:, :2]
+            curv = np.asarray(ev.curv, dtype=float)
+            grad = np.asarray(ev.grad, dtype=float)
+            risk_H = gamma * curv
+            risk_q = gamma * (grad - np.einsum("kij,kj->ki", curv, P_bar))
+            r = self.qp.solve(
+                QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo, prob.y_hi, risk_H, risk_q)
+            )
+            iters += r.iterations
+            status = r.status
+            if not r.ok:
+                break
+            D = r.U - U
+            if not ok and not feas:
+                # The start (shifted previous plan) violates a bound: take the full step to
+                # the feasible QP solution (real-time-iteration step); line searches follow.
+                U_new = r.U
+                J_new, ev_new, S_new = self.objective(U_new, prob)
+                ok, feas = True, True
+            else:
+                ok = True
+                # Predicted decrease of the convex model m (m(U) = J(U) at the start).
+                S_qp = rollout(prob.s0, r.U, p.dt)
+                dP = S_qp[1:, :2] - P_bar
+                m_qp = tracking_cost(p, S_qp, r.U, prob.s_ref, prob.u_prev) + gamma * (
+                    float(ev.value) + float(np.sum(grad * dP))
+                    + 0.5 * float(np.einsum("ki,kij,kj->", dP, curv, dP))
+                )
+                pred_dec = J - m_qp
+                if pred_dec <= 1e-12 * max(1.0, abs(J)):
+                    break
+                alpha = 1.0
+                accepted = False
+                for _h in range(p.ls_max_halvings):
+                    U_new = U + alpha * D
+                    J_new, ev_new, S_new = self.objective(U_new, prob)
+                    if J_new <= J - p.ls_armijo * alpha * pred_dec:
+                        accepted = True
+                        break
+                    alpha *= 0.5
+                if not accepted:
+                    break
+            step = float(np.max(np.abs(U_new - U)))
+            dec = J - J_new
+            U, J, ev, S = U_new, J_new, ev_new, S_new
+            if step <= p.sqp_step_tol or abs(dec) <= p.sqp_tol * max(1.0, abs(J)):
+                break
+        return dict(ok=ok, U=U, passes=passes, iterations=iters, qp_status=status, ev=ev, J=J)
+
+    def step(self, obs: Observation) -> Command:
+        """Plan from ``obs``; see the module docstring."""
+        t0 = time.perf_counter()
+        prob = self.prepare(obs)
+        self.last_problem = prob
+        res = self.solve(prob)
+        return self._finish(obs, prob, res, t0)
+
+    def _finish(self, obs: Observation, prob: StepProblem, res: dict[str, Any], t0: float
+                ) -> Command:
+        p = self.params
+        self.steps += 1
+        if res["ok"]:
+            status = "solved"
+            U = self._clip(res["U"])
+        else:
+            self.qp_failures += 1
+            self.fallbacks += 1
+            status, U = self._fallback(obs, prob)
+        plan = rollout(prob.s0, U, p.dt)
+        self._U_prev = U
+        self._u_applied = U[0].copy()
+        diag = self._diagnostics(obs, prob, res, plan)
+        diag["qp_status"] = res["qp_status"]
+        return Command(
+            accel=float(U[0, 0]),
+            v_lat=float(U[0, 1]),
+            plan=plan,
+            status=status,
+            iterations=int(res["iterations"]),
+            solve_time_s=time.perf_counter() - t0,
+            diagnostics=diag,
+        )
+
+    def _fallback(self, obs: Observation, prob: StepProblem) -> tuple[str, FloatArray]:
+        p = self.params
+        nb = obs.neighbours
+        if self._U_prev is not None:
+            U = self._clip(prob.U_init)
+            S = rollout(prob.s0, U, p.dt)
+            if not plan_collides(S[1:, :2], prob.pred[1:], obs.ego_length, obs.ego_width,
+                                 nb.length, nb.width, p.collision_margin_x,
+                                 p.collision_margin_y):
+                return "fallback-shifted", U
+        U, _ = emergency_plan(prob.s0, p.N, p.dt, p.a_min)
+        return "fallback-emergency", U
+
+    def _diagnostics(self, obs: Observation, prob: StepProblem, res: dict[str, Any],
+                     plan: FloatArray) -> dict[str, Any]:
+        m = len(obs.neighbours)
+        diag: dict[str, Any] = {
+            "controller": self.name,
+            "sqp_passes": int(res["passes"]),
+            "objective": float(res["J"]),
+            "fallbacks": int(self.fallbacks),
+            "qp_failures": int(self.qp_failures),
+            "start": int(prob.extra.get("start", 0)),
+        }
+        snap = prob.snap
+        if snap is not None and m > 0:
+            for k, v in snap.diagnostics().items():
+                diag[k] = np.asarray(v, dtype=float).copy()
+            ev = res.get("ev")
+            if self.risk_in_cost and ev is not None and res["ok"]:
+                diag["risk_cost"] = np.asarray(ev.per_obstacle, dtype=float).copy()
+            else:
+                diag["risk_cost"] = np.full(m, np.nan)
+        else:
+            for k in DIAG_KEYS + ("dbar", "d", "risk_cost"):
+                diag[k] = np.full(m, np.nan)
+        return diag

@@ -1,0 +1,348 @@
+"""Controller parameters: frozen dataclasses with units, validated on construction.
+
+Every field can be overridden by name from the command line (``--set gamma=5``): the value
+may arrive as a string and is converted by the field's declared type
+(:func:`coerce_value`). Names are flat (``gamma``, ``kappa``); a name that two parameter
+groups of one controller share must be qualified (``mpc.dt`` / ``risk.dt``), and an
+unknown name is an error listing the valid ones (:func:`apply_overrides`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+Formulation = Literal["sparse", "condensed"]
+YRamp = Literal["linear", "smooth", "step"]
+
+
+def _finite(name: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise ValueError(f"parameter {name!r} must be finite, got {value!r}")
+
+
+def _positive(obj: object, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _finite(n, v)
+        if v <= 0:
+            raise ValueError(f"parameter {n!r} must be > 0, got {v!r}")
+
+
+def _non_negative(obj: object, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _finite(n, v)
+        if v < 0:
+            raise ValueError(f"parameter {n!r} must be >= 0, got {v!r}")
+
+
+@dataclass(frozen=True)
+class MPCParams:
+    """Point-mass MPC: horizon, weights, bounds, SQP and OSQP settings.
+
+    State s = (x, y, v) [m, m, m/s], input u = (a, v_y) [m/s^2, m/s]. The cost is
+    ``sum_{k<N} |s_k - s_ref_k|_Q^2 + |u_k|_R^2 + |u_k - u_{k-1}|_{R_d}^2 + gamma sum_{k=1..N}
+    V(s_k) + |s_N - s_ref_N|_{Q_N}^2`` with diagonal Q, Q_N, R, R_d.
+    """
+
+    N: int = 30
+    """Prediction horizon [steps]."""
+    dt: float = 0.1
+    """Sample time of the model and of the plan [s]."""
+
+    q_x: float = 0.0
+    """Stage weight on x - x_ref [1/m^2]; x_ref rolls forward from the current x at v_ref."""
+    q_y: float = 0.5
+    """Stage weight on y - y_ref [1/m^2]."""
+    q_v: float = 0.5
+    """Stage weight on v - v_ref [s^2/m^2]."""
+    qN_x: float = 0.0
+    """Terminal weight on x - x_ref [1/m^2]."""
+    qN_y: float = 5.0
+    """Terminal weight on y - y_ref [1/m^2]."""
+    qN_v: float = 5.0
+    """Terminal weight on v - v_ref [s^2/m^2]."""
+    r_a: float = 0.5
+    """Input weight on the acceleration a [s^4/m^2]."""
+    r_vy: float = 2.0
+    """Input weight on the lateral velocity v_y [s^2/m^2]."""
+    r_da: float = 1.0
+    """Weight on the step-to-step change of a [s^4/m^2]."""
+    r_dvy: float = 5.0
+    """Weight on the step-to-step change of v_y [s^2/m^2]."""
+
+    gamma: float = 10.0
+    """Weight of the risk term gamma * sum_k V(s_k) [cost units per risk unit]."""
+
+    v_max: float = 50.0
+    """Upper speed bound [m/s] (the lower bound is 0)."""
+    a_min: float = -6.0
+    """Lower acceleration bound, i.e. the hardest braking [m/s^2]."""
+    a_max: float = 3.0
+    """Upper acceleration bound [m/s^2]."""
+    vy_max: float = 2.0
+    """Lateral velocity bound, |v_y| <= vy_max [m/s]."""
+    da_max: float = 1.0
+    """Comfort bound on |a_k - a_{k-1}| per step [m/s^2] (1.0 per 0.1 s = 10 m/s^3)."""
+    dvy_max: float = 0.3
+    """Comfort bound on |v_y,k - v_y,k-1| per step [m/s] (0.3 per 0.1 s = 3 m/s^2)."""
+    y_margin: float = 0.0
+    """Extra clearance to the road edges beyond half the ego width [m]."""
+
+    y_ramp: YRamp = "linear"
+    """Lateral reference over the horizon: 'linear' (the paper's y0 + k/N (y_ref - y0)),
+    'smooth' (cubic smoothstep from y0 to y_ref) or 'step' (y_ref at every k)."""
+    formulation: Formulation = "sparse"
+    """QP form handed to OSQP: 'sparse' (states and inputs as variables, dynamics as
+    equality rows) or 'condensed' (the paper's H, g over U only)."""
+
+    multi_start: bool = True
+    """Start the SQP from the best (by the true objective) of a few candidate manoeuvres: the
+    shifted previous plan and its combinations with moderate/hard braking and with a lane
+    change to every other lane. The risk term is nonconvex; this picks the homotopy class
+    (stay / brake / change lane) before the local SQP refines it."""
+    sqp_max_passes: int = 4
+    """Maximum SQP passes (convexify, solve QP, line search) per control step [-]."""
+    sqp_tol: float = 1e-3
+    """Stop when a pass lowers the true objective by less than sqp_tol * max(1, |J|) [-]."""
+    sqp_step_tol: float = 1e-3
+    """... or when the accepted step is below this in infinity norm [m/s^2, m/s]."""
+    ls_max_halvings: int = 8
+    """Armijo backtracking: at most this many step halvings before the pass is rejected [-]."""
+    ls_armijo: float = 1e-4
+    """Armijo sufficient-decrease constant in (0, 1) [-]."""
+
+    eps_abs: float = 1e-4
+    """OSQP absolute tolerance [-]."""
+    eps_rel: float = 1e-4
+    """OSQP relative tolerance [-]."""
+    max_iter: int = 4000
+    """OSQP iteration limit per QP; hitting it counts as a failed solve [-]."""
+    rho: float = 0.1
+    """OSQP initial ADMM step size [-]."""
+    adaptive_rho: bool = True
+    """Let OSQP adapt rho (costs a refactorisation when it changes) [-]."""
+    polish: bool = True
+    """OSQP solution polishing (active-set refinement for accurate constraint values) [-]."""
+    scaling: int = 10
+    """OSQP Ruiz scaling iterations [-]."""
+
+    collision_margin_x: float = 0.5
+    """Longitudinal margin added to the footprints when checking a fallback plan [m]."""
+    collision_margin_y: float = 0.2
+    """Lateral margin added to the footprints when checking a fallback plan [m]."""
+    report_risk: bool = True
+    """For controllers without a risk term, still evaluate the ERPF risk of the plan for the
+    diagnostics (eta, ef, ellipse axes, ttc, twh, risk per neighbour)."""
+
+    def __post_init__(self) -> None:
+        if self.N < 2:
+            raise ValueError(f"parameter 'N' must be >= 2, got {self.N!r}")
+        _positive(self, "dt", "v_max", "vy_max", "da_max", "dvy_max", "a_max")
+        _non_negative(
+            self, "q_x", "q_y", "q_v", "qN_x", "qN_y", "qN_v", "r_da", "r_dvy", "gamma",
+            "y_margin", "collision_margin_x", "collision_margin_y",
+        )
+        _positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
+        _non_negative(self, "eps_rel")
+        _finite("a_min", self.a_min)
+        if self.a_min >= 0:
+            raise ValueError(f"parameter 'a_min' must be < 0 (braking), got {self.a_min!r}")
+        if self.y_ramp not in typing.get_args(YRamp):
+            raise ValueError(
+                f"parameter 'y_ramp' must be one of {typing.get_args(YRamp)}, got {self.y_ramp!r}"
+            )
+        if self.formulation not in typing.get_args(Formulation):
+            raise ValueError(
+                f"parameter 'formulation' must be one of {typing.get_args(Formulation)}, "
+                f"got {self.formulation!r}"
+            )
+        for n in ("sqp_max_passes", "max_iter", "ls_max_halvings"):
+            if getattr(self, n) < 1:
+                raise ValueError(f"parameter {n!r} must be >= 1, got {getattr(self, n)!r}")
+        if self.scaling < 0:
+            raise ValueError(f"parameter 'scaling' must be >= 0, got {self.scaling!r}")
+        if not 0.0 < self.ls_armijo < 1.0:
+            raise ValueError(f"parameter 'ls_armijo' must be in (0, 1), got {self.ls_armijo!r}")
+
+
+@dataclass(frozen=True)
+class CBFParams:
+    """Discrete-time CBF safety filter on the first input of the tracking MPC.
+
+    Barrier per neighbour i (obstacle frame, d = p_i - p_ego):
+    ``h_i = (d_x / A_i)^2 + (d_y / B_i)^2 - 1`` with
+    ``A_i = (L_ego + L_i)/2 + d0_x + tau_h * v_ego`` for a neighbour ahead (d_x >= 0), and
+    ``A_i = (L_ego + L_i)/2 + d0_x`` behind; ``B_i = (W_ego + W_i)/2 + d0_y``.
+    Condition: ``h_i(s_1) >= (1 - kappa) h_i(s_0)``, class-K function alpha(h) = kappa h.
+    """
+
+    kappa: float = 0.2
+    """Linear class-K gain of the discrete-time barrier condition, in (0, 1] [-]."""
+    tau_h: float = 0.8
+    """Time headway in the longitudinal barrier axis (ahead only) [s]."""
+    d0_x: float = 2.0
+    """Standstill longitudinal clearance in the barrier axis [m]."""
+    d0_y: float = 0.3
+    """Lateral clearance in the barrier axis [m]."""
+    w_a: float = 1.0
+    """Filter weight on (a - a_nom)^2 [s^4/m^2]."""
+    w_vy: float = 4.0
+    """Filter weight on (v_y - v_y,nom)^2 [s^2/m^2]."""
+    max_neighbours: int = 16
+    """Barrier rows reserved in the fixed OSQP pattern; the nearest ones are kept [-]."""
+    range_x: float = 80.0
+    """Neighbours farther than this longitudinally get no barrier row [m]."""
+
+    def __post_init__(self) -> None:
+        _finite("kappa", self.kappa)
+        if not 0.0 < self.kappa <= 1.0:
+            raise ValueError(f"parameter 'kappa' must be in (0, 1], got {self.kappa!r}")
+        _non_negative(self, "tau_h", "d0_x", "d0_y")
+        _positive(self, "w_a", "w_vy", "range_x")
+        if self.max_neighbours < 1:
+            raise ValueError(
+                f"parameter 'max_neighbours' must be >= 1, got {self.max_neighbours!r}"
+            )
+
+
+# ---------------------------------------------------------------------------------------
+# Overrides: string/number -> field type, flat names, ambiguity refused.
+
+_TRUE = {"1", "true", "yes", "on"}
+_FALSE = {"0", "false", "no", "off"}
+
+
+def _field_types(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def coerce_value(cls: type, name: str, value: Any) -> Any:
+    """Convert ``value`` (often a string from the CLI) to the type of field ``name`` of ``cls``.
+
+    Raises
+    ------
+    ValueError
+        The value cannot be read as that type (the message names the parameter).
+    """
+    tp = _field_types(cls)[name]
+    origin = typing.get_origin(tp)
+    try:
+        if origin is Literal:
+            choices = typing.get_args(tp)
+            v = str(value)
+            if v not in choices:
+                raise ValueError(f"choose one of {choices}")
+            return v
+        if tp is bool:
+            if isinstance(value, bool):
+                return value
+            if isinstance(value, (int, float)) and value in (0, 1):
+                return bool(value)
+            s = str(value).strip().lower()
+            if s in _TRUE:
+                return True
+            if s in _FALSE:
+                return False
+            raise ValueError("expected true/false")
+        if tp is int:
+            if isinstance(value, bool):
+                raise ValueError("expected an integer")
+            if isinstance(value, int):
+                return value
+            f = float(value)
+            if not f.is_integer():
+                raise ValueError("expected an integer")
+            return int(f)
+        if tp is float:
+            if isinstance(value, bool):
+                raise ValueError("expected a number")
+            return float(value)
+        if tp is str:
+            return str(value)
+        if origin is tuple:
+            args = typing.get_args(tp)
+            items = value
+            if isinstance(value, str):
+                items = [p for p in value.strip("()[] ").split(",") if p.strip()]
+            elem = args[0]
+            return tuple(elem(x) for x in items)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"parameter {name!r}: cannot use {value!r} ({exc})") from None
+    return value
+
+
+def split_overrides(
+    groups: Mapping[str, type], overrides: Mapping[str, Any]
+) -> dict[str, dict[str, Any]]:
+    """Assign each override to its parameter group, converting values by field type.
+
+    Parameters
+    ----------
+    groups : mapping group name -> dataclass type, e.g. ``{"mpc": MPCParams, "risk": RiskParams}``
+    overrides : mapping name -> value; names are flat (``gamma``) or qualified (``risk.gamma``).
+
+    Raises
+    ------
+    ValueError
+        Unknown name (the message lists every valid name) or a flat name that more than one
+        group defines (the message gives the qualified spellings).
+    """
+    fields = {g: [f.name for f in dataclasses.fields(cls)] for g, cls in groups.items()}
+    out: dict[str, dict[str, Any]] = {g: {} for g in groups}
+    for key, value in overrides.items():
+        if "." in key:
+            g, _, n = key.partition(".")
+            if g not in groups or n not in fields[g]:
+                raise ValueError(_unknown_message(key, fields))
+            owners = [g]
+        else:
+            n = key
+            owners = [g for g in groups if n in fields[g]]
+            if not owners:
+                raise ValueError(_unknown_message(key, fields))
+            if len(owners) > 1:
+                raise ValueError(
+                    f"parameter {key!r} is ambiguous; write one of "
+                    + ", ".join(f"{g}.{n}" for g in owners)
+                )
+        g = owners[0]
+        out[g][n] = coerce_value(groups[g], n, value)
+    return out
+
+
+def _unknown_message(key: str, fields: Mapping[str, list[str]]) -> str:
+    names = sorted(_flat_names(fields))
+    return f"unknown parameter {key!r}; valid parameters: {', '.join(names)}"
+
+
+def _flat_names(fields: Mapping[str, list[str]]) -> list[str]:
+    count: dict[str, int] = {}
+    for names in fields.values():
+        for n in names:
+            count[n] = count.get(n, 0) + 1
+    out = []
+    for g, names in fields.items():
+        for n in names:
+            out.append(n if count[n] == 1 else f"{g}.{n}")
+    return out
+
+
+def defaults_of(groups: Mapping[str, type]) -> dict[str, object]:
+    """Default value of every parameter of ``groups``, keyed by its flat (or qualified) name."""
+    fields = {g: [f.name for f in dataclasses.fields(cls)] for g, cls in groups.items()}
+    count: dict[str, int] = {}
+    for names in fields.values():
+        for n in names:
+            count[n] = count.get(n, 0) + 1
+    out: dict[str, object] = {}
+    for g, cls in groups.items():
+        inst = cls()
+        for n in fields[g]:
+            out[n if count[n] == 1 else f"{g}.{n}"] = getattr(inst, n)
+    return out

@@ -1,0 +1,58 @@
+"""Footprint collision check of a plan against predictions, and the emergency manoeuvre."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from erpf_sumo.control.model import rollout
+
+FloatArray = NDArray[np.float64]
+
+
+def plan_collides(
+    plan_xy: FloatArray,
+    pred_xy: FloatArray,
+    ego_length: float,
+    ego_width: float,
+    nb_length: FloatArray,
+    nb_width: FloatArray,
+    margin_x: float,
+    margin_y: float,
+) -> bool:
+    """True when an axis-aligned ego footprint overlaps any neighbour footprint at any step.
+
+    Parameters
+    ----------
+    plan_xy : (K, 2) ego centres [m]; pred_xy : (K, M, 2) neighbour centres at the same times.
+    ego_length, ego_width : float [m]; nb_length, nb_width : (M,) [m]
+    margin_x, margin_y : float [m] added to the half-sum of the footprints.
+    """
+    if pred_xy.shape[1] == 0:
+        return False
+    d = np.abs(pred_xy - plan_xy[:, None, :])  # (K, M, 2)
+    hx = 0.5 * (ego_length + np.asarray(nb_length)) + margin_x
+    hy = 0.5 * (ego_width + np.asarray(nb_width)) + margin_y
+    return bool(np.any((d[:, :, 0] < hx[None, :]) & (d[:, :, 1] < hy[None, :])))
+
+
+def emergency_inputs(v0: float, N: int, dt: float, a_min: float) -> FloatArray:
+    """Brake at ``a_min`` down to standstill, v_y = 0 (hold the lane): inputs (N, 2).
+
+    The last braking step uses the deceleration that reaches exactly v = 0, so the plan never
+    reverses. Comfort (step-change) bounds are deliberately ignored: this is an emergency.
+    """
+    k = np.arange(N, dtype=float)
+    v_start = np.maximum(v0 + a_min * dt * k, 0.0)
+    a = np.maximum(a_min, -v_start / dt)
+    U = np.zeros((N, 2))
+    U[:, 0] = a
+    return U
+
+
+def emergency_plan(
+    s0: FloatArray, N: int, dt: float, a_min: float
+) -> tuple[FloatArray, FloatArray]:
+    """Inputs (N, 2) and states (N+1, 3) of :func:`emergency_inputs` from ``s0``."""
+    U = emergency_inputs(float(s0[2]), N, dt, a_min)
+    return U, rollout(s0, U, dt)
