@@ -1,0 +1,372 @@
+"""Cleaning of NGSIM trajectories: duplicates, gaps, impossible jumps, smoothing, derivatives.
+
+Steps, all vectorised over every vehicle at once:
+
+1. sort by (period, vehicle, time) and drop duplicate (period, vehicle, frame) rows (the
+   data portal's CSV repeats some rows);
+2. split each vehicle's record into *tracks* at gaps (a time step longer than
+   ``gap_factor`` sampling periods; gaps are reported, never bridged);
+3. reject physically impossible jumps: a single row that jumps away and back (a spike) is
+   replaced by interpolation between its neighbours; a lasting jump (the step speed
+   exceeds ``max_speed`` forward, ``max_reverse`` backward or ``max_lat_speed`` sideways)
+   splits the track there;
+4. smooth positions with a **Savitzky-Golay** filter and take speed and acceleration as
+   the analytic derivatives of the same local polynomial fit.
+
+Why Savitzky-Golay rather than the Thiemann-Treiber-Kesting (TTK, 2008) exponential
+moving average: a local quadratic fit is exact for constant-acceleration motion, so
+smoothing does not bias positions on curved (accelerating) pieces, whereas a symmetric
+kernel smoother of positions shifts them by about ``a * sigma^2 / 2``; speed and
+acceleration come from one consistent fit (no repeated finite differences, which amplify
+the 0.1 s quantisation noise of NGSIM); it has no phase lag; and it handles track ends with
+the same polynomial fit instead of a truncated kernel. The price, a slightly weaker
+high-frequency suppression than TTK's exponential kernel, is paid back by using a longer
+window for acceleration (``accel_window_s``) than for positions (``window_s``).
+
+NGSIM's own ``v_Vel`` / ``v_Acc`` are kept in the dataset as ``v_raw`` / ``a_raw`` for
+reference only; nothing downstream feeds them to a controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import savgol_coeffs, savgol_filter
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class CleanParams:
+    """Cleaning settings.
+
+    Attributes
+    ----------
+    window_s : float [s]
+        Savitzky-Golay window for positions and speeds (1.5 s: 15 samples at 10 Hz).
+    accel_window_s : float [s]
+        Savitzky-Golay window for acceleration (3.1 s: 31 samples at 10 Hz).
+    polyorder : int
+        Order of the local polynomial (2: exact for constant acceleration).
+    gap_factor : float
+        A time step longer than this many sampling periods is a gap.
+    max_speed : float [m/s]
+        Fastest physically possible forward step speed (180 km/h).
+    max_reverse : float [m/s]
+        Fastest backward step speed accepted (measurement noise at standstill).
+    max_lat_speed : float [m/s]
+        Fastest lateral step speed accepted.
+    min_track_samples : int
+        Tracks shorter than this are dropped (and counted).
+    """
+
+    window_s: float = 1.5
+    accel_window_s: float = 3.1
+    polyorder: int = 2
+    gap_factor: float = 1.5
+    max_speed: float = 50.0
+    max_reverse: float = 3.0
+    max_lat_speed: float = 6.0
+    min_track_samples: int = 5
+
+    def __post_init__(self) -> None:
+        for name in ("window_s", "accel_window_s", "max_speed", "max_reverse", "max_lat_speed"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"CleanParams.{name} must be > 0, got {getattr(self, name)!r}")
+        if self.polyorder < 2:
+            raise ValueError(f"CleanParams.polyorder must be >= 2, got {self.polyorder}")
+        if self.gap_factor <= 1.0:
+            raise ValueError(f"CleanParams.gap_factor must be > 1, got {self.gap_factor}")
+        if self.min_track_samples < self.polyorder + 2:
+            raise ValueError(
+                f"CleanParams.min_track_samples must be >= polyorder + 2 = {self.polyorder + 2}"
+            )
+
+
+@dataclass
+class CleanReport:
+    """What cleaning did (counts are rows unless named otherwise)."""
+
+    rows_in: int = 0
+    duplicates: int = 0
+    non_finite: int = 0
+    spikes: int = 0
+    jumps: int = 0
+    gaps: int = 0
+    short_track_rows: int = 0
+    rows_out: int = 0
+    vehicles: int = 0
+    tracks: int = 0
+    gap_examples: list[tuple[str, int, float, float]] = field(default_factory=list)
+    """Up to 20 gaps as (period, vehicle_id, t_before [s], t_after [s])."""
+
+    def merge(self, other: CleanReport) -> None:
+        for name in (
+            "rows_in",
+            "duplicates",
+            "non_finite",
+            "spikes",
+            "jumps",
+            "gaps",
+            "short_track_rows",
+            "rows_out",
+            "vehicles",
+            "tracks",
+        ):
+            setattr(self, name, getattr(self, name) + getattr(other, name))
+        self.gap_examples.extend(other.gap_examples[: max(0, 20 - len(self.gap_examples))])
+
+    def as_dict(self) -> dict[str, Any]:
+        d = {k: v for k, v in self.__dict__.items() if k != "gap_examples"}
+        d["gap_examples"] = [list(g) for g in self.gap_examples]
+        return d
+
+
+def _track_starts(new_track: NDArray[np.bool_]) -> tuple[IntArray, IntArray]:
+    starts = np.flatnonzero(new_track)
+    lengths = np.diff(np.append(starts, new_track.size))
+    return starts, lengths
+
+
+def savgol_tracks(
+    values: FloatArray,
+    starts: IntArray,
+    lengths: IntArray,
+    window: int,
+    polyorder: int,
+    deriv: int,
+    dt: float,
+) -> FloatArray:
+    """Savitzky-Golay filter applied to each track of a concatenation of tracks.
+
+    Equal, sample by sample, to ``scipy.signal.savgol_filter(track, window, polyorder,
+    deriv, delta=dt, mode="interp")`` on each track, but vectorised: one convolution for
+    all interiors, one matrix product per end for all tracks at least ``window`` long;
+    only shorter tracks are filtered one by one, with the longest odd window they allow.
+
+    Parameters
+    ----------
+    values : (n,) float
+        Samples of all tracks, track after track, uniformly spaced by ``dt`` within a track.
+    starts, lengths : (T,) int
+        First index and length of each track (all lengths > polyorder).
+    window : int
+        Odd window length [samples].
+    polyorder, deriv : int
+    dt : float [s]
+
+    Returns
+    -------
+    (n,) float
+        The filtered values (the ``deriv``-th derivative, per second^deriv).
+    """
+    out = np.empty_like(values)
+    h = window // 2
+    long = lengths >= window
+    if values.size and long.any():
+        c = savgol_coeffs(window, polyorder, deriv=deriv, delta=dt, use="conv")
+        out[:] = np.convolve(values, c, mode="same")
+        # Ends: least-squares polynomial on the first/last `window` samples, evaluated
+        # (or differentiated) at the first/last h samples, exactly as mode="interp".
+        j = np.arange(window, dtype=np.float64)
+        vander = j[:, None] ** np.arange(polyorder + 1)[None, :]
+        pinv = np.linalg.pinv(vander)  # (p+1, W)
+
+        def eval_matrix(points: FloatArray) -> FloatArray:
+            k = np.arange(polyorder + 1)
+            fact = np.ones((polyorder + 1,))
+            for _ in range(deriv):  # falling factorial k (k-1) ... for d^deriv/dj^deriv
+                fact = fact * (k - _)
+            powers = np.clip(k - deriv, 0, None)
+            m = np.where(k >= deriv, fact * points[:, None] ** powers[None, :], 0.0)
+            return (m @ pinv) / dt**deriv  # (len(points), W)
+
+        s = starts[long]
+        e = s + lengths[long]
+        head = eval_matrix(np.arange(h, dtype=np.float64))
+        tail = eval_matrix(np.arange(window - h, window, dtype=np.float64))
+        win = np.arange(window)
+        idx_h = s[:, None] + win[None, :]
+        idx_t = (e - window)[:, None] + win[None, :]
+        out[s[:, None] + np.arange(h)[None, :]] = values[idx_h] @ head.T
+        out[(e - h)[:, None] + np.arange(h)[None, :]] = values[idx_t] @ tail.T
+    for s0, n in zip(starts[~long], lengths[~long], strict=True):
+        w = n if n % 2 else n - 1
+        p = min(polyorder, w - 1)
+        seg = values[s0 : s0 + n]
+        if deriv > p:
+            out[s0 : s0 + n] = 0.0
+        else:
+            out[s0 : s0 + n] = savgol_filter(seg, w, p, deriv=deriv, delta=dt, mode="interp")
+    return out
+
+
+def _odd(n: float) -> int:
+    k = max(3, int(round(n)))
+    return k if k % 2 else k + 1
+
+
+def clean_arrays(
+    cols: dict[str, np.ndarray], params: CleanParams | None = None
+) -> tuple[dict[str, np.ndarray], CleanReport]:
+    """Clean raw rows of whole vehicles (all rows of each (period, vehicle) present).
+
+    Parameters
+    ----------
+    cols : dict of (n,) arrays
+        The raw frame of :mod:`ngsim_import.reader` plus ``x_raw``, ``y_raw`` (SUMO frame,
+        front centre [m]); ``period`` as an object/str array.
+    params : CleanParams
+
+    Returns
+    -------
+    out : dict of (m,) arrays
+        Input columns of the kept rows, sorted by (period, vehicle, t), plus ``track``,
+        ``x``, ``y`` (smoothed [m]), ``vx``, ``vy`` [m/s], ``ax`` [m/s^2].
+    report : CleanReport
+    """
+    prm = params or CleanParams()
+    rep = CleanReport(rows_in=int(len(cols["t"])))
+    if rep.rows_in == 0:
+        return _empty_like(cols), rep
+    per_labels, per_code = np.unique(np.asarray(cols["period"], dtype=object), return_inverse=True)
+    veh = np.asarray(cols["vehicle_id"], dtype=np.int64)
+    t = np.asarray(cols["t"], dtype=np.float64)
+    frame = np.asarray(cols["frame"], dtype=np.int64)
+    order = np.lexsort((frame, t, veh, per_code))
+    per_code, veh, t, frame = per_code[order], veh[order], t[order], frame[order]
+    keep = np.ones(order.size, dtype=bool)
+    same_veh = np.zeros(order.size, dtype=bool)
+    same_veh[1:] = (veh[1:] == veh[:-1]) & (per_code[1:] == per_code[:-1])
+    # Duplicate (vehicle, frame) rows; with frames renumbered (derived files) also same t.
+    dup = np.zeros(order.size, dtype=bool)
+    dup[1:] = same_veh[1:] & ((frame[1:] == frame[:-1]) | (t[1:] == t[:-1]))
+    rep.duplicates = int(dup.sum())
+    keep &= ~dup
+    x_raw = np.asarray(cols["x_raw"], dtype=np.float64)[order]
+    y_raw = np.asarray(cols["y_raw"], dtype=np.float64)[order]
+    finite = np.isfinite(x_raw) & np.isfinite(y_raw) & np.isfinite(t)
+    rep.non_finite = int((~finite & keep).sum())
+    keep &= finite
+    order, per_code, veh, t, frame, x_raw, y_raw = (
+        a[keep] for a in (order, per_code, veh, t, frame, x_raw, y_raw)
+    )
+    n = order.size
+    same_veh = np.zeros(n, dtype=bool)
+    same_veh[1:] = (veh[1:] == veh[:-1]) & (per_code[1:] == per_code[:-1])
+    # Sampling period per period: the median positive step within vehicles.
+    dts = np.diff(t)
+    dt_of_period = np.full(len(per_labels), 0.1)
+    for k in range(len(per_labels)):
+        sel = same_veh[1:] & (per_code[1:] == k) & (dts > 0)
+        if sel.any():
+            dt_of_period[k] = float(np.round(np.median(dts[sel]), 4))
+    dt_row = dt_of_period[per_code]
+
+    def step_ok(i_from: IntArray, i_to: IntArray) -> NDArray[np.bool_]:
+        dtt = t[i_to] - t[i_from]
+        sx = (px[i_to] - px[i_from]) / dtt
+        sy = np.abs(py[i_to] - py[i_from]) / dtt
+        return (sx <= prm.max_speed) & (sx >= -prm.max_reverse) & (sy <= prm.max_lat_speed)
+
+    px, py = x_raw, y_raw
+    # Spikes: one row jumping away and back, while skipping it is a possible step.
+    idx = np.arange(n)
+    inner = np.zeros(n, dtype=bool)
+    inner[1:-1] = same_veh[1:-1] & same_veh[2:]
+    ii = idx[inner]
+    spike = np.zeros(n, dtype=bool)
+    if ii.size:
+        bad_in = ~step_ok(ii - 1, ii)
+        bad_out = ~step_ok(ii, ii + 1)
+        skip_ok = step_ok(ii - 1, ii + 1)
+        spike[ii] = bad_in & bad_out & skip_ok
+    rep.spikes = int(spike.sum())
+    # A rejected spike is replaced by linear interpolation between its neighbours for the
+    # smoother (keeping the sampling uniform); x_raw / y_raw keep the recorded values.
+    xs_in, ys_in = x_raw.copy(), y_raw.copy()
+    if rep.spikes:
+        sp = np.flatnonzero(spike)
+        w = (t[sp] - t[sp - 1]) / (t[sp + 1] - t[sp - 1])
+        xs_in[sp] = (1 - w) * x_raw[sp - 1] + w * x_raw[sp + 1]
+        ys_in[sp] = (1 - w) * y_raw[sp - 1] + w * y_raw[sp + 1]
+    px, py = xs_in, ys_in
+    # Track boundaries: new vehicle, gap, or a lasting impossible jump.
+    new_track = ~same_veh
+    j = np.flatnonzero(same_veh)
+    gap = np.zeros(n, dtype=bool)
+    jump = np.zeros(n, dtype=bool)
+    if j.size:
+        gap[j] = (t[j] - t[j - 1]) > prm.gap_factor * dt_row[j]
+        jump[j] = ~gap[j] & ~step_ok(j - 1, j)
+    rep.gaps = int(gap.sum())
+    rep.jumps = int(jump.sum())
+    for i in np.flatnonzero(gap)[:20]:
+        rep.gap_examples.append(
+            (str(per_labels[per_code[i]]), int(veh[i]), float(t[i - 1]), float(t[i]))
+        )
+    new_track |= gap | jump
+    starts, lengths = _track_starts(new_track)
+    short = lengths < prm.min_track_samples
+    if short.any():
+        drop = np.repeat(short, lengths)
+        rep.short_track_rows = int(drop.sum())
+        k3 = ~drop
+        order, per_code, veh, t, frame, x_raw, y_raw, xs_in, ys_in, dt_row, new_track = (
+            a[k3]
+            for a in (order, per_code, veh, t, frame, x_raw, y_raw, xs_in, ys_in, dt_row, new_track)
+        )
+        starts, lengths = _track_starts(new_track)
+    n = order.size
+    # Track number within its vehicle.
+    track_id = np.cumsum(new_track) - 1
+    first_track_of_vehicle = np.zeros(n, dtype=np.int64)
+    veh_start = np.ones(n, dtype=bool)
+    veh_start[1:] = (veh[1:] != veh[:-1]) | (per_code[1:] != per_code[:-1])
+    first_track_of_vehicle = np.maximum.accumulate(np.where(veh_start, track_id, 0))
+    track = (track_id - first_track_of_vehicle).astype(np.int32)
+
+    x = np.empty(n)
+    y = np.empty(n)
+    vx = np.empty(n)
+    vy = np.empty(n)
+    ax = np.empty(n)
+    track_dt = dt_row[starts] if n else np.zeros(0)
+    for dtv in np.unique(track_dt):
+        sel = track_dt == dtv
+        s_sel, l_sel = starts[sel], lengths[sel]
+        rows = np.concatenate([np.arange(s, s + ln) for s, ln in zip(s_sel, l_sel, strict=True)])
+        # Re-index the selected tracks as one contiguous concatenation.
+        new_starts = np.concatenate([[0], np.cumsum(l_sel)[:-1]]).astype(np.int64)
+        w = _odd(prm.window_s / dtv)
+        wa = _odd(prm.accel_window_s / dtv)
+        xs, ys = xs_in[rows], ys_in[rows]
+        p = prm.polyorder
+        x[rows] = savgol_tracks(xs, new_starts, l_sel, w, p, 0, dtv)
+        y[rows] = savgol_tracks(ys, new_starts, l_sel, w, p, 0, dtv)
+        vx[rows] = savgol_tracks(xs, new_starts, l_sel, w, p, 1, dtv)
+        vy[rows] = savgol_tracks(ys, new_starts, l_sel, w, p, 1, dtv)
+        ax[rows] = savgol_tracks(xs, new_starts, l_sel, wa, p, 2, dtv)
+
+    out: dict[str, np.ndarray] = {}
+    for name, arr in cols.items():
+        if name in ("x_raw", "y_raw"):
+            continue
+        out[name] = np.asarray(arr)[order]
+    out.update(x_raw=x_raw, y_raw=y_raw, track=track, x=x, y=y, vx=vx, vy=vy, ax=ax)
+    rep.rows_out = int(n)
+    rep.tracks = int(starts.size)
+    rep.vehicles = int(veh_start.sum())
+    return out, rep
+
+
+def _empty_like(cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    out = {k: np.asarray(v)[:0] for k, v in cols.items()}
+    out["track"] = np.zeros(0, dtype=np.int32)
+    for k in ("x", "y", "vx", "vy", "ax"):
+        out[k] = np.zeros(0)
+    return out

@@ -1,0 +1,137 @@
+"""``erpf-sumo ngsim convert|segments`` and ``erpf-sumo replay``: thin layers over the library.
+
+Only argparse is imported here; the handlers import the library lazily.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``ngsim`` command (``convert``, ``segments``) and the ``replay`` command."""
+    ng = subparsers.add_parser(
+        "ngsim",
+        help="import NGSIM I-80 trajectories and find overtaking segments",
+        description="Import NGSIM trajectory files into a cleaned Parquet dataset.",
+    )
+    ngsub = ng.add_subparsers(dest="ngsim_command", metavar="SUBCOMMAND")
+    ng.set_defaults(func=lambda a: (ng.print_help(), 2)[1])
+
+    cv = ngsub.add_parser(
+        "convert",
+        help="NGSIM CSV/text file -> cleaned Parquet dataset",
+        description=(
+            "Read an NGSIM trajectory file (data-portal CSV with header, or an original "
+            "18-column text file), convert to SI units and the SUMO net frame, clean and smooth "
+            "it, and write a Parquet dataset partitioned by period and minute."
+        ),
+    )
+    cv.add_argument("src", metavar="SRC", help="NGSIM file (.csv or trajectories-*.txt)")
+    cv.add_argument("--out", required=True, metavar="DATASET", help="dataset directory to create")
+    cv.add_argument("--location", default="i-80", help="Location to keep (default: i-80)")
+    cv.add_argument("--period", default=None, help="keep only this period, e.g. 0400-0415")
+    cv.add_argument("--overwrite", action="store_true", help="replace an existing DATASET")
+    cv.add_argument(
+        "--block-mb", type=float, default=16.0, help="read block size [MiB] (default 16)"
+    )
+    cv.set_defaults(func=_convert)
+
+    sg = ngsub.add_parser(
+        "segments",
+        help="list candidate overtaking segments in a dataset",
+        description=(
+            "List stretches where a recorded vehicle is slower than the traffic around it "
+            "while an adjacent lane is free, long enough to try an overtake."
+        ),
+    )
+    sg.add_argument("dataset", metavar="DATASET")
+    sg.add_argument("--period", default=None, help="period to search (needed if several)")
+    sg.add_argument("--min-dv", type=float, default=2.0, help="speed deficit [m/s] (default 2)")
+    sg.add_argument("--radius", type=float, default=100.0, help="neighbourhood [m] (default 100)")
+    sg.add_argument(
+        "--min-duration", type=float, default=4.0, help="shortest segment [s] (default 4)"
+    )
+    sg.add_argument("--top", type=int, default=20, help="rows to print (default 20)")
+    sg.add_argument("--csv", default=None, metavar="FILE", help="also write all rows to FILE")
+    sg.set_defaults(func=_segments)
+
+    rp = subparsers.add_parser(
+        "replay",
+        help="drive the ego behind a recorded NGSIM leader on the I-80 net",
+        description=(
+            "Replay recorded NGSIM vehicles on sumo_nets/i80.net.xml exactly as recorded "
+            "(they do not react to the ego) and let a controller drive the ego, which starts "
+            "behind the chosen leader at its speed. Extra SUMO options go after a bare --."
+        ),
+    )
+    rp.add_argument("data", metavar="DATA", help="dataset (from `ngsim convert`) or NGSIM file")
+    rp.add_argument("--window", default=None, metavar="START:END", help="seconds of the period")
+    rp.add_argument("--period", default=None, help="period (needed if the dataset has several)")
+    rp.add_argument("--leader", type=int, default=None, metavar="VEHICLE_ID")
+    rp.add_argument("--controller", default="erpf", metavar="NAME")
+    rp.add_argument("--side", choices=("left", "right", "auto"), default="auto")
+    rp.add_argument("--gap", type=float, default=15.0, help="ego start gap to leader [m]")
+    rp.add_argument("--v-ref", type=float, default=None, help="ego reference speed [m/s]")
+    rp.add_argument(
+        "--sumo-traffic",
+        action="store_true",
+        help="recorded vehicles other than the leader are SUMO-driven (they react)",
+    )
+    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--out", default="results/replay", metavar="DIR")
+    rp.set_defaults(func=_replay)
+
+
+def _convert(args: argparse.Namespace) -> int:
+    from ngsim_import.dataset import convert
+
+    rep = convert(
+        args.src,
+        args.out,
+        location=args.location,
+        period=args.period,
+        overwrite=args.overwrite,
+        block_size=max(1 << 16, int(args.block_mb * (1 << 20))),
+    )
+    c = rep.clean
+    print(
+        f"{rep.source} ({rep.layout}): {rep.rows_read} rows read, {c['rows_out']} kept "
+        f"({c['duplicates']} duplicates, {c['spikes']} spikes and {c['jumps']} jumps rejected, "
+        f"{c['gaps']} gaps, {c['short_track_rows']} rows in too-short tracks), "
+        f"{c['vehicles']} vehicles in {c['tracks']} tracks"
+    )
+    for g in c["gap_examples"][:5]:
+        print(f"  gap: period {g[0]} vehicle {g[1]}: {g[3] - g[2]:.1f} s at t={g[2]:.1f}")
+    for per, p in sorted(rep.periods.items()):
+        print(
+            f"  period {per}: {p['rows']} rows, {p['vehicles']} vehicles, "
+            f"{p['t_end'] - p['t_start']:.1f} s"
+        )
+    print(f"wrote {rep.out} in {rep.elapsed_s:.2f} s ({rep.rows_per_s:,.0f} rows/s)")
+    return 0
+
+
+def _segments(args: argparse.Namespace) -> int:
+    from ngsim_import.segments import SegmentParams, dataset_segments
+
+    prm = SegmentParams(min_dv=args.min_dv, radius=args.radius, min_duration=args.min_duration)
+    seg = dataset_segments(args.dataset, args.period, prm)
+    if args.csv:
+        seg.to_csv(args.csv, index=False)
+    if seg.empty:
+        print("no candidate segments with these criteria (try a smaller --min-dv/--min-duration)")
+        return 0
+    with_fmt = seg.head(args.top).round(2)
+    print(with_fmt.to_string(index=False))
+    print(
+        f"{len(seg)} segment(s); replay one with: erpf-sumo replay {args.dataset} "
+        f"--leader {int(seg.vehicle_id[0])} --window {seg.t_start[0]:.0f}:{seg.t_end[0]:.0f}"
+    )
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from ngsim_import.replay import replay_cli
+
+    return replay_cli(args)

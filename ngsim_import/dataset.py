@@ -1,0 +1,388 @@
+"""Convert an NGSIM file into a cleaned, partitioned Parquet dataset, and read windows of it.
+
+Layout of a dataset directory::
+
+    DATASET/
+      _ngsim.json                       summary: source, periods, units, cleaning report
+      period=0400-0415/bucket=18557218/part-0-0.parquet
+      ...
+
+Partition keys are the study ``period`` and ``bucket = floor(t / BUCKET_S)`` (60 s of epoch
+time), so reading a time window of one period opens only that period's buckets overlapping
+the window. Every column carries its unit in the Parquet field metadata (``unit``) and the
+schema metadata holds the whole unit table (``ngsim_units``, JSON).
+
+Conversion is two-pass with bounded memory: pass 1 streams the source block by block,
+converts to SI and the SUMO frame, and stages the rows into ``n_shards`` Parquet files by
+vehicle id; pass 2 cleans one shard at a time (every vehicle is whole in one shard) and
+appends it to the dataset. All of it happens in a temporary directory next to the target,
+renamed into place at the end: an error or an interrupt leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+from erpf_sumo.errors import UserError
+from ngsim_import.clean import CleanParams, CleanReport, clean_arrays
+from ngsim_import.frame import local_to_sumo
+from ngsim_import.reader import DEFAULT_BLOCK_SIZE, detect_layout, iter_ngsim
+from ngsim_import.schema import DATASET_UNITS
+
+BUCKET_S: float = 60.0
+"""Width of a time-bucket partition [s]."""
+
+SHARD_BYTES: int = 96 << 20
+"""Source bytes per cleaning shard [B]: bounds the memory of pass 2."""
+
+META_NAME = "_ngsim.json"
+
+_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
+    ("vehicle_id", pa.int64()),
+    ("track", pa.int32()),
+    ("frame", pa.int64()),
+    ("t", pa.float64()),
+    ("x", pa.float64()),
+    ("y", pa.float64()),
+    ("vx", pa.float64()),
+    ("vy", pa.float64()),
+    ("ax", pa.float64()),
+    ("x_raw", pa.float64()),
+    ("y_raw", pa.float64()),
+    ("v_raw", pa.float64()),
+    ("a_raw", pa.float64()),
+    ("lane_id", pa.int8()),
+    ("v_class", pa.int8()),
+    ("length", pa.float32()),
+    ("width", pa.float32()),
+    ("preceding", pa.int64()),
+    ("following", pa.int64()),
+    ("space_headway", pa.float32()),
+    ("time_headway", pa.float32()),
+)
+
+
+def dataset_schema() -> pa.Schema:
+    """The Arrow schema of the data files, units in field and schema metadata."""
+    fields = [pa.field(name, typ, metadata={"unit": DATASET_UNITS[name]}) for name, typ in _COLUMNS]
+    return pa.schema(fields, metadata={"ngsim_units": json.dumps(DATASET_UNITS)})
+
+
+def _partitioning() -> ds.Partitioning:
+    return ds.partitioning(
+        pa.schema([("period", pa.string()), ("bucket", pa.int64())]), flavor="hive"
+    )
+
+
+@dataclass
+class ConvertReport:
+    """Outcome of :func:`convert`.
+
+    Attributes
+    ----------
+    source, out : str
+    layout : str
+    rows_read : int
+        Rows of the source file kept by the location / period filter.
+    clean : dict
+        :class:`~ngsim_import.clean.CleanReport` as a dict.
+    periods : dict
+        Per period: ``t_start``, ``t_end`` [s epoch], ``rows``, ``vehicles``.
+    elapsed_s : float [s]
+    """
+
+    source: str
+    out: str
+    layout: str
+    rows_read: int = 0
+    clean: dict[str, Any] = field(default_factory=dict)
+    periods: dict[str, dict[str, float]] = field(default_factory=dict)
+    elapsed_s: float = 0.0
+
+    @property
+    def rows_per_s(self) -> float:
+        return self.rows_read / self.elapsed_s if self.elapsed_s > 0 else float("nan")
+
+
+def _stage_table(tab: pa.Table) -> pa.Table:
+    lx = tab.column("local_x").to_numpy(zero_copy_only=False)
+    ly = tab.column("local_y").to_numpy(zero_copy_only=False)
+    x, y = local_to_sumo(lx, ly)
+    return tab.append_column("x_raw", pa.array(x)).append_column("y_raw", pa.array(y))
+
+
+def convert(
+    src: str | Path,
+    out: str | Path,
+    *,
+    location: str = "i-80",
+    period: str | None = None,
+    params: CleanParams | None = None,
+    block_size: int = DEFAULT_BLOCK_SIZE,
+    overwrite: bool = False,
+) -> ConvertReport:
+    """Import an NGSIM file into a cleaned Parquet dataset at ``out``.
+
+    Parameters
+    ----------
+    src : path
+        NGSIM trajectory file, either layout (see :mod:`ngsim_import.reader`).
+    out : path
+        Dataset directory to create.
+    location : str
+        Location to keep (data-portal CSV ``Location`` column), default ``"i-80"``.
+    period : str or None
+        Keep only this study period (``"0400-0415"``).
+    params : CleanParams
+    block_size : int [B]
+        Read block size.
+    overwrite : bool
+        Replace an existing dataset at ``out``.
+
+    Raises
+    ------
+    UserError
+        Bad input (naming file, line, column), an empty selection, or ``out`` existing.
+    """
+    t_start = time.perf_counter()
+    src_p, out_p = Path(src), Path(out)
+    info = detect_layout(src_p)
+    if out_p.exists() and not overwrite:
+        raise UserError(f"{out_p}: already exists; remove it or pass --overwrite")
+    prm = params or CleanParams()
+    report = ConvertReport(source=str(src_p), out=str(out_p), layout=info.layout)
+    out_p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_p.name}.tmp-", dir=out_p.parent))
+    try:
+        n_shards = max(1, math.ceil(src_p.stat().st_size / SHARD_BYTES))
+        stage = tmp / "_stage"
+        stage.mkdir()
+        writers: dict[int, pq.ParquetWriter] = {}
+        mem: list[pa.Table] = []
+        seen_periods: set[str] = set()
+        try:
+            for tab in iter_ngsim(src_p, location=location, period=period, block_size=block_size):
+                if tab.num_rows == 0:
+                    continue
+                report.rows_read += tab.num_rows
+                tab = _stage_table(tab)
+                seen_periods.update(pc.unique(tab.column("period")).to_pylist())
+                if n_shards == 1:
+                    mem.append(tab)
+                    continue
+                shard = (
+                    pc.bit_wise_and(tab.column("vehicle_id"), n_shards - 1)
+                    if (n_shards & (n_shards - 1) == 0)
+                    else pa.array(tab.column("vehicle_id").to_numpy() % n_shards)
+                )
+                shard_np = np.asarray(shard)
+                for k in np.unique(shard_np):
+                    part = tab.filter(pa.array(shard_np == k))
+                    if int(k) not in writers:
+                        writers[int(k)] = pq.ParquetWriter(stage / f"{int(k)}.parquet", part.schema)
+                    writers[int(k)].write_table(part)
+        finally:
+            for w in writers.values():
+                w.close()
+        if report.rows_read == 0:
+            raise UserError(_empty_message(src_p, location, period))
+        total = CleanReport()
+        periods: dict[str, dict[str, float]] = {}
+        sources: list[pa.Table | Path]
+        if n_shards == 1:
+            sources = [pa.concat_tables(mem)]
+        else:
+            sources = sorted(stage.glob("*.parquet"))
+        del mem
+        schema = dataset_schema()
+        for k, srcs in enumerate(sources):
+            tab = srcs if isinstance(srcs, pa.Table) else pq.read_table(srcs)
+            cols = {
+                name: tab.column(name).to_numpy(zero_copy_only=False) for name in tab.schema.names
+            }
+            del tab
+            cleaned, rep = clean_arrays(cols, prm)
+            del cols
+            total.merge(rep)
+            if rep.rows_out == 0:
+                continue
+            _update_periods(periods, cleaned)
+            _write_part(tmp, cleaned, schema, k)
+            del cleaned
+        shutil.rmtree(stage)
+        if total.rows_out == 0:
+            raise UserError(
+                f"{src_p}: no rows left after cleaning ({total.rows_in} read: "
+                f"{total.duplicates} duplicates, {total.short_track_rows} in tracks shorter "
+                f"than {prm.min_track_samples} samples)"
+            )
+        report.clean = total.as_dict()
+        report.periods = periods
+        report.elapsed_s = time.perf_counter() - t_start
+        meta = {
+            "format": "erpf-sumo ngsim dataset 1",
+            "source": str(src_p),
+            "layout": info.layout,
+            "location": location,
+            "bucket_s": BUCKET_S,
+            "periods": periods,
+            "units": DATASET_UNITS,
+            "frame": "SUMO net frame of sumo_nets/i80.net.xml (ngsim_import.frame.local_to_sumo)",
+            "clean_params": asdict(prm),
+            "clean_report": report.clean,
+        }
+        (tmp / META_NAME).write_text(json.dumps(meta, indent=2))
+        if out_p.exists():
+            old = out_p.with_name(f".{out_p.name}.old-{os.getpid()}")
+            out_p.rename(old)
+            tmp.rename(out_p)
+            shutil.rmtree(old)
+        else:
+            tmp.rename(out_p)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    report.elapsed_s = time.perf_counter() - t_start
+    return report
+
+
+def _empty_message(src: Path, location: str, period: str | None) -> str:
+    what = f"location {location!r}" + (f", period {period!r}" if period else "")
+    return (
+        f"{src}: no rows for {what}; check --location / --period against the file "
+        "(periods are named like 0400-0415)"
+    )
+
+
+def _update_periods(periods: dict[str, dict[str, float]], c: dict[str, np.ndarray]) -> None:
+    per = np.asarray(c["period"], dtype=object)
+    for label in np.unique(per):
+        sel = per == label
+        tt = c["t"][sel]
+        entry = periods.setdefault(
+            str(label), {"t_start": math.inf, "t_end": -math.inf, "rows": 0, "vehicles": 0}
+        )
+        entry["t_start"] = float(min(entry["t_start"], tt.min()))
+        entry["t_end"] = float(max(entry["t_end"], tt.max()))
+        entry["rows"] = int(entry["rows"] + sel.sum())
+        entry["vehicles"] = int(entry["vehicles"] + np.unique(c["vehicle_id"][sel]).size)
+
+
+def _write_part(root: Path, c: dict[str, np.ndarray], schema: pa.Schema, k: int) -> None:
+    arrays = []
+    for f in schema:
+        arr = np.asarray(c[f.name])
+        arrays.append(pa.array(arr, type=f.type, from_pandas=True))
+    tab = pa.Table.from_arrays(arrays, schema=schema)
+    tab = tab.append_column("period", pa.array(np.asarray(c["period"], dtype=object), pa.string()))
+    tab = tab.append_column("bucket", pa.array(np.floor(c["t"] / BUCKET_S).astype(np.int64)))
+    ds.write_dataset(
+        tab,
+        root,
+        format="parquet",
+        partitioning=_partitioning(),
+        basename_template=f"part-{k}-{{i}}.parquet",
+        existing_data_behavior="overwrite_or_ignore",
+        max_rows_per_group=1 << 20,
+    )
+
+
+@dataclass(frozen=True)
+class DatasetInfo:
+    """Summary of a dataset (its ``_ngsim.json``)."""
+
+    path: Path
+    periods: dict[str, dict[str, float]]
+    meta: dict[str, Any]
+
+
+def open_dataset(path: str | Path) -> DatasetInfo:
+    """Read a dataset's summary; raise UserError when ``path`` is not one."""
+    p = Path(path)
+    meta_p = p / META_NAME
+    if not meta_p.is_file():
+        hint = (
+            "; it looks like a raw NGSIM file: run `erpf-sumo ngsim convert` first"
+            if p.is_file()
+            else ""
+        )
+        raise UserError(f"{p}: not an NGSIM dataset (no {META_NAME}){hint}")
+    meta = json.loads(meta_p.read_text())
+    return DatasetInfo(p, meta["periods"], meta)
+
+
+def resolve_period(info: DatasetInfo, period: str | None) -> str:
+    if period is None:
+        if len(info.periods) != 1:
+            raise UserError(
+                f"{info.path}: holds periods {', '.join(sorted(info.periods))}; pick one with "
+                "--period"
+            )
+        return next(iter(info.periods))
+    if period not in info.periods:
+        raise UserError(
+            f"{info.path}: no period {period!r}; it holds {', '.join(sorted(info.periods))}"
+        )
+    return period
+
+
+def load_window(
+    path: str | Path,
+    *,
+    period: str | None = None,
+    start: float | None = None,
+    end: float | None = None,
+    columns: list[str] | None = None,
+) -> pa.Table:
+    """Rows of one period between ``start`` and ``end`` seconds after the period's first row.
+
+    Only the partitions of that period whose time bucket overlaps the window are opened.
+
+    Returns
+    -------
+    pyarrow.Table
+        Sorted by (vehicle_id, track, t); includes ``period``.
+
+    Raises
+    ------
+    UserError
+        Not a dataset, unknown period, or an empty window.
+    """
+    info = open_dataset(path)
+    per = resolve_period(info, period)
+    t0p = info.periods[per]["t_start"]
+    t1p = info.periods[per]["t_end"]
+    lo = t0p + (start if start is not None else 0.0)
+    hi = t0p + end if end is not None else t1p
+    if hi < lo:
+        raise UserError(f"window {start}:{end} is empty (END before START)")
+    dset = ds.dataset(info.path, format="parquet", partitioning=_partitioning())
+    flt = (
+        (ds.field("period") == per)
+        & (ds.field("bucket") >= math.floor(lo / BUCKET_S))
+        & (ds.field("bucket") <= math.floor(hi / BUCKET_S))
+        & (ds.field("t") >= lo - 1e-6)
+        & (ds.field("t") <= hi + 1e-6)
+    )
+    tab = dset.to_table(columns=columns, filter=flt)
+    if tab.num_rows == 0:
+        raise UserError(
+            f"{info.path}: window {start}:{end} s of period {per} has no rows "
+            f"(the period spans 0:{t1p - t0p:.1f} s)"
+        )
+    keys = [k for k in ("vehicle_id", "track", "t") if k in tab.schema.names]
+    return tab.sort_by([(k, "ascending") for k in keys])

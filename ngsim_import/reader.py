@@ -1,0 +1,422 @@
+"""Stream NGSIM trajectory files (either published layout) into SI-unit Arrow tables.
+
+Memory stays bounded whatever the file size: the file is read block by block
+(``block_size`` bytes at a time) with pyarrow's streaming CSV reader, each block is filtered
+(location, period) and converted to SI units, and only the converted block is handed on.
+
+Layouts (see :mod:`ngsim_import.schema`) are told apart by the first line: a line holding
+NGSIM column names is the data portal's CSV header; a line of 18 numbers (separated by runs
+of whitespace, or by commas) is the original headerless text layout.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.csv as pcsv
+
+from erpf_sumo.errors import UserError
+from ngsim_import.schema import (
+    INT_COLUMNS,
+    PORTAL_EXTRA,
+    RENAME,
+    REQUIRED,
+    TEXT_COLUMNS,
+)
+
+Layout = Literal["csv-header", "text-18"]
+
+DEFAULT_BLOCK_SIZE: int = 16 << 20
+"""Bytes read per block [B]; peak memory is a small multiple of this."""
+
+#: Offset between a period's nominal start and its first Global_Time [s]. The 4:00 pm I-80
+#: file starts at 1113433134900 ms = 15:58:54.9 PDT, 65.1 s before 16:00.
+PERIOD_LEAD_S: float = 65.1
+#: Pacific Daylight Time offset from UTC on 2005-04-13 [s].
+PDT_OFFSET_S: float = -7 * 3600.0
+
+_PERIOD_RE = re.compile(r"(?<!\d)(\d{4})-(\d{4})(?!\d)")
+
+
+@dataclass(frozen=True)
+class SourceInfo:
+    """What :func:`detect_layout` found out about a file.
+
+    Attributes
+    ----------
+    path : Path
+    layout : {"csv-header", "text-18"}
+    delimiter : str
+        Field separator: "," or " " (runs of whitespace) for the text layout.
+    columns : tuple[str, ...]
+        Column names in file order, canonical NGSIM spelling where recognised.
+    period : str | None
+        Study period from the file name (``...0400-0415...``), else None (derived from time).
+    """
+
+    path: Path
+    layout: Layout
+    delimiter: str
+    columns: tuple[str, ...]
+    period: str | None
+
+
+_CANON = {name.lower(): name for name in (*TEXT_COLUMNS, *PORTAL_EXTRA)}
+
+
+def detect_layout(path: str | Path) -> SourceInfo:
+    """Tell which NGSIM layout ``path`` is in, from its first non-empty line.
+
+    Raises
+    ------
+    UserError
+        Missing or empty file, a header without the required NGSIM columns (a non-NGSIM
+        CSV), or a headerless line that is not 18 numbers.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"{p}: no such file; give the path of an NGSIM trajectory file")
+    with p.open("rb") as fh:
+        first = b""
+        lineno = 0
+        for raw in fh:
+            lineno += 1
+            if raw.strip():
+                first = raw
+                break
+    if not first:
+        raise UserError(f"{p}: the file is empty; expected NGSIM trajectory rows")
+    text = first.decode("utf-8", errors="replace").strip().lstrip("\ufeff")
+    m = _PERIOD_RE.search(p.name)
+    period = f"{m.group(1)}-{m.group(2)}" if m else None
+    if re.search(r"[A-DF-Za-df-z_]", text):  # letters other than an exponent's e: a header
+        delim = "," if "," in text else ("\t" if "\t" in text else ",")
+        names = [c.strip().strip('"') for c in text.split(delim)]
+        canon = tuple(_CANON.get(n.lower(), n) for n in names)
+        missing = [c for c in REQUIRED if c not in canon]
+        if missing:
+            known = sum(1 for c in canon if c in _CANON.values())
+            what = "is not an NGSIM trajectory CSV" if known < 3 else "lacks NGSIM columns"
+            raise UserError(
+                f"{p}: line {lineno}: header {what}: missing column(s) {', '.join(missing)} "
+                f"(header has {', '.join(names[:12])}{', ...' if len(names) > 12 else ''}); "
+                "expected the NGSIM names Vehicle_ID, Frame_ID, Global_Time, Local_X, Local_Y, "
+                "v_Length, v_Width, v_Class, Lane_ID, ..."
+            )
+        dup = sorted({c for c in canon if canon.count(c) > 1})
+        if dup:
+            raise UserError(f"{p}: line {lineno}: header repeats column(s) {', '.join(dup)}")
+        return SourceInfo(p, "csv-header", delim, canon, period)
+    delim = "," if "," in text else " "
+    fields = text.split(",") if delim == "," else text.split()
+    if len(fields) != len(TEXT_COLUMNS):
+        raise UserError(
+            f"{p}: line {lineno}: {len(fields)} fields, expected the 18 columns of the NGSIM "
+            "text layout (or a CSV header with NGSIM column names); this is not an NGSIM file"
+        )
+    return SourceInfo(p, "text-18", delim, TEXT_COLUMNS, period)
+
+
+def period_of_time(t: np.ndarray) -> np.ndarray:
+    """Study-period label (``"0400-0415"``, 12-hour clock as NGSIM names them) for epoch times.
+
+    The slot is the 15-minute PDT slot containing ``t + PERIOD_LEAD_S``: each NGSIM period's
+    clock starts about a minute before its nominal start.
+
+    Parameters
+    ----------
+    t : (n,) float [s since the Unix epoch]
+
+    Returns
+    -------
+    (n,) object array of str
+    """
+    slot = np.floor((np.asarray(t, dtype=np.float64) + PERIOD_LEAD_S + PDT_OFFSET_S) / 900.0)
+    uniq, inv = np.unique(slot.astype(np.int64), return_inverse=True)
+    labels = []
+    for s in uniq:
+        m0 = int(s * 15) % (24 * 60)
+        m1 = (m0 + 15) % (24 * 60)
+        h0, h1 = (m0 // 60) % 12 or 12, (m1 // 60) % 12 or 12
+        labels.append(f"{h0:02d}{m0 % 60:02d}-{h1:02d}{m1 % 60:02d}")
+    return np.asarray(labels, dtype=object)[inv]
+
+
+def _arrow_type(name: str) -> pa.DataType:
+    if name in INT_COLUMNS:
+        return pa.int64()
+    if name in PORTAL_EXTRA:
+        return pa.string()
+    return pa.float64()
+
+
+def _bad_value_error(
+    info: SourceInfo, exc: pa.ArrowInvalid, source: Any, skip_rows: int, line_offset: int
+) -> UserError:
+    """Turn pyarrow's conversion error into a message naming file, line and column.
+
+    pyarrow names the column but not always the row (not with threads or column
+    selection), so the row is found by re-reading that one column as text (error path only).
+    """
+    msg = str(exc)
+    mcol = re.search(r"column #(\d+)", msg)
+    mval = re.search(r"invalid value '([^']*)'", msg)
+    icol = int(mcol.group(1)) if mcol else -1
+    col = info.columns[icol] if 0 <= icol < len(info.columns) else "?"
+    want = "an integer" if col in INT_COLUMNS else "a number"
+    where = "a row"
+    if col != "?":
+        row = _locate_bad_value(source, info, col, skip_rows)
+        if row is not None:
+            where = f"line {row + skip_rows + line_offset}"
+    value = f" {mval.group(1)!r}" if mval else ""
+    return UserError(
+        f"{info.path}: {where}, column {col}: value{value} is not {want}; fix or remove that row"
+    )
+
+
+_INT_RE = r"^\s*[+-]?\d+\s*$"
+_FLOAT_RE = r"^\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*$|^\s*[+-]?(nan|inf)\s*$"
+
+
+def _locate_bad_value(source: Any, info: SourceInfo, col: str, skip_rows: int) -> int | None:
+    """1-based data row of the first value of ``col`` that is not a number (or None)."""
+    if isinstance(source, pa.Buffer):
+        source = pa.BufferReader(source)
+    names = list(info.columns)
+    reader = pcsv.open_csv(
+        source,
+        read_options=pcsv.ReadOptions(column_names=names, skip_rows=skip_rows, use_threads=False),
+        parse_options=pcsv.ParseOptions(
+            delimiter=info.delimiter if info.layout == "csv-header" else ","
+        ),
+        convert_options=pcsv.ConvertOptions(
+            column_types={col: pa.string()}, include_columns=[col], strings_can_be_null=False
+        ),
+    )
+    pattern = _INT_RE if col in INT_COLUMNS else _FLOAT_RE
+    seen = 0
+    for batch in reader:
+        vals = batch.column(0)
+        ok = pc.match_substring_regex(vals, pattern)
+        bad = np.flatnonzero(~np.asarray(ok.to_numpy(zero_copy_only=False), dtype=bool))
+        if bad.size:
+            return seen + int(bad[0]) + 1
+        seen += batch.num_rows
+    return None
+
+
+def _find_width_error(info: SourceInfo, start_line: int = 1) -> UserError:
+    """Scan the file for the first row whose field count is not the header's (error path)."""
+    n_expected = len(info.columns)
+    with info.path.open("rb") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            if lineno < start_line or not raw.strip():
+                continue
+            s = raw.decode("utf-8", errors="replace").strip()
+            n = len(s.split()) if info.delimiter == " " else len(s.split(info.delimiter))
+            if n != n_expected:
+                return UserError(
+                    f"{info.path}: line {lineno}: {n} fields, expected {n_expected} "
+                    f"({'NGSIM text layout' if info.layout == 'text-18' else 'as in the header'}); "
+                    "fix or remove that row"
+                )
+    return UserError(f"{info.path}: a row has the wrong number of fields")
+
+
+def _convert_block(
+    info: SourceInfo, block: pa.RecordBatch | pa.Table, location: str | None, period: str | None
+) -> pa.Table:
+    """Filter one block by location and period, rename to the raw frame and convert to SI."""
+    names = block.schema.names
+    if location is not None and "Location" in names:
+        loc = pc.utf8_lower(pc.utf8_trim_whitespace(block.column("Location")))
+        block = block.filter(pc.equal(loc, location.lower()))
+    n = block.num_rows
+    cols: dict[str, pa.Array] = {}
+    for ngsim, (name, scale) in RENAME.items():
+        if ngsim in names:
+            arr = block.column(ngsim)
+            if isinstance(arr, pa.ChunkedArray):
+                arr = arr.combine_chunks()
+            if scale != 1.0:
+                arr = pc.multiply(arr.cast(pa.float64()), scale)
+            cols[name] = arr
+        else:
+            typ = pa.int64() if ngsim in INT_COLUMNS else pa.float64()
+            cols[name] = pa.nulls(n, typ)
+    t = cols["t"].to_numpy(zero_copy_only=False)
+    if info.period is not None:
+        per = pa.array(np.full(n, info.period, dtype=object), pa.string())
+    else:
+        per = pa.array(period_of_time(t), pa.string()) if n else pa.array([], pa.string())
+    table = pa.table({"period": per, **cols})
+    if period is not None and n:
+        table = table.filter(pc.equal(table.column("period"), period))
+    return table
+
+
+def _text_block_to_csv(buf: bytes) -> bytes:
+    """Collapse runs of spaces/tabs to one comma and strip them at line ends (vectorised)."""
+    a = np.frombuffer(buf, dtype=np.uint8)
+    ws = (a == 32) | (a == 9) | (a == 13)
+    if not ws.any():
+        return buf
+    # Run boundaries of whitespace.
+    d = np.diff(ws.astype(np.int8), prepend=np.int8(0), append=np.int8(0))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1)  # exclusive
+    before = np.where(starts > 0, a[np.maximum(starts - 1, 0)], 10)
+    after = np.where(ends < a.size, a[np.minimum(ends, a.size - 1)], 10)
+    inner = (before != 10) & (after != 10)  # a separator between two fields
+    keep = ~ws
+    keep[starts[inner]] = True
+    out = a[keep].copy()
+    out[ws[keep]] = 44
+    return out.tobytes()
+
+
+def iter_ngsim(
+    path: str | Path,
+    *,
+    location: str | None = "i-80",
+    period: str | None = None,
+    block_size: int = DEFAULT_BLOCK_SIZE,
+) -> Iterator[pa.Table]:
+    """Yield the rows of an NGSIM file as SI-unit Arrow tables, one per block read.
+
+    Parameters
+    ----------
+    path : str or Path
+        A data-portal CSV (with header) or an original 18-column text file.
+    location : str or None
+        Keep rows whose ``Location`` is this (case-insensitive); files without a
+        ``Location`` column are taken to be of this location. None keeps all.
+    period : str or None
+        Keep only this study period (e.g. ``"0400-0415"``).
+    block_size : int [B]
+        Bytes per block.
+
+    Yields
+    ------
+    pyarrow.Table
+        Columns of :data:`ngsim_import.schema.RAW_UNITS` (absent optional columns null).
+
+    Raises
+    ------
+    UserError
+        Naming the file, line and column of the first bad row.
+    """
+    info = detect_layout(path)
+    if info.layout == "csv-header":
+        yield from _iter_csv(info, location, period, block_size)
+    else:
+        yield from _iter_text(info, location, period, block_size)
+
+
+def _iter_csv(
+    info: SourceInfo, location: str | None, period: str | None, block_size: int
+) -> Iterator[pa.Table]:
+    wanted = [c for c in info.columns if c in RENAME or c == "Location"]
+    types = {c: _arrow_type(c) for c in wanted}
+    ropts = pcsv.ReadOptions(
+        block_size=block_size, column_names=list(info.columns), skip_rows=1, use_threads=True
+    )
+    popts = pcsv.ParseOptions(delimiter=info.delimiter, invalid_row_handler=_raise_width)
+    copts = pcsv.ConvertOptions(
+        column_types=types, include_columns=wanted, strings_can_be_null=False
+    )
+    try:
+        reader = pcsv.open_csv(
+            info.path, read_options=ropts, parse_options=popts, convert_options=copts
+        )
+        for batch in reader:
+            yield _convert_block(info, batch, location, period)
+    except _WidthError:
+        raise _find_width_error(info) from None
+    except pa.ArrowInvalid as exc:
+        if "Expected" in str(exc) and "columns" in str(exc):
+            raise _find_width_error(info) from None
+        # Row numbers in pyarrow's message count the header line as row 1 here? They count
+        # data rows after skip_rows; +1 makes them file lines.
+        raise _bad_value_error(info, exc, info.path, 1, 0) from None
+
+
+class _WidthError(Exception):
+    pass
+
+
+def _raise_width(row: pcsv.InvalidRow) -> str:
+    return "error"
+
+
+def _iter_text(
+    info: SourceInfo, location: str | None, period: str | None, block_size: int
+) -> Iterator[pa.Table]:
+    names = list(TEXT_COLUMNS)
+    types = {c: _arrow_type(c) for c in names}
+    ropts = pcsv.ReadOptions(column_names=names, use_threads=True, block_size=block_size * 2)
+    popts = pcsv.ParseOptions(delimiter=",", invalid_row_handler=_raise_width)
+    copts = pcsv.ConvertOptions(column_types=types, strings_can_be_null=False)
+    line0 = 0  # lines before the current block
+    rest = b""
+    with info.path.open("rb") as fh:
+        while True:
+            chunk = fh.read(block_size)
+            data = rest + chunk
+            if not data:
+                break
+            if chunk:
+                cut = data.rfind(b"\n") + 1
+                if cut == 0:
+                    rest = data
+                    continue
+                data, rest = data[:cut], data[cut:]
+            else:
+                rest = b""
+            n_lines = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
+            csv = _text_block_to_csv(data) if info.delimiter == " " else data
+            try:
+                table = pcsv.read_csv(
+                    pa.py_buffer(csv),
+                    read_options=ropts,
+                    parse_options=popts,
+                    convert_options=copts,
+                )
+            except pa.ArrowInvalid as exc:
+                if "Expected" in str(exc) and "columns" in str(exc):
+                    raise _find_width_error(info, start_line=line0 + 1) from None
+                raise _bad_value_error(info, exc, pa.py_buffer(csv), 0, line0) from None
+            yield _convert_block(info, table, location, period)
+            line0 += n_lines
+            if not chunk:
+                break
+
+
+def read_ngsim(
+    path: str | Path,
+    *,
+    location: str | None = "i-80",
+    period: str | None = None,
+    block_size: int = DEFAULT_BLOCK_SIZE,
+) -> pa.Table:
+    """Read a whole NGSIM file into one SI-unit table (for files that fit in memory).
+
+    See :func:`iter_ngsim` for the parameters; :func:`ngsim_import.dataset.convert` streams
+    instead.
+    """
+    tables = list(iter_ngsim(path, location=location, period=period, block_size=block_size))
+    if not tables:
+        return _convert_block(detect_layout(path), _empty_block(), location, period)
+    return pa.concat_tables(tables)
+
+
+def _empty_block() -> pa.Table:
+    return pa.table({c: pa.array([], _arrow_type(c)) for c in TEXT_COLUMNS})
