@@ -59,13 +59,13 @@ class MPCParams:
     """Stage weight on x - x_ref [1/m^2]; x_ref rolls forward from the current x at v_ref."""
     q_y: float = 0.5
     """Stage weight on y - y_ref [1/m^2]."""
-    q_v: float = 0.5
+    q_v: float = 0.05
     """Stage weight on v - v_ref [s^2/m^2]."""
     qN_x: float = 0.0
     """Terminal weight on x - x_ref [1/m^2]."""
     qN_y: float = 5.0
     """Terminal weight on y - y_ref [1/m^2]."""
-    qN_v: float = 5.0
+    qN_v: float = 0.5
     """Terminal weight on v - v_ref [s^2/m^2]."""
     r_a: float = 0.5
     """Input weight on the acceleration a [s^4/m^2]."""
@@ -76,7 +76,7 @@ class MPCParams:
     r_dvy: float = 5.0
     """Weight on the step-to-step change of v_y [s^2/m^2]."""
 
-    gamma: float = 10.0
+    gamma: float = 20.0
     """Weight of the risk term gamma * sum_k V(s_k) [cost units per risk unit]."""
 
     v_max: float = 50.0
@@ -184,7 +184,7 @@ class CBFParams:
 
     kappa: float = 0.2
     """Linear class-K gain of the discrete-time barrier condition, in (0, 1] [-]."""
-    tau_h: float = 0.8
+    tau_h: float = 1.2
     """Time headway in the longitudinal barrier axis (ahead only) [s]."""
     d0_x: float = 2.0
     """Standstill longitudinal clearance in the barrier axis [m]."""

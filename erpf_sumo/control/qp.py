@@ -60,6 +60,7 @@ class QPInputs:
     y_lo, y_hi : float [m] bounds on y_1..y_N
     risk_H : (N, 2, 2) or None, PSD blocks on (x_k, y_k), k = 1..N (gamma included)
     risk_q : (N, 2) or None, linear term on (x_k, y_k), k = 1..N (gamma included)
+    u0_fix : (2,) or None, pins u_0 to this value (the CBF filter re-plans around its u_0)
     """
 
     s0: FloatArray
@@ -69,6 +70,7 @@ class QPInputs:
     y_hi: float
     risk_H: FloatArray | None = None
     risk_q: FloatArray | None = None
+    u0_fix: FloatArray | None = None
 
 
 def _settings(p: MPCParams) -> dict[str, object]:
@@ -284,6 +286,10 @@ class SparseQP(_Base):
             q[self.ns : self.ns + NU] -= 2.0 * self.Rd * d.u_prev
             lo[r : r + NU] += d.u_prev
             hi[r : r + NU] += d.u_prev
+        if d.u0_fix is not None:
+            r = self._row_ub.start
+            lo[r : r + NU] = d.u0_fix
+            hi[r : r + NU] = d.u0_fix
         x, ok, status, it = self._solve(P_data, q, lo, hi)
         U = x[self.ns :].reshape(N, NU).copy() if ok else np.full((N, NU), np.nan)
         return QPResult(U, ok, status, it)
@@ -359,6 +365,9 @@ class CondensedQP(_Base):
         hi = np.concatenate(
             [np.tile([p.a_max, p.vy_max], N), hi_d, d.y_hi - y0, p.v_max - v0]
         )
+        if d.u0_fix is not None:
+            lo[:NU] = d.u0_fix
+            hi[:NU] = d.u0_fix
         x, ok, status, it = self._solve(P_data, g, lo, hi)
         U = x.reshape(N, NU).copy() if ok else np.full((N, NU), np.nan)
         return QPResult(U, ok, status, it)

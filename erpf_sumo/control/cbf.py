@@ -1,0 +1,210 @@
+"""``cbf``: the tracking MPC with a discrete-time control-barrier-function safety filter.
+
+Each step the tracking MPC (no risk term) gives a nominal first input u_nom = (a, v_y).
+The filter then solves, on OSQP (set up once, fixed pattern),
+
+    min_{u, sf, sr}  w_a (a - a_nom)^2 + w_vy (v_y - v_y,nom)^2 + W_F (sf^2 + sf) + W_R (sr^2 + sr)
+    s.t.             u within the input, step-change and one-step state bounds
+                     h_i(s_1(u)) + sf >= (1 - kappa) h_i(s_0)   neighbours ahead / alongside
+                     h_i(s_1(u)) + sr >= (1 - kappa) h_i(s_0)   neighbours behind
+                     sf, sr >= 0                               (linearised at u_nom)
+
+with, per neighbour i (d = p_i - p_ego at the same instant, obstacles predicted at
+constant velocity),
+
+    h_i(s) = (d_x / A_i)^2 + (d_y / B_i)^2 - 1
+    A_i = (L_ego + L_i)/2 + d0_x + tau_h v_ego   if d_x >= 0 (ahead), else (L_ego + L_i)/2 + d0_x
+    B_i = (W_ego + W_i)/2 + d0_y
+
+h_i >= 0 outside an ellipse around the neighbour whose length grows with a time headway
+(so braking, through v_1 = v_0 + dt a, raises h: x_1 itself does not depend on a_0).
+A_i is continuous across d_x = 0 because there (d_x / A_i)^2 = 0 either way. Class-K
+function: alpha(h) = kappa h (linear, kappa in (0, 1]). h_i(s_1(u)) is a sum of convex
+functions of a and of v_y, so its linearisation at u_nom is a global under-estimator:
+the linear constraint implies the exact discrete-time barrier condition. The condition is
+relaxed by two slacks so that the filter always returns its best effort (with the input
+bounds, the exact condition can be unreachable, e.g. after a cut-in): one for neighbours
+ahead or alongside, priced W_F = 1e4 (any violation means braking as hard as the bounds
+allow), and a cheaper one (W_R = 1e2) for neighbours behind, whom the ego cannot brake
+away from (rear traffic is the follower's responsibility). A failed OSQP solve triggers
+the usual fallback; ``cbf_slack`` reports the front slack.
+
+The rest of the plan is then re-optimised by the tracking QP with u_0 pinned to the
+filtered input, so ``Command.plan`` is consistent and within bounds.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from erpf_sumo.control.base import Command, Observation
+from erpf_sumo.control.mpc import RiskEvaluator, RiskMPC, StepProblem
+from erpf_sumo.control.params import CBFParams, MPCParams
+from erpf_sumo.control.qp import INF, QPInputs
+
+FloatArray = NDArray[np.float64]
+_SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+W_F = 1e4
+W_R = 1e2
+
+
+def barrier(
+    dx: FloatArray, dy: FloatArray, v_ego: float | FloatArray, half_len: FloatArray,
+    half_wid: FloatArray, c: CBFParams,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """h (M,), semi-axes A (M,), B (M,) for offsets d = p_i - p_ego (dx, dy) [m]."""
+    A = half_len + c.d0_x + c.tau_h * np.asarray(v_ego) * (dx >= 0.0)
+    B = half_wid + c.d0_y
+    return (dx / A) ** 2 + (dy / B) ** 2 - 1.0, A, B
+
+
+class CBFController:
+    """Tracking MPC + discrete-time CBF-QP filter on u_0 (see the module docstring)."""
+
+    def __init__(self, name: str, params: MPCParams, cbf: CBFParams,
+                 risk: RiskEvaluator | None = None) -> None:
+        self.name = name
+        self.params = params
+        self.cbf = cbf
+        self.mpc = RiskMPC(name, params, risk, risk_in_cost=False)
+        K = cbf.max_neighbours
+        self._K = K
+        # variables (a, v_y, sf, sr); rows: 4 box rows, then K barrier rows (dense in 4 cols)
+        rows = np.concatenate([np.arange(4), np.repeat(4 + np.arange(K), 4)])
+        cols = np.concatenate([np.arange(4), np.tile(np.arange(4), K)])
+        vals = np.ones(4 + 4 * K)
+        A = sp.csc_matrix((vals, (rows, cols)), shape=(4 + K, 4))
+        A.sort_indices()
+        # map (row, col) of the barrier block -> position in A.data (CSC: column-major)
+        self._A_pat = A
+        pos = np.empty((K, 4), dtype=np.int64)
+        for j in range(4):
+            start, end = A.indptr[j], A.indptr[j + 1]
+            r = A.indices[start:end]
+            sel = r >= 4
+            pos[r[sel] - 4, j] = np.arange(start, end)[sel]
+        self._A_pos = pos
+        self._P = sp.csc_matrix(np.diag([2.0 * cbf.w_a, 2.0 * cbf.w_vy, 2.0 * W_F, 2.0 * W_R]))
+        self.reset()
+
+    def reset(self) -> None:
+        self.mpc.reset()
+        self._solver: osqp.OSQP | None = None
+        self.filter_active_steps = 0
+
+    @property
+    def fallbacks(self) -> int:
+        return self.mpc.fallbacks
+
+    def _filter(self, prob: StepProblem, obs: Observation, u_nom: FloatArray
+                ) -> tuple[bool, FloatArray, dict[str, Any], int]:
+        p, c = self.params, self.cbf
+        dt = p.dt
+        s0 = prob.s0
+        nb = obs.neighbours
+        m = len(nb)
+        K = self._K
+        # bounds on u from the box, the step-change bounds and the one-step state bounds
+        lo = np.array([max(p.a_min, -s0[2] / dt), max(-p.vy_max, (prob.y_lo - s0[1]) / dt)])
+        hi = np.array([min(p.a_max, (p.v_max - s0[2]) / dt),
+                       min(p.vy_max, (prob.y_hi - s0[1]) / dt)])
+        if prob.u_prev is not None:
+            dmax = np.array([p.da_max, p.dvy_max])
+            lo = np.maximum(lo, prob.u_prev - dmax)
+            hi = np.minimum(hi, prob.u_prev + dmax)
+        info: dict[str, Any] = {"cbf_h": np.full(m, np.nan), "cbf_slack": 0.0}
+        if np.any(lo > hi + 1e-9):
+            info["cbf_status"] = "bounds-infeasible"
+            return False, u_nom, info, 0
+        Ax = self._A_pat.data.copy()
+        Ax[self._A_pos] = 0.0
+        l_all = np.full(4 + K, -INF)
+        u_all = np.full(4 + K, INF)
+        l_all[:2], u_all[:2] = lo, hi
+        l_all[2:4] = 0.0
+        if m > 0:
+            half_len = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
+            half_wid = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
+            d0 = prob.pred[0] - s0[None, :2]
+            h0, _, _ = barrier(d0[:, 0], d0[:, 1], s0[2], half_len, half_wid, c)
+            info["cbf_h"] = h0
+            x1 = s0[0] + dt * s0[2]
+            y1 = s0[1] + dt * u_nom[1]
+            v1 = s0[2] + dt * u_nom[0]
+            dx1 = prob.pred[1, :, 0] - x1
+            dy1 = prob.pred[1, :, 1] - y1
+            h1, A1, B1 = barrier(dx1, dy1, v1, half_len, half_wid, c)
+            ahead = dx1 >= 0.0
+            g_a = -2.0 * dx1**2 / A1**3 * c.tau_h * ahead * dt
+            g_vy = -2.0 * dy1 / B1**2 * dt
+            rhs = (1.0 - c.kappa) * h0 - h1 + g_a * u_nom[0] + g_vy * u_nom[1]
+            # keep the K nearest neighbours within range
+            cand = np.flatnonzero(np.abs(d0[:, 0]) <= c.range_x)
+            order = cand[np.argsort(np.hypot(d0[cand, 0], d0[cand, 1]), kind="stable")][:K]
+            r = np.arange(order.size)
+            # row scaling to unit gradient (bounded): conditioning for ADMM; same constraint
+            sc = 1.0 / np.maximum(np.hypot(g_a[order], g_vy[order]), 1e-2)
+            Ax[self._A_pos[r, 0]] = g_a[order] * sc
+            Ax[self._A_pos[r, 1]] = g_vy[order] * sc
+            behind = d0[order, 0] < -half_len[order]
+            Ax[self._A_pos[r, 2]] = (~behind).astype(float)
+            Ax[self._A_pos[r, 3]] = behind.astype(float)
+            l_all[4 + r] = rhs[order] * sc
+        q = np.array([-2.0 * c.w_a * u_nom[0], -2.0 * c.w_vy * u_nom[1], W_F, W_R])
+        if self._solver is None:
+            self._solver = osqp.OSQP()
+            A = self._A_pat.copy()
+            A.data = Ax
+            self._solver.setup(self._P, q, A, l_all, u_all, eps_abs=1e-5, eps_rel=1e-5,
+                               polishing=True, verbose=False, max_iter=p.max_iter)
+        else:
+            self._solver.update(q=q, l=l_all, u=u_all, Ax=Ax)
+        res = self._solver.solve(raise_error=False)
+        ok = int(res.info.status_val) == _SOLVED
+        info["cbf_status"] = str(res.info.status)
+        if not ok:
+            return False, u_nom, info, int(res.info.iter)
+        u = np.clip(res.x[:2], lo, hi)
+        info["cbf_slack"] = float(max(res.x[2], 0.0))
+        return True, u, info, int(res.info.iter)
+
+    def step(self, obs: Observation) -> Command:
+        t0 = time.perf_counter()
+        mpc = self.mpc
+        prob = mpc.prepare(obs)
+        mpc.last_problem = prob
+        res = mpc.solve(prob)
+        info: dict[str, Any] = {"cbf_h": np.full(len(obs.neighbours), np.nan),
+                                "cbf_slack": 0.0, "cbf_active": False}
+        if res["ok"]:
+            U_nom = mpc._clip(res["U"])
+            ok, u_f, finfo, it = self._filter(prob, obs, U_nom[0])
+            info.update(finfo)
+            res["iterations"] += it
+            if not ok:
+                res = dict(res, ok=False, qp_status="cbf-infeasible")
+            elif float(np.max(np.abs(u_f - U_nom[0]))) > 1e-6:
+                info["cbf_active"] = True
+                self.filter_active_steps += 1
+                r = mpc.qp.solve(QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo,
+                                          prob.y_hi, u0_fix=u_f))
+                res["iterations"] += r.iterations
+                if r.ok:
+                    U = r.U
+                    U[0] = u_f
+                else:
+                    U = U_nom.copy()
+                    U[0] = u_f
+                res["U"] = U
+                res["J"] = mpc.objective(U, prob)[0]
+        cmd = mpc._finish(obs, prob, res, t0)
+        cmd.diagnostics.update(info)
+        cmd.diagnostics["cbf_active_steps"] = self.filter_active_steps
+        cmd.solve_time_s = time.perf_counter() - t0
+        return cmd
