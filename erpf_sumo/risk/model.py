@@ -19,8 +19,10 @@ everywhere; the clipped R is reported in ``RiskSnapshot.risk``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,6 +44,8 @@ FloatArray = NDArray[np.float64]
 
 _TINY = 1e-12  # [m] below this a distance counts as zero (direction undefined)
 _ZMAX = 50.0  # sigmoid argument clip: sigma(50) == 1 to double precision
+# sign/scale of the kernel's summed rows: cost, -gx, -gy, and halved curvature entries
+_OUT_SIGN = np.array([1.0, -1.0, -1.0, 2.0, 2.0, 2.0, 2.0])
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,8 @@ class RiskSnapshot:
     erf : [-] ellipse risk factor of the current ego position (EF-scaled axes).
     risk : [-] reporting risk R = exp(-alpha_r (ERF - 1)) clipped to 1 inside.
     critical : bool, ef > ef_threshold.
+    coef : (2M, 2) float, derived (not an argument): rows (s^2, 1) of the distance metric
+        then rows (1/a^2, 1/b^2) of the ellipses, used by ``evaluate``.
     """
 
     t: float
@@ -82,6 +88,21 @@ class RiskSnapshot:
     erf: FloatArray
     risk: FloatArray
     critical: NDArray[np.bool_]
+    coef: FloatArray = field(init=False, repr=False, compare=False)
+    coef_t: FloatArray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        m = len(self.ids)
+        coef = np.empty((2 * m, 2))
+        coef[:m, 0] = self.scale * self.scale
+        coef[:m, 1] = 1.0
+        coef[m:, 0] = 1.0 / (self.a * self.a)
+        coef[m:, 1] = 1.0 / (self.b * self.b)
+        coef.flags.writeable = False
+        object.__setattr__(self, "coef", coef)
+        coef_t = np.ascontiguousarray(coef.T.reshape(2, 2, 1, m))  # (2, H, 1, M) for evaluate
+        coef_t.flags.writeable = False
+        object.__setattr__(self, "coef_t", coef_t)
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -148,6 +169,15 @@ class RiskModel:
         self.use_history = bool(use_history)
         self.use_ellipse = bool(use_ellipse)
         self.history = DistanceHistory(params.n_history, params.forget_after)
+        self._ws: dict[tuple[int, int], dict[str, Any]] = {}
+        p = params
+        # constants of the fused kernel (folded once; see _kernel)
+        self._consts = (
+            p.epsilon, p.d_safe, 1.0 / p.d_safe, p.alpha * p.lam, p.alpha,
+            p.alpha * p.lam / p.d_safe, -1.0 / p.d_safe, 0.5 / p.d_safe, -p.alpha_r,
+            p.w_ellipse * math.exp(p.alpha_r), p.alpha_r,
+            p.erf_smooth**2,
+        )
 
     def reset(self) -> None:
         """Forget the distance history (start of a run)."""
@@ -249,20 +279,162 @@ class RiskModel:
         if m == 0:
             z = np.zeros(n)
             return RiskEval(0.0, np.zeros((n, 2)), np.zeros((n, 2, 2)), z, np.zeros(0))
-        p = self.params
-        cost, gx, gy, hxx, hxy, hyy = _terms(
-            p, self.use_history, self.use_ellipse, snap, ego[:, None, 0] - obs[:, :, 0],
-            ego[:, None, 1] - obs[:, :, 1],
-        )
-        per_step = cost.sum(axis=1)
-        grad = np.empty((n, 2))
-        grad[:, 0] = gx.sum(axis=1)
-        grad[:, 1] = gy.sum(axis=1)
-        curv = np.empty((n, 2, 2))
-        curv[:, 0, 0] = hxx.sum(axis=1)
-        curv[:, 1, 1] = hyy.sum(axis=1)
-        curv[:, 0, 1] = curv[:, 1, 0] = hxy.sum(axis=1)
-        return RiskEval(float(per_step.sum()), grad, curv, per_step, cost[0].copy())
+        return self._kernel(snap, ego, obs, n, m)
+
+    def _workspace(self, snap: RiskSnapshot, n: int, m: int) -> dict[str, Any]:
+        key = (n, m)
+        ws = self._ws.get(key)
+        if ws is None:
+            h = 2 if self.use_ellipse else 1
+            ws = {
+                "D": np.empty((2, h, n, m)),
+                "V": np.empty((2, h, n, m)),
+                "T": np.empty((2, h, n, m)),
+                "Q": np.empty((h, n, m)),
+                "R": np.empty((h, n, m)),
+                "X": np.empty((h, n, m)),
+                "G": np.empty((h, n, m)),
+                "H": np.empty((h, n, m)),
+                "B": np.empty((6, h, n, m)),
+                "S7": np.empty((7, n)),
+                "w": [np.empty((n, m)) for _ in range(9)],
+                "ones": np.ones(m),
+                "coef": np.empty((2, h, n, m)),
+                "zoff": np.empty((n, m)),
+                "snap": None,
+            }
+            if len(self._ws) > 8:  # horizon/neighbour counts vary little; bound the cache
+                self._ws.clear()
+            self._ws[key] = ws
+        if ws["snap"] is not snap:
+            # per-snapshot constants broadcast once to (.., N, M): later ufuncs skip broadcasting
+            h = ws["coef"].shape[1]
+            ws["coef"][...] = snap.coef_t[:, :h]
+            np.multiply(snap.dbar, 1.0 / self.params.d_safe, out=ws["zoff"])
+            ws["snap"] = snap
+        return ws
+
+    def _kernel(
+        self, snap: RiskSnapshot, ego: FloatArray, obs: FloatArray, n: int, m: int
+    ) -> RiskEval:
+        """Fused evaluation into preallocated buffers (same maths as :func:`_terms`).
+
+        Work arrays are (H, N, M): half 0 holds the RPF term, half 1 the ellipse term, so
+        shared steps (differences, quadratic forms, sqrt, exp, the weighted sums) run once
+        over both and each half is a contiguous block; vectors are stored component-first
+        (2, H, N, M). Per term with vector v ((s^2 dx, dy) for the RPF, (dx/a^2, dy/b^2)
+        for the ellipse) and radius r (d, or ERF_s): grad = sum g v, curv = sum h v v^T
+        with g = f'(r)/r, h = max(f''(r), 0)/r^2. Constant factors are folded into the
+        coefficients; G holds -g (both terms decrease outward) and the sign is restored
+        in the final transpose.
+        """
+        eps, ds, ids, lam_a, alpha, e1k, e2k, e2c, ar_neg, ce_k, ar, delta2 = self._consts
+        ws = self._workspace(snap, n, m)
+        D, V, T, Q, R, X, G, H, B, S7 = (ws[k] for k in ("D", "V", "T", "Q", "R", "X", "G",
+                                                          "H", "B", "S7"))
+        inv, phi, p1, p2, act, sg, eta, e1, w4 = ws["w"]
+        ell = self.use_ellipse
+        hist = self.use_history
+        # D[c, h, k, i] = ego[k, c] - obs[k, i, c] for both halves h at once
+        np.subtract(ego.T[:, None, :, None], obs.transpose(2, 0, 1)[:, None], out=D)
+        np.multiply(D, ws["coef"], out=V)
+        np.multiply(V, D, out=T)
+        np.add(T[0], T[1], out=Q)
+        if ell:
+            Q[1] += delta2
+        np.sqrt(Q, out=R)
+        d = R[0]
+
+        # --- RPF x history: f(d) = alpha * eta(d) * phi(d) -------------------------
+        np.maximum(d, eps, out=inv)
+        np.minimum(inv, ds, out=inv)
+        np.equal(inv, d, out=act, casting="unsafe")  # 1 where epsilon < d < d_safe
+        np.divide(1.0, inv, out=inv)
+        np.subtract(inv, ids, out=phi)  # phi, 0 for d >= d_safe
+        np.multiply(inv, inv, out=p1)
+        p1 *= act  # -phi'
+        np.multiply(inv, p1, out=p2)  # phi''/2
+        xr = X[0]
+        if hist:
+            # exp(-z), z = (dbar - d)/d_safe; one exp call shared with the ellipse's below
+            np.multiply(d, ids, out=xr)
+            xr -= ws["zoff"]
+            np.minimum(xr, 50.0, out=xr)
+        if ell:
+            np.multiply(R[1], ar_neg, out=X[1])
+        if hist and ell:
+            np.exp(X, out=X)
+        elif hist:
+            np.exp(xr, out=xr)
+        elif ell:
+            np.exp(X[1], out=X[1])
+        f1 = G[0]
+        f2 = H[0]
+        cost = B[0, 0]  # RPF half of the cost channel
+        if hist:
+            xr += 1.0
+            np.divide(1.0, xr, out=sg)  # sigmoid(z)
+            np.multiply(sg, lam_a, out=eta)
+            eta += alpha  # alpha * eta
+            np.multiply(sg, sg, out=e1)
+            np.subtract(sg, e1, out=e1)
+            e1 *= e1k  # -alpha eta' = alpha lam/d_safe sg (1 - sg)
+            np.multiply(sg, e2k, out=w4)
+            w4 += e2c
+            np.multiply(w4, e1, out=sg)  # alpha eta''/2 (sg no longer needed)
+            np.multiply(eta, phi, out=cost)
+            # -f' = alpha (-eta' phi - eta phi') = e1 phi + (alpha eta) p1
+            np.multiply(e1, phi, out=f1)
+            np.multiply(eta, p1, out=w4)
+            f1 += w4
+            # f''/2 = alpha (eta''/2 phi + eta' phi' + eta phi''/2) = sg phi + e1 p1 + eta p2
+            np.multiply(sg, phi, out=f2)
+            np.multiply(e1, p1, out=w4)
+            f2 += w4
+            np.multiply(eta, p2, out=w4)
+            f2 += w4
+        else:
+            np.multiply(phi, alpha, out=cost)
+            np.multiply(p1, alpha, out=f1)
+            np.multiply(p2, alpha, out=f2)
+        # -g = -f'/d; h/2 = max(f''/2, 0)/d^2; at d == 0 the direction vector v is 0 anyway.
+        np.maximum(d, _TINY, out=w4)
+        np.divide(f1, w4, out=f1)
+        np.maximum(f2, 0.0, out=f2)
+        np.maximum(Q[0], _TINY * _TINY, out=w4)
+        np.divide(f2, w4, out=f2)
+
+        # --- ellipse: c(E) = w exp(-alpha_r (E - 1)), E = sqrt(ERF^2 + delta^2) -------
+        if ell:
+            ce = B[0, 1]
+            np.multiply(X[1], ce_k, out=ce)
+            # -g = -c'/E = alpha_r c / E,  h/2 = c''/(2 E^2) = (-g) alpha_r / (2 E)
+            np.divide(ar, R[1], out=w4)
+            np.multiply(ce, w4, out=G[1])
+            np.multiply(G[1], w4, out=H[1])
+            H[1] *= 0.5
+
+        np.multiply(G, V[0], out=B[1])
+        np.multiply(G, V[1], out=B[2])
+        np.multiply(H, V[0], out=T[0])
+        np.multiply(T[0], V[0], out=B[3])
+        np.multiply(T[0], V[1], out=B[4])
+        np.multiply(H, V[1], out=T[1])
+        np.multiply(T[1], V[1], out=B[5])
+        # sums over obstacles per channel and half -> (6, H, N); then over the halves
+        Sh = np.dot(B.reshape(-1, m), ws["ones"]).reshape(6, -1, n)
+        if ell:
+            np.add(Sh[:, 0], Sh[:, 1], out=S7[:6])
+        else:
+            np.copyto(S7[:6], Sh[:, 0])
+        # rows cost, -gx, -gy, hxx/2, hxy/2, hxy/2, hyy/2
+        S7[6] = S7[5]
+        S7[5] = S7[4]
+        out = np.multiply(S7.T, _OUT_SIGN)
+        per_step = out[:, 0]
+        curv = out[:, 3:7].reshape(n, 2, 2)
+        per_obs = B[0, 0, 0] + B[0, 1, 0] if ell else B[0, 0, 0].copy()
+        return RiskEval(float(S7[0].sum()), out[:, 1:3], curv, per_step, per_obs)
 
     def field(
         self, snap: RiskSnapshot, X: ArrayLike, Y: ArrayLike, obs_xy_now: ArrayLike
