@@ -533,6 +533,9 @@ class _Run:
             sx, sy = road.to_sumo(fx, fy)
             angle = float(road.heading_to_sumo(self.psi))
             tc.vehicle.moveToXY(ego, "", -1, float(sx), float(sy), angle, 2)
+            # moveToXY alone makes SUMO's speed the distance moved / dt (the mean over the
+            # step); setSpeed makes it our end-of-step speed, which HDVs react to.
+            tc.vehicle.setSpeed(ego, self.v)
             tc.vehicle.setPreviousSpeed(ego, self.v)
             tc.simulationStep()
             self.ctx.time = float(tc.simulation.getTime())
