@@ -73,6 +73,8 @@ def handle(args: argparse.Namespace) -> int:
     if args.end is not None and not args.end > 0:
         raise UserError(f"--end must be a positive number of seconds, got {args.end}")
     overrides = parse_overrides(args.overrides)
+    if run_fn is None:
+        _check_overrides(overrides, controllers)
     try:
         specs = build_matrix(
             scenarios, controllers, seeds, overrides=overrides, end=args.end,
@@ -146,6 +148,43 @@ def _controllers(names: list[str] | None) -> list[str]:
     if len(set(names)) != len(names):
         raise UserError(f"--controllers names a controller twice: {names}")
     return list(names)
+
+
+def _check_overrides(overrides: dict[str, str], controllers: list[str]) -> None:
+    """Refuse unknown parameter names and bad values before starting hundreds of runs."""
+    from erpf_sumo.sweep.spec import controller_overrides
+
+    scopes = sorted({k.partition(":")[0] for k in overrides if ":" in k})
+    stray = [s for s in scopes if s not in controllers]
+    if stray:
+        raise UserError(
+            f"--set {stray[0]}:...: controller {stray[0]!r} is not in this sweep "
+            f"(--controllers {' '.join(controllers)})"
+        )
+    try:
+        from erpf_sumo.control.controllers import build_params, controller_params
+        from erpf_sumo.sim.params import ScenarioParams
+    except ImportError:  # parameters not introspectable: the runner checks them per run
+        return
+    scen_names = set(ScenarioParams.names())
+    for ctrl in controllers:
+        ov = controller_overrides(overrides, ctrl)
+        try:
+            known = set(controller_params(ctrl))
+        except ValueError:  # a controller registered outside the built-in module
+            continue
+        unknown = [k for k in ov if k not in known and k not in scen_names]
+        if unknown:
+            raise UserError(
+                f"--set {unknown[0]}: not a parameter of controller {ctrl!r} nor of the "
+                f"scenario; if only some controllers have it, scope it: "
+                f"--set CONTROLLER:{unknown[0]}=VALUE (`erpf-sumo run --help` lists parameters)"
+            )
+        try:
+            build_params(ctrl, {k: v for k, v in ov.items() if k not in scen_names})
+            ScenarioParams().with_values({k: v for k, v in ov.items() if k in scen_names})
+        except (ValueError, TypeError, UserError) as exc:
+            raise UserError(f"--set (controller {ctrl}): {exc}") from None
 
 
 def _load_runner(text: str):

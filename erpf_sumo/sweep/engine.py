@@ -204,6 +204,12 @@ def _run_local(
     max_tasks_per_child: int | None,
     record: Callable[[RunOutcome], None],
 ) -> None:
+    main_file = getattr(sys.modules.get("__main__"), "__file__", None)
+    if main_file and not os.path.exists(main_file):
+        raise UserError(
+            f"worker processes re-import the main module, and {main_file!r} is not a file "
+            "(a script piped on stdin?); run the sweep from a script file or `erpf-sumo sweep`"
+        )
     ctx = _context()
     queue = deque(pending)
     while queue:

@@ -127,21 +127,23 @@ def build_matrix(
     scenarios, controllers : sequence of str
     seeds : iterable of int
     overrides : mapping, optional
-        Applied to every run.
+        ``KEY -> VALUE`` applied to every run, and ``CONTROLLER:KEY -> VALUE`` applied to
+        the runs of that controller only (so tuning one controller leaves the run keys of
+        the others unchanged). A scoped key wins over the same unscoped key.
     end : float, optional [s]
     sumo_args : sequence of str
     configs : mapping, optional
         ``scenario -> .sumocfg path`` for scenarios that are not bundled.
     """
     seeds = list(seeds)
-    ov = tuple((overrides or {}).items())
+    per_ctrl = {c: controller_overrides(overrides or {}, c) for c in controllers}
     configs = dict(configs or {})
     return [
         RunSpec(
             scenario=s,
             controller=c,
             seed=int(k),
-            overrides=ov,
+            overrides=tuple(per_ctrl[c].items()),
             end=end,
             sumo_args=tuple(sumo_args),
             config=configs.get(s),
@@ -150,6 +152,16 @@ def build_matrix(
         for c in controllers
         for k in seeds
     ]
+
+
+def controller_overrides(overrides: Mapping[str, str], controller: str) -> dict[str, str]:
+    """The overrides that apply to ``controller``: unscoped ``KEY`` and ``controller:KEY``."""
+    out = {k: v for k, v in overrides.items() if ":" not in k}
+    for k, v in overrides.items():
+        scope, sep, key = k.partition(":")
+        if sep and scope == controller:
+            out[key] = v
+    return out
 
 
 def parse_seed_range(text: str) -> range:
@@ -166,13 +178,19 @@ def parse_seed_range(text: str) -> range:
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, str]:
-    """``["k=v", ...]`` from repeated ``--set`` options -> dict. Raises UserError."""
+    """``["k=v", "ctrl:k=v", ...]`` from repeated ``--set`` options -> dict. Raises UserError."""
     out: dict[str, str] = {}
     for item in items:
         key, sep, value = item.partition("=")
         key = key.strip()
-        if not sep or not key:
-            raise UserError(f"--set {item!r} is not KEY=VALUE (e.g. --set erpf.gamma=2.0)")
+        scope, colon, name = key.partition(":")
+        if not sep or not key or (colon and (not scope.strip() or not name.strip())):
+            raise UserError(
+                f"--set {item!r} is not KEY=VALUE or CONTROLLER:KEY=VALUE "
+                "(e.g. --set gamma=2.0 or --set cbf:kappa=1.5)"
+            )
+        if colon:
+            key = f"{scope.strip()}:{name.strip()}"
         if key in out:
             raise UserError(f"--set {key} is given twice ({out[key]!r} and {value!r}); keep one")
         out[key] = value.strip()

@@ -73,8 +73,8 @@ def _result(spec) -> FakeResult:
     )
     neighbours = pd.DataFrame(
         {"t": nt, "id": np.tile(ids, N_STEPS), "x": np.repeat(x, 2) + dist, "y": 1.75,
-         "distance": dist, "eta": 1.0, "ef": rng.uniform(0.0, 3.0, nt.size),
-         "a": 10.0, "b": 2.0, "ttc": 3.0}
+         "distance_m": dist, "clearance_m": dist - 1.0, "eta": 1.0,
+         "ef": rng.uniform(0.0, 3.0, nt.size), "a": 10.0, "b": 2.0, "ttc": 3.0}
     )
     return FakeResult(summary, steps, neighbours)
 

@@ -1,0 +1,295 @@
+"""Build ``report.md`` and its PNG figures from a sweep's result store."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from erpf_sumo.errors import UserError
+from erpf_sumo.report import figures as F
+from erpf_sumo.report.paper import paper_note, paper_results
+from erpf_sumo.report.tables import column_legend, summarise_runs, to_markdown
+from erpf_sumo.sweep.store import ResultStore
+
+CONTROLLER_ORDER = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")
+DEFAULT_SAFETY_DISTANCE = 2.0  # [m] the paper's threshold in the lane-change scenario
+
+
+@dataclass
+class ReportResult:
+    """What :func:`build_report` wrote.
+
+    Attributes
+    ----------
+    path : Path
+        The ``report.md``.
+    figures : dict
+        Figure name -> PNG path, for every figure drawn.
+    missing : dict
+        Figure name -> why it could not be drawn (shown in report.md too).
+    """
+
+    path: Path
+    figures: dict[str, Path] = field(default_factory=dict)
+    missing: dict[str, str] = field(default_factory=dict)
+
+
+def build_report(
+    store_dir: str | os.PathLike[str],
+    *,
+    seed: int | None = None,
+    scenarios: Sequence[str] | None = None,
+    controllers: Sequence[str] | None = None,
+) -> ReportResult:
+    """Write ``DIR/report.md`` and ``DIR/figures/*.png`` from the store at ``DIR``.
+
+    Parameters
+    ----------
+    store_dir : path
+        A sweep's result directory (``erpf-sumo sweep --out DIR``).
+    seed : int, optional
+        Seed of the example runs (trajectories, EF, heatmaps); default 0 if stored, else
+        the smallest stored seed.
+    scenarios, controllers : sequence of str, optional
+        Restrict and order the report; default: every one in the store.
+
+    Raises
+    ------
+    UserError
+        The directory holds no runs.
+    """
+    store = ResultStore(store_dir)
+    root = store.root
+    if not store.run_files():
+        raise UserError(
+            f"{root} holds no runs (no {store.runs_dir}/*.parquet); "
+            f"run `erpf-sumo sweep --out {root}` first"
+        )
+    runs = store.load_runs()
+    runs["overrides"] = runs["overrides"].fillna("") if "overrides" in runs else ""
+    scen_order = _order(runs["scenario"].unique(), _paper_order(), scenarios, "scenario")
+    ctrl_order = _order(runs["controller"].unique(), CONTROLLER_ORDER, controllers, "controller")
+    runs = runs[runs["scenario"].isin(scen_order) & runs["controller"].isin(ctrl_order)]
+    ok = runs[runs["run_status"] == "ok"]
+    stats = summarise_runs(runs)
+
+    fig_dir = root / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    result = ReportResult(path=root / "report.md")
+    example = _example_runs(ok, seed)
+    ex_seed = None if example.empty else int(example["seed"].iloc[0])
+
+    def draw(name: str, make: Callable[[], object]) -> None:
+        path = fig_dir / f"{name}.png"
+        path.unlink(missing_ok=True)  # never show a stale figure from an earlier report
+        try:
+            fig = make()
+            F.save(fig, path)
+            result.figures[name] = path
+        except F.MissingData as exc:
+            result.missing[name] = str(exc)
+        except Exception as exc:  # a figure must not take the whole report down; say so
+            result.missing[name] = f"could not be drawn: {type(exc).__name__}: {exc}"
+            print(f"erpf-sumo report: figure {name}: {result.missing[name]}", file=sys.stderr)
+
+    draw("comparison", lambda: F.comparison_bars(stats, scen_order, ctrl_order))
+    for scen in scen_order:
+        ex = example[example["scenario"] == scen]
+        draw(f"trajectories_{scen}",
+             lambda scen=scen, ex=ex: F.trajectories(
+                 _logs(store, "steps", ex), f"{scen}, seed {ex_seed}", ctrl_order))
+        draw(f"ef_distance_{scen}", lambda scen=scen, ex=ex: _ef_figure(store, scen, ex, ok))
+    heat_scen = _heatmap_scenario(scen_order, example)
+    draw("field_heatmaps", lambda: _heatmap_figure(store, heat_scen, example))
+    draw("ellipse_grid", _ellipse_grid_figure)
+
+    text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed, heat_scen, result)
+    tmp = result.path.with_name(f".{result.path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(result.path)
+    return result
+
+
+# ---------------------------------------------------------------------- data selection
+def _paper_order() -> tuple[str, ...]:
+    try:
+        from erpf_sumo.scenarios import PAPER_SCENARIOS
+    except ImportError:
+        return tuple(paper_results().get("scenarios", {}))
+    return tuple(PAPER_SCENARIOS)
+
+
+def _order(present, preferred: Sequence[str], asked: Sequence[str] | None, what: str) -> list[str]:
+    present = [str(p) for p in present]
+    if asked:
+        bad = [a for a in asked if a not in present]
+        if bad:
+            raise UserError(
+                f"--{what}s: {', '.join(bad)} not in the store; "
+                f"stored: {', '.join(sorted(present))}"
+            )
+        return list(asked)
+    first = [p for p in preferred if p in present]
+    return first + sorted(p for p in present if p not in first)
+
+
+def _example_runs(ok: pd.DataFrame, seed: int | None) -> pd.DataFrame:
+    """The successful default-parameter runs of the example seed."""
+    base = ok[ok["overrides"] == ""]
+    if base.empty:
+        base = ok[ok["overrides"] == ok["overrides"].min()] if len(ok) else ok
+    if base.empty:
+        return base
+    seeds = sorted(base["seed"].unique())
+    pick = seed if seed is not None else (0 if 0 in seeds else int(seeds[0]))
+    if seed is not None and seed not in seeds:
+        raise UserError(f"--seed {seed} has no successful run in the store; stored seeds: "
+                        f"{', '.join(map(str, seeds[:20]))}")
+    return base[base["seed"] == pick]
+
+
+def _logs(store: ResultStore, kind: str, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    out = {}
+    for _, r in runs.iterrows():
+        path = store.root / kind / f"{r['run_key']}.parquet"
+        if path.exists():
+            out[str(r["controller"])] = pd.read_parquet(path)
+    return out
+
+
+def _ef_figure(store: ResultStore, scen: str, ex: pd.DataFrame, ok: pd.DataFrame):
+    logs = _logs(store, "neighbours", ex)
+    with_ef = [c for c, df in logs.items() if "ef" in df.columns and df["ef"].notna().any()]
+    if not with_ef:
+        raise F.MissingData(f"no neighbour log with EF values for {scen} (seed of the examples)")
+    ctrl = "erpf" if "erpf" in with_ef else with_ef[0]
+    run = ex[ex["controller"] == ctrl].iloc[0]
+    safety = DEFAULT_SAFETY_DISTANCE
+    if "clearance_threshold_m" in run and pd.notna(run["clearance_threshold_m"]):
+        safety = float(run["clearance_threshold_m"])
+    return F.ef_distance(logs[ctrl], f"{scen}, {ctrl}, seed {int(run['seed'])}",
+                         _ef_threshold(), safety)
+
+
+def _ef_threshold() -> float:
+    from erpf_sumo.risk.params import RiskParams
+
+    return float(RiskParams().ef_threshold)
+
+
+def _heatmap_scenario(scen_order: Sequence[str], example: pd.DataFrame) -> str | None:
+    have = set(example[example["controller"].isin(["erpf", "rpf"])]["scenario"])
+    for pref in ("benchmark_overtake", "overtake", *scen_order):
+        if pref in have:
+            return pref
+    return next(iter(sorted(have)), None)
+
+
+def _heatmap_figure(store: ResultStore, scen: str | None, example: pd.DataFrame):
+    if scen is None:
+        raise F.MissingData("no erpf or rpf run to take a traffic scene from")
+    from erpf_sumo.report import risk_adapter
+
+    ex = example[example["scenario"] == scen]
+    steps = _logs(store, "steps", ex)
+    nbs = _logs(store, "neighbours", ex)
+    ctrl = "erpf" if "erpf" in nbs else ("rpf" if "rpf" in nbs else None)
+    if ctrl is None:
+        raise F.MissingData(f"no neighbour log of an erpf or rpf run in {scen}")
+    return risk_adapter.heatmaps(steps.get(ctrl), nbs[ctrl], f"{scen}, {ctrl} run")
+
+
+def _ellipse_grid_figure():
+    from erpf_sumo.report import risk_adapter
+
+    return risk_adapter.ellipse_grid()
+
+
+# ---------------------------------------------------------------------- markdown
+_CAPTIONS = {
+    "comparison": "Mean speed and collisions per run for each controller (the paper's "
+                  "comparison figure); black diamonds: the paper's numbers.",
+    "field_heatmaps": "ERPF vs RPF risk field around the ego at two instants of one run.",
+    "ellipse_grid": "Risk ellipses over TTC x TWH with their a/b ratios.",
+}
+
+
+def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: list[str],
+              ctrl_order: list[str], ex_seed: int | None, heat_scen: str | None,
+              result: ReportResult) -> str:
+    n_ok = int((runs["run_status"] == "ok").sum())
+    n_failed = len(runs) - n_ok
+    seeds = sorted(runs["seed"].unique())
+    lines = [
+        "# Sweep report",
+        "",
+        f"Store: `{root}` — {len(runs)} runs ({n_ok} ok, {n_failed} failed); "
+        f"scenarios: {', '.join(scen_order)}; controllers: {', '.join(ctrl_order)}; "
+        f"seeds: {_seed_text(seeds)}. Generated "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `erpf-sumo report`.",
+        "",
+        "## Results per scenario and controller",
+        "",
+        "Our numbers come from SUMO traffic, which reacts to the ego; the paper's (last column) "
+        "from its own MATLAB study, so they are comparable in shape, not digit for digit.",
+        "",
+    ]
+    lines += [f"- **{h}**: {meaning}" for h, meaning in column_legend()]
+    lines.append("")
+    lines.append(to_markdown(stats, ctrl_order))
+    notes = [(s, paper_note(s)) for s in scen_order if paper_note(s)]
+    if notes:
+        lines.append("Paper notes: " + " ".join(f"*{s}*: {n}" for s, n in notes))
+        lines.append("")
+    lines += ["## Figures", ""]
+    lines += _figure_md("comparison", "Comparison", result)
+    for scen in scen_order:
+        lines += _figure_md(f"trajectories_{scen}",
+                            f"Trajectories, {scen} (seed {ex_seed})", result,
+                            "Ego path y over x and speed over time, one line per controller.")
+        lines += _figure_md(f"ef_distance_{scen}", f"EF and distance, {scen} (seed {ex_seed})",
+                            result, "EF per neighbour with the critical threshold, and distance "
+                            "to each neighbour with the safety distance.")
+    lines += _figure_md("field_heatmaps", f"Risk field heatmaps ({heat_scen or 'no scene'})",
+                        result)
+    lines += _figure_md("ellipse_grid", "Risk ellipse grid", result)
+    failed = runs[runs["run_status"] != "ok"]
+    if len(failed):
+        lines += ["## Failed runs", "",
+                  "Re-run the sweep with `--retry-failed` to retry them; the full tracebacks "
+                  "are in the `traceback` column of the runs table.", "",
+                  "| run | error |", "|---|---|"]
+        for _, r in failed.head(30).iterrows():
+            err = str(r.get("error") or "").splitlines()[0][:160].replace("|", "\\|")
+            lines.append(f"| `{r['run_key']}` | {err} |")
+        if len(failed) > 30:
+            lines.append(f"| … | {len(failed) - 30} more |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _figure_md(name: str, heading: str, result: ReportResult, caption: str = "") -> list[str]:
+    out = [f"### {heading}", ""]
+    if name in result.figures:
+        out += [f"![{heading}](figures/{name}.png)", ""]
+        cap = caption or _CAPTIONS.get(name, "")
+        if cap:
+            out += [cap, ""]
+    else:
+        out += [f"> **Figure not drawn**: {result.missing.get(name, 'no data')}.", ""]
+    return out
+
+
+def _seed_text(seeds: list) -> str:
+    if not seeds:
+        return "none"
+    s = [int(x) for x in seeds]
+    if s == list(range(s[0], s[-1] + 1)):
+        return f"{s[0]}–{s[-1]} ({len(s)})" if len(s) > 1 else str(s[0])
+    return ", ".join(map(str, s[:10])) + (" …" if len(s) > 10 else "")

@@ -1,0 +1,130 @@
+"""Statistics per scenario x controller (x parameter set) over the runs of a sweep."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from erpf_sumo.report.paper import paper_text
+
+GROUP = ("scenario", "controller", "overrides")
+
+# Table columns: (header, meaning), in table order.
+_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("runs", "number of successful runs"),
+    ("failed", "runs that raised (see the runs table)"),
+    ("collisions", "collision events per run: mean over runs (fewest–most in one run)"),
+    ("collisions total", "sum over runs"),
+    ("runs with any", "share of runs with at least one collision"),
+    ("mean speed [m/s]", "mean over runs of the run's mean ego speed"),
+    ("min clearance [m]", "smallest footprint clearance over all runs"),
+    ("min TTC [s]", "smallest time to collision over all runs (— if never closing)"),
+    ("RMS jerk [m/s³]", "mean over runs of the run's RMS longitudinal jerk"),
+    ("solve p50 [ms]", "median over runs of the per-run median controller time"),
+    ("solve p95 [ms]", "median over runs of the per-run 95th percentile"),
+)
+
+
+def column_legend() -> list[tuple[str, str]]:
+    """(header, meaning) of every statistics column, for the report."""
+    return list(_COLUMNS)
+
+
+def _col(df: pd.DataFrame, name: str) -> pd.Series:
+    if name in df.columns:
+        return pd.to_numeric(df[name], errors="coerce")
+    return pd.Series(np.nan, index=df.index, dtype=float)
+
+
+def summarise_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per (scenario, controller, overrides) with the report's statistics.
+
+    Parameters
+    ----------
+    runs : DataFrame
+        The runs table (``ResultStore.load_runs()``): one row per run.
+
+    Returns
+    -------
+    DataFrame indexed by (scenario, controller, overrides), columns ``runs, failed,
+    collisions mean, collisions min, collisions max, collisions total, runs with any,
+    mean speed [m/s], min clearance [m], min TTC [s], RMS jerk [m/s³], solve p50 [ms],
+    solve p95 [ms]`` and ``paper`` (the paper's numbers as text, "" if none).
+    """
+    runs = runs.copy()
+    if "overrides" not in runs.columns:
+        runs["overrides"] = ""
+    runs["overrides"] = runs["overrides"].fillna("")
+    rows = []
+    for key, g in runs.groupby(list(GROUP), sort=True, dropna=False):
+        ok = g[g["run_status"] == "ok"] if "run_status" in g.columns else g
+        coll = _col(ok, "collisions")
+        row = {
+            "runs": len(ok),
+            "failed": len(g) - len(ok),
+            "collisions mean": coll.mean(),
+            "collisions min": coll.min(),
+            "collisions max": coll.max(),
+            "collisions total": coll.sum(min_count=1),
+            "runs with any": (coll > 0).mean() if coll.notna().any() else math.nan,
+            "mean speed [m/s]": _col(ok, "mean_speed_mps").mean(),
+            "min clearance [m]": _col(ok, "min_clearance_m").min(),
+            "min TTC [s]": _col(ok, "min_ttc_s").min(),
+            "RMS jerk [m/s³]": _col(ok, "rms_jerk_mps3").mean(),
+            "solve p50 [ms]": _col(ok, "solve_time_median_ms").median(),
+            "solve p95 [ms]": _col(ok, "solve_time_p95_ms").median(),
+            "paper": paper_text(key[0], key[1]) if key[2] == "" else "",
+        }
+        rows.append((key, row))
+    if not rows:
+        return pd.DataFrame(columns=[c for c, _ in _COLUMNS] + ["paper"])
+    index = pd.MultiIndex.from_tuples([k for k, _ in rows], names=list(GROUP))
+    return pd.DataFrame([r for _, r in rows], index=index)
+
+
+def _fmt(v: object, header: str) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    if isinstance(v, str):
+        return v or "—"
+    if header in ("runs", "failed"):
+        return str(int(v))
+    if header == "runs with any":
+        return f"{100 * float(v):.0f} %"
+    if header == "collisions total":
+        return f"{float(v):g}"
+    return f"{float(v):.2f}"
+
+
+def to_markdown(stats: pd.DataFrame, controller_order: Sequence[str] = ()) -> str:
+    """A Markdown table per scenario of :func:`summarise_runs` output."""
+    order = {c: i for i, c in enumerate(controller_order)}
+    out: list[str] = []
+    headers = [c for c, _ in _COLUMNS] + ["paper"]
+    stats = stats.copy()
+    stats["collisions"] = [
+        "—" if not math.isfinite(m) else f"{m:.2f} ({lo:g}–{hi:g})"
+        for m, lo, hi in zip(stats["collisions mean"].astype(float),
+                             stats["collisions min"].astype(float),
+                             stats["collisions max"].astype(float), strict=True)
+    ]
+    for scenario, block in stats.groupby(level="scenario", sort=False):
+        out.append(f"### {scenario}\n")
+        multi = block.index.get_level_values("overrides").nunique() > 1 or (
+            block.index.get_level_values("overrides") != ""
+        ).any()
+        first = ["controller"] + (["parameters"] if multi else [])
+        out.append("| " + " | ".join(first + headers) + " |")
+        out.append("|" + "|".join(["---"] * len(first) + ["---:"] * (len(headers) - 1) + ["---"])
+                   + "|")
+        keys = sorted(block.index, key=lambda k: (order.get(k[1], len(order)), k[1], k[2]))
+        for k in keys:
+            row = block.loc[k]
+            cells = [f"`{k[1]}`"] + ([k[2] or "(defaults)"] if multi else [])
+            cells += [_fmt(row[h], h) for h in headers]
+            out.append("| " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)

@@ -1,0 +1,173 @@
+"""The sweep with the real SUMO runner: pool vs Dask, determinism, CLI, and the report.
+
+The small matrix is 2 scenarios x 2 controllers x 2 seeds. ``uncertain_hdvs`` draws random
+HDV accelerations from the seed, so its two seeds give different runs: a mix-up of seeds
+or results between runs would show as a mismatch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from erpf_sumo.cli import main as cli_main
+from erpf_sumo.sweep.engine import run_sweep
+from erpf_sumo.sweep.execute import run_real
+from erpf_sumo.sweep.spec import build_matrix
+from erpf_sumo.sweep.store import is_timing_column
+
+pytestmark = pytest.mark.sumo
+
+SCENARIOS = ["uncertain_hdvs", "lane_change"]
+CONTROLLERS = ["mpc", "erpf"]
+SPECS = build_matrix(SCENARIOS, CONTROLLERS, range(2))
+
+
+@pytest.fixture(scope="module")
+def pool_store(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pool")
+    res = run_sweep(SPECS, out, workers=2, progress=False)
+    assert (res.total, res.done, res.failed) == (8, 8, 0), res.failed_keys
+    return out
+
+
+def _comparable(df: pd.DataFrame) -> pd.DataFrame:
+    cols = [c for c in df.columns if not is_timing_column(c)]
+    return df[cols].sort_values("run_key").reset_index(drop=True)
+
+
+def test_pool_and_dask_cluster_give_the_same_runs(pool_store, tmp_path) -> None:
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                      dashboard_address=None) as cluster:
+        res = run_sweep(SPECS, tmp_path, scheduler=cluster.scheduler_address, progress=False)
+    assert (res.total, res.done, res.failed, res.workers) == (8, 8, 0, None)
+    assert res.scheduler.startswith("tcp://")
+    a = _comparable(pd.read_parquet(pool_store / "runs"))
+    b = _comparable(pd.read_parquet(tmp_path / "runs"))
+    assert len(a) == 8 and list(a["run_key"]) == sorted(s.key for s in SPECS)
+    assert "wall_time_s" in pd.read_parquet(pool_store / "runs").columns  # excluded above
+    pd.testing.assert_frame_equal(a, b)
+    for spec in SPECS:  # the per-step logs too, value for value
+        sa = pd.read_parquet(pool_store / "steps" / f"{spec.key}.parquet")
+        sb = pd.read_parquet(tmp_path / "steps" / f"{spec.key}.parquet")
+        pd.testing.assert_frame_equal(sa.drop(columns="solve_time_s"),
+                                      sb.drop(columns="solve_time_s"))
+        assert len(sa) == sa["t"].nunique() > 50
+    # the comparison can fail: the seeds of uncertain_hdvs give different runs
+    u = a[(a["scenario"] == "uncertain_hdvs") & (a["controller"] == "erpf")]
+    assert u["seed"].tolist() == [0, 1]
+    assert u["mean_speed_mps"].iloc[0] != u["mean_speed_mps"].iloc[1]
+
+
+def test_stored_run_equals_a_direct_run(pool_store) -> None:
+    spec = next(s for s in SPECS if s.scenario == "uncertain_hdvs" and s.seed == 1)
+    direct = run_real(spec)
+    row = pd.read_parquet(pool_store / "runs").set_index("run_key").loc[spec.key]
+    n = 0
+    for k, v in direct.summary.items():
+        if is_timing_column(k) or k == "error":
+            continue
+        stored = row[k]
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            assert pd.isna(stored), k
+        else:
+            assert stored == v, k
+        n += 1
+    assert n > 20
+    assert row["run_status"] == "ok" and row["param_hash"] == spec.param_hash
+    steps = pd.read_parquet(pool_store / "steps" / f"{spec.key}.parquet")
+    np.testing.assert_array_equal(steps["x"].to_numpy(), direct.steps["x"].to_numpy())
+    nb = pd.read_parquet(pool_store / "neighbours" / f"{spec.key}.parquet")
+    assert len(nb) == len(direct.neighbours) > 0 and nb["ef"].notna().any()
+
+
+def test_rerun_skips_everything_and_resume_fills_gaps(pool_store, tmp_path) -> None:
+    again = run_sweep(SPECS, pool_store, workers=2, progress=False)
+    assert (again.skipped, again.executed) == (8, 0)
+    # a store missing two runs (as after a kill) gets exactly those two
+    import shutil
+
+    shutil.copytree(pool_store, tmp_path / "s", ignore=shutil.ignore_patterns(".lock"))
+    gone = [SPECS[1].key, SPECS[6].key]
+    for k in gone:
+        (tmp_path / "s" / "runs" / f"{k}.parquet").unlink()
+    res = run_sweep(SPECS, tmp_path / "s", workers=2, progress=False)
+    assert (res.skipped, res.done) == (6, 2)
+    runs = pd.read_parquet(tmp_path / "s" / "runs")
+    assert len(runs) == 8 and runs["run_key"].is_unique
+    pd.testing.assert_frame_equal(_comparable(runs),
+                                  _comparable(pd.read_parquet(pool_store / "runs")))
+
+
+def test_cli_rejects_bad_input_in_one_line(tmp_path, capsys) -> None:
+    cases = [
+        (["--controllers", "nope"], "unknown nope; valid:"),
+        (["--scenarios", "atlantis"], "--scenarios: unknown scenario 'atlantis'"),
+        (["--set", "warp=9"], "--set warp: not a parameter of controller"),
+        (["--set", "gamma=abc"], "gamma"),
+        (["--set", "cbf:kappa=1", "--controllers", "erpf"], "controller 'cbf' is not in"),
+        (["--seed-range", "5:2"], "--seed-range"),
+        (["--workers", "0"], "--workers must be at least 1"),
+    ]
+    for extra, needle in cases:
+        code = cli_main(["sweep", "--out", str(tmp_path / "x"), "--no-progress", *extra])
+        err = capsys.readouterr().err.strip()
+        assert code == 2, extra
+        assert needle in err and "\n" not in err and "Traceback" not in err, (extra, err)
+    assert not (tmp_path / "x" / "runs").exists() or not list((tmp_path / "x" / "runs").iterdir())
+
+
+def test_cli_sweep_with_scoped_override(tmp_path, capsys) -> None:
+    argv = ["sweep", "--scenarios", "lane_change", "--controllers", "mpc", "erpf",
+            "--seeds", "1", "--workers", "2", "--out", str(tmp_path), "--no-progress",
+            "--set", "erpf:gamma=4.0", "--end", "5"]
+    assert cli_main(argv) == 0
+    assert "2 runs: 0 already stored, 2 done, 0 failed" in capsys.readouterr().out
+    runs = pd.read_parquet(tmp_path / "runs").set_index("controller")
+    assert runs.loc["erpf", "overrides"] == "gamma=4.0" and runs.loc["mpc", "overrides"] == ""
+    assert runs.loc["mpc", "sim_time_s"] == pytest.approx(5.0, abs=0.11)
+    # the mpc run's key is the one of a sweep without the erpf-only override
+    plain = build_matrix(["lane_change"], ["mpc"], [0], end=5.0)[0]
+    assert runs.loc["mpc", "run_key"] == plain.key
+
+
+def test_report_builds_every_figure(pool_store) -> None:
+    from erpf_sumo.report.build import build_report
+
+    res = build_report(pool_store)
+    assert res.missing == {}, res.missing
+    expected = {"comparison", "field_heatmaps", "ellipse_grid"} | {
+        f"{kind}_{s}" for s in SCENARIOS for kind in ("trajectories", "ef_distance")}
+    assert set(res.figures) == expected
+    text = res.path.read_text()
+    for name, path in res.figures.items():
+        assert path.stat().st_size > 10_000, name  # a real PNG, not an empty canvas
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"(figures/{name}.png)" in text
+    assert "### uncertain_hdvs" in text and "collisions 0/run (0–0) over 20 runs" in text
+    assert "Figure not drawn" not in text
+
+
+def test_report_degrades_without_logs(pool_store, tmp_path) -> None:
+    import shutil
+
+    from erpf_sumo.report.build import build_report
+
+    shutil.copytree(pool_store / "runs", tmp_path / "runs")
+    res = build_report(tmp_path)
+    assert set(res.figures) == {"comparison", "ellipse_grid"}
+    text = res.path.read_text()
+    assert text.count("**Figure not drawn**") == len(res.missing) == 5
+    assert "no per-step logs" in res.missing["trajectories_lane_change"]
+    stats_rows = [ln for ln in text.splitlines() if ln.startswith("| `")]
+    assert len(stats_rows) == 4
+
+
+def test_report_of_an_empty_directory_is_a_user_error(tmp_path, capsys) -> None:
+    assert cli_main(["report", str(tmp_path)]) == 2
+    assert "holds no runs" in capsys.readouterr().err
