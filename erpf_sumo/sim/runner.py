@@ -203,10 +203,17 @@ def _sumo_module(gui: bool) -> Any:
         import libsumo
 
         return libsumo
+    import os
     import shutil
+    import sys
 
     import traci
 
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        raise UserError("--gui needs a graphical display, and DISPLAY is not set here; "
+                        "run without --gui (add `-- --fcd-output fcd.xml` to record "
+                        "trajectories) or run on a machine with a display")
     if shutil.which("sumo-gui") is None:
         try:
             import sumo  # eclipse-sumo wheel
@@ -314,7 +321,8 @@ class _Run:
         try:
             self.controller = make_controller(cfg.controller, **{**ctrl_file, **ctrl_set})
         except (ValueError, TypeError) as exc:
-            raise UserError(f"controller {cfg.controller!r}: {exc}") from None
+            raise UserError(f"controller {cfg.controller!r}: {exc} (scenario parameters: "
+                            f"{', '.join(ScenarioParams.names())})") from None
         self.end = cfg.end if cfg.end is not None else (self.files.end or _DEFAULT_END)
         if self.end <= self.files.ego_depart:
             raise UserError(f"the run ends at {self.end} s, before the ego departs at "
@@ -527,8 +535,9 @@ class _Run:
             if float(fx) > road.x_end - _END_MARGIN:
                 raise SimulationError(
                     f"ego {ego!r} reached the end of road edge {road.edge_id!r} at "
-                    f"t={self.ctx.time:.2f} s (x={float(fx):.1f} m of {road.x_end:.1f} m); "
-                    "shorten the run with --end or use a longer network"
+                    f"t={self.ctx.time:.2f} s (its front would be at road x={float(fx):.1f} m;"
+                    f" the edge ends at x={road.x_end:.1f} m); shorten the run with --end or "
+                    "use a longer network"
                 )
             sx, sy = road.to_sumo(fx, fy)
             angle = float(road.heading_to_sumo(self.psi))
@@ -667,8 +676,16 @@ def run_scenario(
             exc.partial = run.result("error")
             raise
         except (tc.TraCIException, tc.FatalTraCIError) as exc:
-            run.error = f"SUMO raised at t={run.ctx.time if hasattr(run, 'ctx') else 0:.2f} s: " \
-                f"{str(exc).strip()}"
+            t_now = run.ctx.time if hasattr(run, "ctx") else 0.0
+            run.error = f"SUMO raised at t={t_now:.2f} s: {str(exc).strip()}"
+            try:
+                gone = cfg.ego_id not in tc.vehicle.getIDList()
+            except (tc.TraCIException, tc.FatalTraCIError):
+                gone = False
+            if gone:
+                run.error = (f"ego {cfg.ego_id!r} was removed from the simulation at "
+                             f"t={t_now:.2f} s (it left the network, or something removed it; "
+                             f"SUMO said: {str(exc).strip()})")
             raise SimulationError(run.error, run.result("error")) from None
         return run.result("completed")
     finally:

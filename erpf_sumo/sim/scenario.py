@@ -57,10 +57,10 @@ def _parse_xml(path: Path, what: str) -> ET.Element:
         return ET.parse(path).getroot()
     except ET.ParseError as exc:
         line, col = exc.position
-        raise UserError(
-            f"{path}: malformed XML at line {line}, column {col + 1}: {exc.msg}"
-            if hasattr(exc, "msg") else f"{path}: malformed XML at line {line}: {exc}"
-        ) from None
+        # The expat message repeats the position ("...: line 3, column 4"): drop that part.
+        what = str(exc).rsplit(": line ", 1)[0]
+        raise UserError(f"{path}: malformed XML at line {line}, column {col + 1}: {what}") \
+            from None
 
 
 def _value(root: ET.Element, tag: str) -> str | None:
