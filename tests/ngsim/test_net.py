@@ -85,8 +85,7 @@ def test_net_rebuilds_identically(tmp_path: Path) -> None:
     (tmp_path / "out").mkdir()
     cfg = (tmp_path / "i80.netccfg").read_text().replace("../i80.net.xml", "out/i80.net.xml")
     (tmp_path / "i80.netccfg").write_text(cfg)
-    subprocess.run([str(exe), "-c", "i80.netccfg"], cwd=tmp_path, check=True,
-                   capture_output=True)
+    subprocess.run([str(exe), "-c", "i80.netccfg"], cwd=tmp_path, check=True, capture_output=True)
 
     def lanes(p: Path) -> list[str]:
         return [ln.strip() for ln in p.read_text().splitlines() if "<lane " in ln]

@@ -1,0 +1,656 @@
+"""Closed-loop replay of recorded NGSIM vehicles on the I-80 net, with a controlled ego.
+
+Recorded vehicles enter, move and leave exactly as recorded: a :class:`RecordedTraffic`
+step hook adds each one (``vehicle.add``) when its record starts, places it every SUMO step
+with ``vehicle.moveToXY(keepRoute=2)`` at its position interpolated to the time after that
+step (so SUMO shows it there once the step is done), with SUMO's speed and lane-change
+logic off, and removes it when its record ends. They do not react to the ego, as in the
+paper's evaluation. With ``sumo_traffic=True`` every recorded vehicle but the leader is
+instead inserted at its first recorded state and then driven by SUMO (Krauss, SL2015), so
+that traffic reacts to the ego around the leader that does not.
+
+The ego starts ``gap`` metres (bumper to bumper) behind the chosen recorded leader, in its
+lane, at its speed, driven by the chosen controller through the ordinary runner
+(:func:`erpf_sumo.sim.runner.run_scenario`): same summary, metrics and Parquet logs as
+``erpf-sumo run``. The scenario for the runner (``.sumocfg`` + ``.rou.xml`` with the ego and
+its ``<param>``\\ s) is written into ``OUT/tmp``.
+
+Time: simulation time ``tau`` [s] is time since the start of the replay window.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from erpf_sumo.errors import UserError
+from ngsim_import.frame import SECTION_LENGTH
+
+FloatArray = NDArray[np.float64]
+
+MAIN_EDGE = "i80"
+RAMP_EDGE = "i80_ramp"
+N_MAIN = 6
+EGO_LENGTH = 5.0  # [m]
+EGO_WIDTH = 2.0  # [m]
+_END_MARGIN = 8.0  # [m] the run stops before the ego could come this close to the net's end
+_SLOW = 0.5  # [m/s] below this a recorded vehicle's heading is taken as along the road
+
+
+def i80_net() -> Path:
+    """``sumo_nets/i80.net.xml`` of this checkout."""
+    from erpf_sumo.scenarios import nets_dir
+
+    return nets_dir() / "i80.net.xml"
+
+
+# ------------------------------------------------------------------------- recorded data
+@dataclass(frozen=True)
+class Recorded:
+    """Recorded vehicles of one window, as concatenated per-vehicle arrays.
+
+    Rows are sorted by vehicle, then time; ``starts[i]:starts[i+1]`` are vehicle ``ids[i]``.
+
+    Attributes
+    ----------
+    ids : (V,) int
+        NGSIM Vehicle_IDs.
+    starts : (V+1,) int
+    t : (n,) float [s]
+        Time since the window start.
+    x, y : (n,) float [m]
+        Front centre, SUMO net frame.
+    vx, vy : (n,) float [m/s]
+    length, width : (V,) float [m]
+    v_class : (V,) int
+    lane_id : (n,) int
+        Recorded NGSIM Lane_ID.
+    t0 : float [s epoch]
+        Window start.
+    """
+
+    ids: NDArray[np.int64]
+    starts: NDArray[np.int64]
+    t: FloatArray
+    x: FloatArray
+    y: FloatArray
+    vx: FloatArray
+    vy: FloatArray
+    length: FloatArray
+    width: FloatArray
+    v_class: NDArray[np.int64]
+    lane_id: NDArray[np.int64]
+    t0: float
+
+    def index(self, vehicle_id: int) -> int:
+        hit = np.flatnonzero(self.ids == vehicle_id)
+        if hit.size == 0:
+            raise UserError(
+                f"vehicle {vehicle_id} is not in the replay window; vehicles there: "
+                f"{', '.join(map(str, self.ids[:30]))}{' ...' if self.ids.size > 30 else ''}"
+            )
+        return int(hit[0])
+
+    def span(self, i: int) -> tuple[float, float]:
+        return float(self.t[self.starts[i]]), float(self.t[self.starts[i + 1] - 1])
+
+    def state_at(self, i: int, tau: float) -> tuple[float, float, float, float]:
+        """(x, y, vx, vy) of vehicle index ``i`` at ``tau``, linearly interpolated."""
+        s = slice(self.starts[i], self.starts[i + 1])
+        tt = self.t[s]
+        return tuple(float(np.interp(tau, tt, a[s])) for a in (self.x, self.y, self.vx, self.vy))
+
+
+def load_recorded(
+    dataset: str | Path,
+    period: str | None = None,
+    window: tuple[float, float] | None = None,
+    raw_positions: bool = False,
+) -> Recorded:
+    """Read the recorded vehicles of ``window`` (seconds of the period) from a dataset.
+
+    Each vehicle keeps its longest track in the window (tracks are split at gaps).
+
+    Parameters
+    ----------
+    raw_positions : bool
+        Replay the recorded positions as measured instead of the smoothed ones.
+    """
+    from ngsim_import.dataset import load_window, open_dataset, resolve_period
+
+    info = open_dataset(dataset)
+    per = resolve_period(info, period)
+    start, end = window if window is not None else (None, None)
+    tab = load_window(dataset, period=per, start=start, end=end).to_pandas()
+    if raw_positions:
+        tab["x"], tab["y"] = tab["x_raw"], tab["y_raw"]
+    # Longest track of each vehicle.
+    sizes = tab.groupby(["vehicle_id", "track"]).size().rename("n").reset_index()
+    best = sizes.sort_values(["vehicle_id", "n"], ascending=[True, False]).drop_duplicates(
+        "vehicle_id"
+    )
+    tab = tab.merge(best[["vehicle_id", "track"]], on=["vehicle_id", "track"])
+    tab = tab.sort_values(["vehicle_id", "t"], kind="stable").reset_index(drop=True)
+    t0 = info.periods[per]["t_start"] + (start if start is not None else 0.0)
+    veh = tab["vehicle_id"].to_numpy(np.int64)
+    first = np.flatnonzero(np.concatenate([[True], veh[1:] != veh[:-1]]))
+    starts = np.append(first, veh.size).astype(np.int64)
+    return Recorded(
+        ids=veh[first],
+        starts=starts,
+        t=tab["t"].to_numpy(float) - t0,
+        x=tab["x"].to_numpy(float),
+        y=tab["y"].to_numpy(float),
+        vx=tab["vx"].to_numpy(float),
+        vy=tab["vy"].to_numpy(float),
+        length=tab["length"].to_numpy(float)[first],
+        width=tab["width"].to_numpy(float)[first],
+        v_class=tab["v_class"].to_numpy(np.int64)[first],
+        lane_id=tab["lane_id"].to_numpy(np.int64),
+        t0=float(t0),
+    )
+
+
+# ------------------------------------------------------------------------- the step hook
+def sumo_id(vehicle_id: int) -> str:
+    """SUMO id of a recorded vehicle."""
+    return f"ngsim_{int(vehicle_id)}"
+
+
+def _angle(vx: FloatArray, vy: FloatArray) -> FloatArray:
+    """SUMO angle [deg, clockwise from north] of SUMO-frame velocities; along +x when slow."""
+    slow = np.hypot(vx, vy) < _SLOW
+    return np.where(slow, 90.0, np.mod(np.degrees(np.arctan2(vx, vy)), 360.0))
+
+
+class RecordedTraffic:
+    """StepHook moving recorded vehicles exactly as recorded (see the module docstring).
+
+    Parameters
+    ----------
+    rec : Recorded
+    driven : set of int
+        Vehicle ids SUMO drives after inserting them at their first recorded state
+        (``--sumo-traffic``); every other vehicle is replayed.
+    log_positions : bool
+        Keep, for every replayed vehicle and step, the requested and the actual SUMO
+        position (:attr:`trace`).
+
+    Notes
+    -----
+    ``before_step`` is called with ``ctx.time`` = now; a ``moveToXY`` issued now takes
+    effect in the coming step, so the hook places each vehicle at its recorded state at
+    ``ctx.time + ctx.step_length``.
+    """
+
+    def __init__(
+        self, rec: Recorded, driven: set[int] | None = None, log_positions: bool = True
+    ) -> None:
+        self.rec = rec
+        self.driven = set(driven or ())
+        self.log_positions = log_positions
+        self.first = rec.t[rec.starts[:-1]]
+        self.last = rec.t[rec.starts[1:] - 1]
+        self.present: dict[int, str] = {}  # vehicle index -> "replayed" | "driven"
+        self.done: set[int] = set()
+        self._requested: dict[int, tuple[float, float, float]] = {}
+        self._trace: list[tuple[float, int, float, float, float, float]] = []
+        self.skipped: list[int] = []
+
+    # -- StepHook
+    def on_start(self, ctx: Any) -> None:
+        tc = ctx.traci
+        tc.route.add("ngsim_main", [MAIN_EDGE])
+        tc.route.add("ngsim_ramp", [RAMP_EDGE])
+        for i, vid in enumerate(self.rec.ids):
+            typ = f"ngsim_t_{int(vid)}"
+            tc.vehicletype.copy("DEFAULT_VEHTYPE", typ)
+            tc.vehicletype.setLength(typ, float(self.rec.length[i]))
+            tc.vehicletype.setWidth(typ, float(self.rec.width[i]))
+            tc.vehicletype.setMinGap(typ, 2.0 if int(vid) in self.driven else 0.0)
+            cls = {1: "motorcycle", 3: "truck"}.get(int(self.rec.v_class[i]), "passenger")
+            tc.vehicletype.setVehicleClass(typ, cls)
+            tc.vehicletype.setColor(
+                typ, (220, 120, 0, 255) if cls == "truck" else (150, 150, 150, 255)
+            )
+            tc.vehicletype.setMaxSpeed(typ, 40.0)
+
+    def before_step(self, ctx: Any) -> None:
+        tc = ctx.traci
+        now = float(ctx.time)
+        tau = now + float(ctx.step_length)
+        if self.log_positions and self._requested:
+            for i, (tq, xq, yq) in self._requested.items():
+                x, y = tc.vehicle.getPosition(sumo_id(self.rec.ids[i]))
+                self._trace.append((tq, int(self.rec.ids[i]), xq, yq, float(x), float(y)))
+        self._requested = {}
+        eps = 1e-6
+        active = np.flatnonzero((self.first <= tau + eps) & (self.last >= tau - eps))
+        # Remove replayed vehicles whose record has ended.
+        for i in [i for i, kind in self.present.items() if kind == "replayed"]:
+            if self.last[i] < tau - eps:
+                sid = sumo_id(self.rec.ids[i])
+                if sid in tc.vehicle.getIDList() or sid in tc.simulation.getPendingVehicles():
+                    tc.vehicle.remove(sid)
+                del self.present[i]
+                self.done.add(i)
+        if active.size == 0:
+            return
+        # Interpolate every active vehicle's state at tau (vectorised over vehicles).
+        st, en = self.rec.starts[active], self.rec.starts[active + 1]
+        j = np.empty(active.size, dtype=np.int64)
+        for k, (a, b) in enumerate(zip(st, en, strict=True)):
+            j[k] = a + np.searchsorted(self.rec.t[a:b], tau - eps)
+        j1 = np.minimum(j, en - 1)
+        j0 = np.maximum(j1 - 1, st)
+        t0, t1 = self.rec.t[j0], self.rec.t[j1]
+        w = np.where(t1 > t0, np.clip((tau - t0) / np.where(t1 > t0, t1 - t0, 1.0), 0, 1), 1.0)
+
+        def lerp(a: FloatArray) -> FloatArray:
+            return (1 - w) * a[j0] + w * a[j1]
+
+        x, y, vx, vy = (lerp(a) for a in (self.rec.x, self.rec.y, self.rec.vx, self.rec.vy))
+        angle = _angle(vx, vy)
+        speed = np.hypot(vx, vy)
+        lane = self.rec.lane_id[j1]
+        for k, i in enumerate(active):
+            i = int(i)
+            if i in self.done:
+                continue
+            vid = int(self.rec.ids[i])
+            sid = sumo_id(vid)
+            kind = self.present.get(i)
+            if kind is None:
+                on_ramp = lane[k] >= 7 or y[k] < 0.0
+                driven = vid in self.driven and not on_ramp
+                route = "ngsim_ramp" if on_ramp else "ngsim_main"
+                lane_idx = 0 if on_ramp else int(np.clip(N_MAIN - lane[k], 0, N_MAIN - 1))
+                try:
+                    tc.vehicle.add(
+                        sid,
+                        route,
+                        typeID=f"ngsim_t_{vid}",
+                        depart="now",
+                        departLane=str(lane_idx),
+                        departPos=f"{max(float(x[k]), 0.0):.4f}",
+                        departSpeed=f"{float(speed[k]):.4f}",
+                    )
+                except tc.TraCIException:
+                    self.skipped.append(vid)
+                    self.done.add(i)
+                    continue
+                ctx.controlled_ids.add(sid) if not driven else None
+                if driven:
+                    tc.vehicle.setParameter(sid, "insertionChecks", "none")
+                    self.present[i] = "driven"
+                    continue
+                tc.vehicle.setSpeedMode(sid, 0)
+                tc.vehicle.setLaneChangeMode(sid, 0)
+                self.present[i] = "replayed"
+            elif kind == "driven":
+                continue
+            tc.vehicle.moveToXY(sid, "", -1, float(x[k]), float(y[k]), float(angle[k]), 2)
+            tc.vehicle.setPreviousSpeed(sid, float(speed[k]))
+            self._requested[i] = (tau, float(x[k]), float(y[k]))
+
+    # -- results
+    @property
+    def trace(self) -> pd.DataFrame:
+        """Requested vs SUMO positions of replayed vehicles: ``t, vehicle_id, x_req, y_req,
+        x_sumo, y_sumo`` [s, -, m, m, m, m] and ``error_m``."""
+        df = pd.DataFrame(
+            self._trace, columns=["t", "vehicle_id", "x_req", "y_req", "x_sumo", "y_sumo"]
+        )
+        df["error_m"] = np.hypot(df.x_sumo - df.x_req, df.y_sumo - df.y_req)
+        return df
+
+
+# ------------------------------------------------------------------------- configuration
+SIDES = ("left", "right", "auto")
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    """One replay.
+
+    Attributes
+    ----------
+    data : Path
+        Dataset directory (``erpf-sumo ngsim convert``).
+    out : Path
+        Output directory (summary.json, steps.parquet, neighbours.parquet,
+        replay_trace.parquet, replay.json; the generated scenario in ``out/tmp``).
+    period : str | None
+    window : (float, float) | None [s]
+        Seconds of the period; None: the whole period.
+    leader : int | None
+        Recorded Vehicle_ID the ego starts behind; None: the only vehicle, or the one present
+        at the window start with the longest record in the window.
+    controller : str
+    side : {"left", "right", "auto"}
+        Overtaking side: "left"/"right" send the ego to that adjacent lane (lane policy
+        "fixed"); "auto" lets the behaviour layer choose (policy "overtake": left first,
+        return home when past).
+    gap : float [m]
+        Initial bumper-to-bumper gap behind the leader.
+    v_ref : float | None [m/s]
+        Ego reference speed; None: 1.5 x the leader's window-mean speed, at least +3 m/s.
+    sumo_traffic : bool
+        Non-leader recorded vehicles are SUMO-driven after insertion.
+    raw_positions : bool
+        Replay measured instead of smoothed positions.
+    seed : int
+    end : float | None [s]
+        Run length; None: the window, capped so the ego cannot reach the end of the net.
+    overrides : Mapping[str, str]
+        Scenario / controller parameters (as ``--set``).
+    sumo_args : tuple[str, ...]
+    """
+
+    data: Path
+    out: Path
+    period: str | None = None
+    window: tuple[float, float] | None = None
+    leader: int | None = None
+    controller: str = "erpf"
+    side: str = "auto"
+    gap: float = 15.0
+    v_ref: float | None = None
+    sumo_traffic: bool = False
+    raw_positions: bool = False
+    seed: int = 0
+    end: float | None = None
+    overrides: Mapping[str, str] = field(default_factory=dict)
+    sumo_args: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "data", Path(self.data))
+        object.__setattr__(self, "out", Path(self.out))
+        object.__setattr__(self, "sumo_args", tuple(self.sumo_args))
+        object.__setattr__(self, "overrides", dict(self.overrides))
+        if self.side not in SIDES:
+            raise UserError(f"--side {self.side!r}: choose one of {', '.join(SIDES)}")
+        if not (math.isfinite(self.gap) and self.gap >= 0):
+            raise UserError(f"--gap {self.gap}: must be >= 0 metres")
+        if self.v_ref is not None and not (math.isfinite(self.v_ref) and self.v_ref > 0):
+            raise UserError(f"--v-ref {self.v_ref}: must be > 0 m/s")
+        if self.window is not None:
+            a, b = self.window
+            if not (math.isfinite(a) and math.isfinite(b) and b > a >= 0):
+                raise UserError(f"--window {a}:{b}: need 0 <= START < END (seconds)")
+        if self.end is not None and not (math.isfinite(self.end) and self.end > 0):
+            raise UserError(f"end {self.end}: must be > 0 seconds")
+
+
+def parse_window(text: str | None) -> tuple[float, float] | None:
+    """``"START:END"`` (seconds) -> (start, end); None stays None."""
+    if text is None:
+        return None
+    a, sep, b = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        return float(a), float(b)
+    except ValueError:
+        raise UserError(f"--window {text!r}: expected START:END in seconds, e.g. 40:75") from None
+
+
+@dataclass
+class ReplayResult:
+    """A replay's outcome: the runner's result plus the replay's own records."""
+
+    run: Any
+    leader_id: int
+    trace: pd.DataFrame
+    leader_distance: pd.DataFrame
+    info: dict[str, Any]
+
+
+def _pick_leader(rec: Recorded) -> int:
+    if rec.ids.size == 1:
+        return int(rec.ids[0])
+    first = rec.t[rec.starts[:-1]]
+    n = np.diff(rec.starts)
+    at_start = first <= first.min() + 1e-6
+    cand = np.flatnonzero(at_start)
+    return int(rec.ids[cand[np.argmax(n[cand])]])
+
+
+def _write_scenario(tmp: Path, end: float, ego: dict[str, str], params: dict[str, str]) -> Path:
+    tmp.mkdir(parents=True, exist_ok=True)
+    rou = tmp / "replay.rou.xml"
+    attrs = " ".join(f"{k}={quoteattr(v)}" for k, v in ego.items())
+    plines = "\n".join(
+        f"        <param key={quoteattr(k)} value={quoteattr(v)}/>" for k, v in params.items()
+    )
+    rou.write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        "<!-- Generated by erpf-sumo replay: the ego only; recorded vehicles are added by the "
+        "replay hook. -->\n<routes>\n"
+        f'    <vType id="ego_t" vClass="passenger" length="{EGO_LENGTH}" width="{EGO_WIDTH}" '
+        'minGap="0" maxSpeed="60" accel="5" decel="9" emergencyDecel="9" sigma="0" '
+        'color="0,160,160"/>\n'
+        f'    <route id="ego_r" edges="{MAIN_EDGE}"/>\n'
+        f'    <vehicle id="ego" type="ego_t" route="ego_r" depart="0" {attrs} '
+        'insertionChecks="none">\n'
+        f"{plines}\n    </vehicle>\n</routes>\n"
+    )
+    cfg = tmp / "replay.sumocfg"
+    cfg.write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n<configuration>\n    <input>\n'
+        f"        <net-file value={quoteattr(str(i80_net()))}/>\n"
+        '        <route-files value="replay.rou.xml"/>\n    </input>\n    <time>\n'
+        f'        <begin value="0"/>\n        <end value="{end:.3f}"/>\n'
+        '        <step-length value="0.1"/>\n    </time>\n    <processing>\n'
+        '        <lateral-resolution value="0.25"/>\n'
+        '        <collision.action value="warn"/>\n'
+        '        <collision.mingap-factor value="0"/>\n    </processing>\n</configuration>\n'
+    )
+    return cfg
+
+
+def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
+    """Replay a window with a controlled ego behind a recorded leader.
+
+    Raises
+    ------
+    UserError
+        Bad dataset, window, leader, side or parameters.
+    erpf_sumo.sim.runner.SimulationError
+        The run failed after it started (``.partial`` holds the logs).
+    """
+    from erpf_sumo.sim.runner import RunConfig, run_scenario
+
+    if not i80_net().is_file():
+        raise UserError(f"{i80_net()} is missing; build it with `make nets`")
+    rec = load_recorded(cfg.data, cfg.period, cfg.window, cfg.raw_positions)
+    leader = cfg.leader if cfg.leader is not None else _pick_leader(rec)
+    li = rec.index(leader)
+    t_first, t_last = rec.span(li)
+    if t_last - t_first < 1.0:
+        raise UserError(f"vehicle {leader} is in the window for {t_last - t_first:.1f} s only")
+    tau0 = 0.1  # the ego is in the simulation after the first SUMO step
+    if t_first > tau0 + 1e-6:
+        w0 = (cfg.window[0] if cfg.window else 0.0) + t_first
+        raise UserError(
+            f"vehicle {leader} enters the window {t_first:.1f} s after its start; start the "
+            f"window when it is there (--window {w0:.1f}:...)"
+        )
+    x, y, vx, vy = rec.state_at(li, tau0)
+    lane = int(
+        np.interp(
+            tau0,
+            rec.t[rec.starts[li] : rec.starts[li + 1]],
+            rec.lane_id[rec.starts[li] : rec.starts[li + 1]],
+        )
+    )
+    if lane > N_MAIN or y < 0:
+        raise UserError(
+            f"vehicle {leader} is on the on-ramp at the window start; pick a later window"
+        )
+    home = N_MAIN - lane  # SUMO lane index (0 = rightmost = NGSIM lane 6)
+    v0 = float(max(np.hypot(vx, vy), 0.0))
+    seg = slice(rec.starts[li], rec.starts[li + 1])
+    v_mean = float(np.mean(np.hypot(rec.vx[seg], rec.vy[seg])))
+    v_ref = cfg.v_ref if cfg.v_ref is not None else max(1.5 * v_mean, v_mean + 3.0)
+    ego_front = x - float(rec.length[li]) - cfg.gap
+    if ego_front < EGO_LENGTH:
+        raise UserError(
+            f"the ego does not fit behind vehicle {leader} at the window start (its rear is "
+            f"at {x - rec.length[li]:.1f} m of the section); start the window later or "
+            "reduce --gap"
+        )
+    params: dict[str, str] = {
+        "v_ref": f"{v_ref:.4f}",
+        "home_lane": str(home),
+        "x_origin": "0",
+        "road_edge": MAIN_EDGE,
+        "control_period": "0.1",
+        "sensing_radius": "100",
+    }
+    if cfg.side == "auto":
+        params["lane_policy"] = "overtake"
+    else:
+        target = home + 1 if cfg.side == "left" else home - 1
+        if not 0 <= target < N_MAIN:
+            raise UserError(
+                f"--side {cfg.side}: vehicle {leader} is in NGSIM lane {lane}, which has no "
+                f"lane to its {cfg.side}"
+            )
+        params["lane_policy"] = "fixed"
+        params["target_lane"] = str(target)
+    window_len = float(rec.t[seg][-1]) if cfg.end is None else cfg.end
+    cap = (SECTION_LENGTH - _END_MARGIN - ego_front) / max(1.1 * v_ref, v0, 1e-3)
+    end = min(window_len, cap) if cfg.end is None else cfg.end
+    end = math.floor(end * 10 + 1e-9) / 10
+    if end < 1.0:
+        raise UserError(f"the replay would last {end:.1f} s only; choose a longer window")
+    ego_attrs = {
+        "departPos": f"{ego_front:.4f}",
+        "departLane": str(home),
+        "departSpeed": f"{v0:.4f}",
+    }
+    scen_cfg = _write_scenario(cfg.out / "tmp", end, ego_attrs, params)
+    driven = set(int(v) for v in rec.ids if int(v) != leader) if cfg.sumo_traffic else set()
+    hook = RecordedTraffic(rec, driven=driven)
+    run_cfg = RunConfig(
+        config=scen_cfg,
+        controller=cfg.controller,
+        seed=cfg.seed,
+        end=end,
+        overrides=cfg.overrides,
+        sumo_args=cfg.sumo_args,
+    )
+    result = run_scenario(run_cfg, hooks=[hook], progress=progress)
+    lid = sumo_id(leader)
+    nb = result.neighbours
+    dist = (
+        nb[nb["id"] == lid][["t", "distance_m", "clearance_m", "x", "y"]].reset_index(drop=True)
+        if len(nb)
+        else pd.DataFrame(columns=["t", "distance_m", "clearance_m", "x", "y"])
+    )
+    trace = hook.trace
+    info = {
+        "data": str(cfg.data),
+        "window_start_epoch_s": rec.t0,
+        "window": list(cfg.window) if cfg.window else None,
+        "leader_id": leader,
+        "leader_sumo_id": lid,
+        "leader_lane_id": lane,
+        "side": cfg.side,
+        "v_ref_mps": v_ref,
+        "end_s": end,
+        "recorded_vehicles": int(rec.ids.size),
+        "sumo_driven": sorted(driven),
+        "skipped_vehicles": hook.skipped,
+        "replay_position_error_max_m": float(trace.error_m.max()) if len(trace) else 0.0,
+        "leader_min_distance_m": float(dist.distance_m.min()) if len(dist) else None,
+        "leader_min_clearance_m": float(dist.clearance_m.min()) if len(dist) else None,
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+    }
+    result.summary.update(
+        {
+            k: info[k]
+            for k in (
+                "leader_id",
+                "side",
+                "replay_position_error_max_m",
+                "leader_min_distance_m",
+                "leader_min_clearance_m",
+            )
+        }
+    )
+    return ReplayResult(result, leader, trace, dist, info)
+
+
+def write_replay(res: ReplayResult, out: Path) -> None:
+    """The runner's outputs plus ``replay_trace.parquet`` and ``replay.json``."""
+    from erpf_sumo.sim.runner import write_outputs
+
+    write_outputs(res.run, out)
+    res.trace.to_parquet(out / "replay_trace.parquet", index=False)
+    (out / "replay.json").write_text(json.dumps(res.info, indent=2, default=str) + "\n")
+
+
+def replay_cli(args: Any) -> int:
+    """Handler of ``erpf-sumo replay``."""
+    import sys
+    import tempfile
+
+    from erpf_sumo.sim.runner import SimulationError
+
+    out = Path(args.out)
+    data = Path(args.data)
+    if data.is_file():  # a raw NGSIM file: import it first
+        from ngsim_import.dataset import convert
+
+        ds_dir = Path(tempfile.mkdtemp(prefix="ngsim-", dir=_mk(out / "tmp"))) / "dataset"
+        convert(data, ds_dir)
+        data = ds_dir
+    cfg = ReplayConfig(
+        data=data,
+        out=out,
+        period=args.period,
+        window=parse_window(args.window),
+        leader=args.leader,
+        controller=args.controller,
+        side=args.side,
+        gap=args.gap,
+        v_ref=args.v_ref,
+        sumo_traffic=args.sumo_traffic,
+        seed=args.seed,
+        sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
+    )
+    try:
+        res = run_replay(cfg, progress=sys.stderr.isatty())
+    except SimulationError as exc:
+        if exc.partial is not None:
+            from erpf_sumo.sim.runner import write_outputs
+
+            write_outputs(exc.partial, out)
+            print(f"partial logs written to {out}", file=sys.stderr)
+        print(f"erpf-sumo replay: simulation error: {exc}", file=sys.stderr)
+        return 3
+    write_replay(res, out)
+    from erpf_sumo.sim.cli import format_summary
+
+    print(format_summary(res.run.summary))
+    print(
+        f"\nwrote {out / 'summary.json'}, steps.parquet, neighbours.parquet, "
+        "replay_trace.parquet, replay.json"
+    )
+    return 0
+
+
+def _mk(p: Path) -> Path:
+    p.mkdir(parents=True, exist_ok=True)
+    return p

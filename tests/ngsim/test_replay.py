@@ -1,0 +1,175 @@
+"""Replay of recorded NGSIM vehicles in SUMO with a controlled ego (real libsumo runs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from erpf_sumo.cli import main
+from erpf_sumo.control import available
+from erpf_sumo.errors import UserError
+from ngsim_import.dataset import load_window
+from ngsim_import.replay import ReplayConfig, run_replay, sumo_id
+
+pytestmark = pytest.mark.sumo
+
+
+def test_raw_truck_positions_reproduced_within_5cm(truck_dataset: Path, tmp_path: Path) -> None:
+    # v_ref 4 m/s keeps the ego behind the truck, so the whole 100 s record fits the net.
+    cfg = ReplayConfig(
+        truck_dataset,
+        tmp_path / "out",
+        leader=36,
+        raw_positions=True,
+        v_ref=4.0,
+        gap=3.0,
+        side="auto",
+    )
+    res = run_replay(cfg)
+    assert res.run.summary["status"] == "completed"
+    tr = res.trace
+    rec = load_window(truck_dataset).to_pandas()
+    rel = rec.t.to_numpy() - rec.t.iloc[0]
+    frame_of = {round(float(t), 1): i for i, t in enumerate(rel)}
+    idx = np.array([frame_of[round(float(t), 1)] for t in tr.t])
+    err = np.hypot(
+        tr.x_sumo.to_numpy() - rec.x_raw.to_numpy()[idx],
+        tr.y_sumo.to_numpy() - rec.y_raw.to_numpy()[idx],
+    )
+    assert len(tr) >= 990  # 0.2 s ... 100.3 s of the 100.4 s record
+    assert tr.t.max() == pytest.approx(100.3, abs=0.05)  # the last step is not read back
+    assert err.max() < 0.05
+    # SUMO's speed of the truck follows the record too (setPreviousSpeed each step).
+    assert res.info["replay_position_error_max_m"] < 0.05
+
+
+@pytest.mark.parametrize("controller", available())
+def test_replay_with_ego_runs_to_the_end_with_every_controller(
+    truck_dataset: Path, tmp_path: Path, controller: str
+) -> None:
+    cfg = ReplayConfig(
+        truck_dataset,
+        tmp_path / "out",
+        window=(50.0, 70.0),
+        leader=36,
+        controller=controller,
+        side="auto",
+    )
+    res = run_replay(cfg)
+    s = res.run.summary
+    assert s["status"] == "completed", s["error"]
+    assert s["controller"] == controller
+    assert s["sim_time_s"] == pytest.approx(res.info["end_s"] - 0.1, abs=0.11)
+    assert res.info["end_s"] == pytest.approx(20.0)
+    assert len(res.run.steps) >= 195
+    assert len(res.leader_distance) >= 195  # the truck is sensed the whole time
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_overtakes_the_truck_on_the_chosen_side(
+    truck_dataset: Path, tmp_path: Path, side: str
+) -> None:
+    cfg = ReplayConfig(
+        truck_dataset, tmp_path / side, window=(50.0, 85.0), leader=36, controller="erpf", side=side
+    )
+    res = run_replay(cfg)
+    s, steps, d = res.run.summary, res.run.steps, res.leader_distance
+    assert s["status"] == "completed" and s["collisions"] == 0
+    truck_y = float(np.mean(d.y))
+    ego_y = steps.y.to_numpy()
+    # Passed: ahead of the truck at the end, on the chosen side while alongside.
+    assert steps.x.iloc[-1] > d.x.iloc[-1] + 10.0
+    alongside = np.abs(steps.x.to_numpy()[: len(d)] - d.x.to_numpy()) < 8.0
+    assert alongside.any()
+    lat = ego_y[: len(d)][alongside] - truck_y
+    assert np.all(lat > 2.5) if side == "left" else np.all(lat < -2.5)
+    assert s["min_clearance_m"] > s["clearance_threshold_m"]
+
+
+def test_multivehicle_replay_and_sumo_driven_traffic(derived_dataset: Path, tmp_path: Path) -> None:
+    # Vehicle 1 (NGSIM lane 2) is present through the whole derived window.
+    rep = run_replay(
+        ReplayConfig(
+            derived_dataset,
+            tmp_path / "a",
+            window=(10.0, 30.0),
+            leader=1,
+            controller="mpc",
+            side="auto",
+        )
+    )
+    assert rep.run.summary["status"] == "completed"
+    tr = rep.trace
+    assert tr.vehicle_id.nunique() >= 15 and tr.error_m.max() < 0.05
+    drv = run_replay(
+        ReplayConfig(
+            derived_dataset,
+            tmp_path / "b",
+            window=(10.0, 30.0),
+            leader=1,
+            controller="mpc",
+            side="auto",
+            sumo_traffic=True,
+        )
+    )
+    assert drv.run.summary["status"] == "completed"
+    assert set(drv.trace.vehicle_id) == {1}  # only the leader is replayed
+    assert len(drv.info["sumo_driven"]) >= 15
+    # The leader itself is still exactly where it was recorded.
+    assert drv.trace.error_m.max() < 0.05
+    assert sumo_id(1) == "ngsim_1"
+
+
+def test_replay_bad_input(truck_dataset: Path, tmp_path: Path) -> None:
+    with pytest.raises(
+        UserError,
+        match=r"vehicle 99 is not in the replay window; vehicles "
+        r"there: 36",
+    ):
+        run_replay(ReplayConfig(truck_dataset, tmp_path, leader=99))
+    with pytest.raises(UserError, match=r"the ego does not fit behind vehicle 36"):
+        run_replay(ReplayConfig(truck_dataset, tmp_path, leader=36, gap=15.0))
+    with pytest.raises(UserError, match=r"--side 'up': choose one of left, right, auto"):
+        ReplayConfig(truck_dataset, tmp_path, side="up")
+    with pytest.raises(UserError, match=r"--window 5.0:2.0: need 0 <= START < END"):
+        ReplayConfig(truck_dataset, tmp_path, window=(5.0, 2.0))
+
+
+def test_replay_cli(
+    truck_dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "cli"
+    rc = main(
+        [
+            "replay",
+            str(truck_dataset),
+            "--window",
+            "50:60",
+            "--leader",
+            "36",
+            "--controller",
+            "mpc",
+            "--side",
+            "right",
+            "--out",
+            str(out),
+        ]
+    )
+    assert rc == 0, capsys.readouterr().err
+    for f in (
+        "summary.json",
+        "steps.parquet",
+        "neighbours.parquet",
+        "replay_trace.parquet",
+        "replay.json",
+        "tmp/replay.sumocfg",
+        "tmp/replay.rou.xml",
+    ):
+        assert (out / f).is_file(), f
+    assert "leader_min_clearance_m" in capsys.readouterr().out
+    assert main(["replay", str(truck_dataset), "--window", "50-60", "--out", str(out)]) == 2
+    assert "expected START:END" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path), "--out", str(out)]) == 2
+    assert "not an NGSIM dataset" in capsys.readouterr().err
