@@ -135,15 +135,17 @@ def ellipse_axes(
 ) -> tuple[FloatArray, FloatArray]:
     """Base semi-axes (a, b) of the risk ellipse, before EF scaling.
 
-    a = max(min(|gap|, v_rel*t_horizon + a_max*t_horizon^2/2, a_cap), l_obs/2)
-    b = min(sqrt((w_obs/2)^2 + min(v_rel*TWH, d_lat_max)^2), b_cap),   v_rel = |v_ego - v_obs|
+    a = max(min(|gap|, v_rel*t_horizon + a_max*t_horizon^2/2, a_cap), l_obs/2, axis_min)
+    b = max(min(sqrt((w_obs/2)^2 + min(v_rel*TWH, d_lat_max)^2), b_cap), axis_min)
+    v_rel = |v_ego - v_obs|
 
     The paper's first argument of a, (v_ego - v_obs)*TTC, equals the centre gap whenever
     TTC is finite; |gap| is used in every case, so an opening gap gets the same a as a
     closing one (its lower TTC-driven EF is what makes it less risky), and zero relative
-    speed gives a finite a. The floor l_obs/2 keeps the ellipse around the obstacle's body
-    (and a > 0). b uses |v_ego - v_obs| (the paper's signed product only matters squared
-    except inside min(., d_lat_max), where a negative value would be wrong).
+    speed gives a finite a. The floor l_obs/2 keeps the ellipse around the obstacle's body;
+    the floor axis_min keeps both axes > 0 for degenerate input. b uses |v_ego - v_obs|:
+    the paper's signed product is squared, except inside min(., d_lat_max), where a
+    negative value would wrongly win the min.
 
     Parameters
     ----------
@@ -159,14 +161,16 @@ def ellipse_axes(
 
     Returns
     -------
-    a, b : arrays [m], broadcast shape; 0 < a <= max(a_cap, l_obs/2), 0 <= b <= b_cap.
+    a, b : arrays [m], broadcast shape; axis_min <= a <= max(a_cap, l_obs/2),
+        axis_min <= b <= b_cap.
     """
     rel = np.abs(np.asarray(v_ego, float) - np.asarray(v_obs, float))
     reach = rel * p.t_horizon + 0.5 * p.a_max * p.t_horizon**2
     a = np.minimum(np.minimum(np.abs(np.asarray(gap, float)), reach), p.a_cap)
-    a = np.maximum(a, 0.5 * np.asarray(l_obs, float))
+    a = np.maximum(np.maximum(a, 0.5 * np.asarray(l_obs, float)), p.axis_min)
     lat = np.minimum(rel * np.asarray(twh, float), p.d_lat_max)
     b = np.minimum(np.sqrt((0.5 * np.asarray(w_obs, float)) ** 2 + lat**2), p.b_cap)
+    b = np.maximum(b, p.axis_min)
     return a, b
 
 

@@ -68,6 +68,10 @@ class RiskParams:
     """[m] Lateral motion budget d_lat,max in b (half a 3.5 m lane: an obstacle drifting
     this far has reached its lane edge)."""
 
+    axis_min: float = 0.5
+    """[m] Floor of both semi-axes, so a degenerate input (zero gap, zero width, equal
+    speeds) still gives a proper ellipse and a finite ERF."""
+
     t_react: float = 0.5
     """[s] Reaction / manoeuvre-onset time added to the time window of hazard."""
 
@@ -134,8 +138,8 @@ class RiskParams:
             )
         positive = (
             "d_safe", "epsilon", "alpha", "lam", "forget_after", "t_horizon", "a_max",
-            "a_cap", "b_cap", "d_lat_max", "v_floor", "twh_max", "ttc_cap", "ttc_ref",
-            "ttc_scale", "twh_scale", "ef_gain", "ef_threshold", "alpha_r", "erf_smooth",
+            "a_cap", "b_cap", "d_lat_max", "axis_min", "v_floor", "twh_max", "ttc_cap",
+            "ttc_ref", "ttc_scale", "twh_scale", "ef_gain", "ef_threshold", "alpha_r", "erf_smooth",
         )
         for name in positive:
             if getattr(self, name) <= 0:
