@@ -1,10 +1,12 @@
 """Seeded random acceleration episodes for HDVs (the paper's "uncertain accelerations").
 
 On top of SUMO's own driver imperfection (Krauss ``sigma``), each HDV starts an episode as a
-Poisson process of rate ``rate`` [1/s]; an episode applies an acceleration drawn uniformly
-from [-a_max, a_max] for ``duration`` seconds through ``vehicle.setAcceleration``. SUMO's
-default speed mode stays on, so the HDV still respects its own safe speed towards its
-leader: the episodes make HDVs unpredictable for the ego, not suicidal.
+Poisson process of rate ``rate`` [1/s]; an episode holds an acceleration drawn uniformly
+from [-a_max, a_max] for ``duration`` seconds. It is applied each SUMO step with
+``vehicle.setSpeed(v + a dt)`` under speed mode 95: SUMO's safe speed, acceleration and
+deceleration limits stay in force (bits 0-4), but the HDV may exceed its own desired speed
+(bit 6), which would otherwise cancel every positive episode. So the episodes make HDVs
+unpredictable for the ego without making them drive into their own leaders.
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ import math
 from typing import Any
 
 import numpy as np
+
+_EPISODE_SPEED_MODE = 95  # 0b1011111: default checks + may exceed the desired speed
+_DEFAULT_SPEED_MODE = 31
 
 
 class RandomAccelerations:
@@ -32,7 +37,7 @@ class RandomAccelerations:
         self.a_max = a_max
         self.duration = duration
         self.rng = rng
-        self._busy_until: dict[str, float] = {}
+        self._active: dict[str, tuple[float, float]] = {}  # id -> (accel [m/s^2], until [s])
         self.episodes = 0
 
     @property
@@ -40,7 +45,7 @@ class RandomAccelerations:
         return self.rate > 0 and self.a_max > 0
 
     def step(self, tc: Any, t: float, dt: float, vehicle_ids: list[str]) -> None:
-        """Start new episodes among ``vehicle_ids`` (sorted here, so runs are reproducible).
+        """End, start and apply episodes among ``vehicle_ids`` (sorted, for reproducibility).
 
         Parameters
         ----------
@@ -50,17 +55,27 @@ class RandomAccelerations:
         vehicle_ids : list[str]
             HDVs eligible for episodes (the ego and replayed vehicles excluded).
         """
-        if not self.enabled or not vehicle_ids:
+        if not self.enabled:
             return
-        ids = sorted(vehicle_ids)
-        free = [v for v in ids if self._busy_until.get(v, -math.inf) <= t]
-        if not free:
-            return
-        p_start = 1.0 - math.exp(-self.rate * dt)
-        u = self.rng.random(len(free))
-        acc = self.rng.uniform(-self.a_max, self.a_max, len(free))
-        for i in np.flatnonzero(u < p_start):
-            vid = free[int(i)]
-            tc.vehicle.setAcceleration(vid, float(acc[i]), self.duration)
-            self._busy_until[vid] = t + self.duration
-            self.episodes += 1
+        present = set(vehicle_ids)
+        for vid in sorted(self._active):
+            _, until = self._active[vid]
+            if vid not in present:
+                del self._active[vid]  # left the network
+            elif until <= t + 1e-9:
+                del self._active[vid]
+                tc.vehicle.setSpeed(vid, -1.0)  # back to SUMO's own car-following
+                tc.vehicle.setSpeedMode(vid, _DEFAULT_SPEED_MODE)
+        free = [v for v in sorted(present) if v not in self._active]
+        if free:
+            p_start = 1.0 - math.exp(-self.rate * dt)
+            u = self.rng.random(len(free))
+            acc = self.rng.uniform(-self.a_max, self.a_max, len(free))
+            for i in np.flatnonzero(u < p_start):
+                vid = free[int(i)]
+                self._active[vid] = (float(acc[i]), t + self.duration)
+                tc.vehicle.setSpeedMode(vid, _EPISODE_SPEED_MODE)
+                self.episodes += 1
+        for vid in sorted(self._active):
+            a, _ = self._active[vid]
+            tc.vehicle.setSpeed(vid, max(tc.vehicle.getSpeed(vid) + a * dt, 0.0))

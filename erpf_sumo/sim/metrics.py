@@ -32,6 +32,12 @@ Definitions (``summary.json`` keys; units in the names):
     Controller wall time per control step.
 ``fallbacks``
     Control steps whose command status starts with "fallback".
+
+Added by the runner: ``off_road_time_s`` (control steps with the ego's footprint, taken
+lane-aligned, beyond a road edge, times the control period), ``ego_position_error_max_m``
+(largest distance between where the ego was commanded and where SUMO put it),
+``hdv_accel_episodes``, ``sim_time_s``, ``wall_time_s``, ``control_period_s``,
+``step_length_s``, ``lane_policy``, ``home_lane``.
 """
 
 from __future__ import annotations

@@ -592,6 +592,10 @@ class _Run:
                    "wall_time_s": float(time.perf_counter() - self.t_wall0),
                    "control_period_s": p.control_period, "step_length_s": self.dt,
                    "ego_position_error_max_m": float(logs.pos_err[:k].max()) if k else 0.0,
+                   "off_road_time_s": float(np.count_nonzero(
+                       (logs.y[:k] - 0.5 * self.ego_w < self.road.y_min - 1e-6)
+                       | (logs.y[:k] + 0.5 * self.ego_w > self.road.y_max + 1e-6))
+                       * p.control_period),
                    "hdv_accel_episodes": int(self.hdv.episodes),
                    "lane_policy": p.lane_policy, "home_lane": p.home_lane}
         steps = pd.DataFrame({

@@ -141,7 +141,12 @@ def test_random_accelerations_change_hdv_speeds() -> None:
     assert off.summary["hdv_accel_episodes"] == 0
     assert on.summary["hdv_accel_episodes"] > 20
     spread = lambda r: r.neighbours.groupby("id")["vx"].std().mean()  # noqa: E731
-    assert spread(on) > spread(off)
+    assert spread(on) > 5 * spread(off)
+    # Episodes push HDVs both below and above their own desired speeds (15, 30, 15 m/s).
+    desired = pd.Series({"hdv1": 15.0, "hdv2": 30.0, "hdv3": 15.0})
+    vx = on.neighbours.groupby("id")["vx"]
+    assert ((vx.max() - desired) > 0.5).any() and ((desired - vx.min()) > 0.5).any()
+    assert ((off.neighbours.groupby("id")["vx"].max() - desired) < 0.01).all()
 
 
 def test_control_period_twice_the_step_length(tmp_path: Path) -> None:
@@ -175,3 +180,21 @@ def test_write_outputs_round_trip(tmp_path: Path) -> None:
     assert {"step", "id", "x", "y", "vx", "distance_m", "clearance_m", "ttc_s",
             "gain"} <= set(nbs.columns)
     assert (nbs["id"] == "lv").all()
+
+
+def test_trajectory_recorder_and_plot(tmp_path: Path) -> None:
+    from erpf_sumo.sim.trajectory import TrajectoryRecorder, plot_trajectories
+
+    rec = TrajectoryRecorder()
+    res = run_scenario(RunConfig(resolve_config("highway3"), controller="sim-test", end=4.0),
+                       hooks=[rec])
+    tracks = rec.frame()
+    # Every vehicle, sensed or not, at every SUMO step from the first control instant.
+    assert set(tracks["id"]) == {"ego", "v2", "v3", "v4", "v5", "v6"}
+    ego = tracks[tracks["id"] == "ego"].set_index("t")
+    steps = res.steps.set_index("t")
+    np.testing.assert_allclose(ego.loc[steps.index, "x"], steps["x"], atol=0.01)
+    np.testing.assert_allclose(ego.loc[steps.index, "y"], steps["y"], atol=0.01)
+    out = tmp_path / "traj.png"
+    plot_trajectories(res, tracks, rec.road, out)
+    assert out.stat().st_size > 20_000
