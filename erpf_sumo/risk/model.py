@@ -173,9 +173,12 @@ class RiskModel:
         p = params
         # constants of the fused kernel (folded once; see _kernel)
         self._consts = (
-            p.epsilon, p.d_safe, 1.0 / p.d_safe, p.alpha * p.lam, p.alpha,
-            p.alpha * p.lam / p.d_safe, -1.0 / p.d_safe, 0.5 / p.d_safe, -p.alpha_r,
-            p.w_ellipse * math.exp(p.alpha_r), p.alpha_r,
+            p.epsilon, p.d_safe, 1.0 / p.d_safe,
+            -0.5 / p.d_safe,  # th_k: z/2 = dbar/(2 d_safe) - d/(2 d_safe)
+            0.5 * p.alpha * p.lam, p.alpha * (1.0 + 0.5 * p.lam),  # alpha eta = c + k th
+            -0.25 * p.alpha * p.lam / p.d_safe, 0.25 * p.alpha * p.lam / p.d_safe,  # e1
+            -0.5 / p.d_safe,  # e2_k
+            p.alpha, -p.alpha_r, p.w_ellipse * math.exp(p.alpha_r), p.alpha_r,
             p.erf_smooth**2,
         )
 
@@ -297,7 +300,7 @@ class RiskModel:
                 "H": np.empty((h, n, m)),
                 "B": np.empty((6, h, n, m)),
                 "S7": np.empty((7, n)),
-                "w": [np.empty((n, m)) for _ in range(9)],
+                "w": [np.empty((n, m)) for _ in range(8)],
                 "ones": np.ones(m),
                 "coef": np.empty((2, h, n, m)),
                 "zoff": np.empty((n, m)),
@@ -310,7 +313,7 @@ class RiskModel:
             # per-snapshot constants broadcast once to (.., N, M): later ufuncs skip broadcasting
             h = ws["coef"].shape[1]
             ws["coef"][...] = snap.coef_t[:, :h]
-            np.multiply(snap.dbar, 1.0 / self.params.d_safe, out=ws["zoff"])
+            np.multiply(snap.dbar, 0.5 / self.params.d_safe, out=ws["zoff"])
             ws["snap"] = snap
         return ws
 
@@ -328,11 +331,13 @@ class RiskModel:
         coefficients; G holds -g (both terms decrease outward) and the sign is restored
         in the final transpose.
         """
-        eps, ds, ids, lam_a, alpha, e1k, e2k, e2c, ar_neg, ce_k, ar, delta2 = self._consts
+        eps, ds, ids, th_k, eta_k, eta_c, e1_k, e1_c, e2_k, alpha, ar_neg, ce_k, ar, delta2 = (
+            self._consts
+        )
         ws = self._workspace(snap, n, m)
         D, V, T, Q, R, X, G, H, B, S7 = (ws[k] for k in ("D", "V", "T", "Q", "R", "X", "G",
                                                           "H", "B", "S7"))
-        inv, phi, p1, p2, act, sg, eta, e1, w4 = ws["w"]
+        inv, phi, p1, p2, act, eta, e1, w4 = ws["w"]
         ell = self.use_ellipse
         hist = self.use_history
         # D[c, h, k, i] = ego[k, c] - obs[k, i, c] for both halves h at once
@@ -354,43 +359,35 @@ class RiskModel:
         np.multiply(inv, inv, out=p1)
         p1 *= act  # -phi'
         np.multiply(inv, p1, out=p2)  # phi''/2
-        xr = X[0]
-        if hist:
-            # exp(-z), z = (dbar - d)/d_safe; one exp call shared with the ellipse's below
-            np.multiply(d, ids, out=xr)
-            xr -= ws["zoff"]
-            np.minimum(xr, 50.0, out=xr)
         if ell:
             np.multiply(R[1], ar_neg, out=X[1])
-        if hist and ell:
-            np.exp(X, out=X)
-        elif hist:
-            np.exp(xr, out=xr)
-        elif ell:
             np.exp(X[1], out=X[1])
         f1 = G[0]
         f2 = H[0]
         cost = B[0, 0]  # RPF half of the cost channel
         if hist:
-            xr += 1.0
-            np.divide(1.0, xr, out=sg)  # sigmoid(z)
-            np.multiply(sg, lam_a, out=eta)
-            eta += alpha  # alpha * eta
-            np.multiply(sg, sg, out=e1)
-            np.subtract(sg, e1, out=e1)
-            e1 *= e1k  # -alpha eta' = alpha lam/d_safe sg (1 - sg)
-            np.multiply(sg, e2k, out=w4)
-            w4 += e2c
-            np.multiply(w4, e1, out=sg)  # alpha eta''/2 (sg no longer needed)
+            # sigmoid(z) = (1 + tanh(z/2))/2 with z = (dbar - d)/d_safe: tanh never
+            # overflows, and sigma(1 - sigma) = (1 - th^2)/4, 1 - 2 sigma = -th.
+            th = X[0]
+            np.multiply(d, th_k, out=th)
+            th += ws["zoff"]
+            np.tanh(th, out=th)
+            np.multiply(th, eta_k, out=eta)
+            eta += eta_c  # alpha * eta
+            np.multiply(th, th, out=e1)
+            e1 *= e1_k
+            e1 += e1_c  # -alpha eta' = alpha lam/(4 d_safe) (1 - th^2)
             np.multiply(eta, phi, out=cost)
             # -f' = alpha (-eta' phi - eta phi') = e1 phi + (alpha eta) p1
             np.multiply(e1, phi, out=f1)
             np.multiply(eta, p1, out=w4)
             f1 += w4
-            # f''/2 = alpha (eta''/2 phi + eta' phi' + eta phi''/2) = sg phi + e1 p1 + eta p2
-            np.multiply(sg, phi, out=f2)
-            np.multiply(e1, p1, out=w4)
-            f2 += w4
+            # f''/2 = alpha (eta''/2 phi + eta' phi' + eta phi''/2)
+            #       = e1 (p1 - th phi/(2 d_safe)) + (alpha eta) p2
+            np.multiply(th, phi, out=w4)
+            w4 *= e2_k
+            w4 += p1
+            np.multiply(w4, e1, out=f2)
             np.multiply(eta, p2, out=w4)
             f2 += w4
         else:
