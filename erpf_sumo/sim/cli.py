@@ -19,7 +19,8 @@ def register(subparsers: Any) -> None:
             "unchanged (e.g. -- --fcd-output fcd.xml)."
         ),
     )
-    p.add_argument("config", metavar="CONFIG", help="a .sumocfg, nets/NAME.sumocfg or NAME")
+    p.add_argument("config", metavar="CONFIG", nargs="?",
+                   help="a .sumocfg, nets/NAME.sumocfg or NAME")
     p.add_argument("--controller", default="erpf",
                    help="controller name (mpc, rpf, cbf, erpf-basic, erpf; default erpf)")
     p.add_argument("--ego", default="ego", help="the ego's vehicle id (default ego)")
@@ -32,6 +33,8 @@ def register(subparsers: Any) -> None:
                    help="override a scenario, controller or risk parameter (repeatable)")
     p.add_argument("--gui", action="store_true", help="watch it in sumo-gui (through traci)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--list-params", action="store_true",
+                   help="list the scenario parameters and those of --controller, then exit")
     p.set_defaults(func=_run)
 
 
@@ -62,6 +65,27 @@ def format_summary(summary: dict[str, Any]) -> str:
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
+def list_params(controller: str) -> str:
+    """Every name ``--set`` accepts: scenario parameters, then the controller's."""
+    from erpf_sumo.errors import UserError
+    from erpf_sumo.sim.params import param_docs
+
+    lines = ["Scenario parameters (<param> on the ego in the route file, or --set):"]
+    for name, (default, doc) in param_docs().items():
+        lines.append(f"  {name} = {default!r}\n      {doc}")
+    try:
+        from erpf_sumo.control.controllers import controller_params
+
+        ctrl = controller_params(controller)
+    except ImportError:
+        ctrl = {}
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    lines.append(f"\nParameters of controller {controller!r} (--set NAME=VALUE):")
+    lines.extend(f"  {k} = {v!r}" for k, v in ctrl.items())
+    return "\n".join(lines)
+
+
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -69,6 +93,12 @@ def _run(args: argparse.Namespace) -> int:
     from erpf_sumo.scenarios import resolve_config
     from erpf_sumo.sim.runner import RunConfig, SimulationError, run_scenario, write_outputs
 
+    if args.list_params:
+        print(list_params(args.controller))
+        return 0
+    if args.config is None:
+        raise UserError("CONFIG is missing: give a .sumocfg, nets/NAME.sumocfg or a bundled "
+                        "scenario name (e.g. highway3)")
     if args.end is not None and not args.end > 0:
         raise UserError(f"--end {args.end}: must be > 0 seconds")
     cfg = RunConfig(

@@ -128,6 +128,22 @@ class ScenarioParams:
             raise ValueError(f"{source}: {exc}") from None
 
 
+def param_docs() -> dict[str, tuple[Any, str]]:
+    """Each parameter's default and the first sentence of its docstring (for --list-params)."""
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(ScenarioParams))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    docs: dict[str, str] = {}
+    for node, nxt in zip(body, body[1:], strict=False):
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and \
+                isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+            docs[node.target.id] = " ".join(str(nxt.value.value).split())
+    default = ScenarioParams()
+    return {f.name: (getattr(default, f.name), docs.get(f.name, "")) for f in fields(default)}
+
+
 def _parse(key: str, kind: Any, raw: Any, source: str) -> Any:
     kind = kind if isinstance(kind, str) else kind.__name__
     try:

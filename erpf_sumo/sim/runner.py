@@ -198,6 +198,16 @@ def _split_overrides(
     return scen, ctrl
 
 
+def _controller_param_names(controller: str) -> list[str]:
+    """Parameter names the built-in controller module lists for ``controller`` ([] if none)."""
+    try:
+        from erpf_sumo.control.controllers import controller_params
+
+        return list(controller_params(controller))
+    except (ImportError, ValueError):
+        return []
+
+
 def _sumo_module(gui: bool) -> Any:
     if not gui:
         import libsumo
@@ -316,10 +326,14 @@ class _Run:
             self.params = params.with_values(scen_set, "--set")
         except ValueError as exc:
             raise UserError(str(exc)) from None
-        from erpf_sumo.control.base import make_controller
+        from erpf_sumo.control import base as control_base
 
+        ctrl = {**ctrl_file, **ctrl_set}
+        # The controller's sample time follows the control period unless set explicitly.
+        if "dt" not in ctrl and "dt" in _controller_param_names(cfg.controller):
+            ctrl["dt"] = repr(self.params.control_period)
         try:
-            self.controller = make_controller(cfg.controller, **{**ctrl_file, **ctrl_set})
+            self.controller = control_base.make_controller(cfg.controller, **ctrl)
         except (ValueError, TypeError) as exc:
             raise UserError(f"controller {cfg.controller!r}: {exc} (scenario parameters: "
                             f"{', '.join(ScenarioParams.names())})") from None

@@ -58,3 +58,13 @@ def test_simulation_error_exits_3_and_keeps_partial_logs(tmp_path: Path,
     assert summary["status"] == "error" and "reached the end" in summary["error"]
     steps = pd.read_parquet(out / "steps.parquet")
     assert summary["steps"] == len(steps) > 40
+
+
+def test_list_params(capsys: pytest.CaptureFixture) -> None:
+    assert main(["run", "--list-params", "--controller", "mpc"]) == 0
+    out = capsys.readouterr().out
+    assert "  v_ref = nan\n      [m/s] Reference speed of the ego." in out
+    assert "  return_gap = 10.0" in out
+    assert "Parameters of controller 'mpc'" in out and "  dt = 0.1" in out
+    assert main(["run"]) == 2
+    assert "CONFIG is missing" in capsys.readouterr().err

@@ -198,3 +198,21 @@ def test_trajectory_recorder_and_plot(tmp_path: Path) -> None:
     out = tmp_path / "traj.png"
     plot_trajectories(res, tracks, rec.road, out)
     assert out.stat().st_size > 20_000
+
+
+def test_controller_sample_time_follows_the_control_period(monkeypatch) -> None:
+    from erpf_sumo.control import base
+
+    seen: list[dict] = []
+    real = base.make_controller
+
+    def spy(name, **kw):
+        seen.append(kw)
+        return real(name, **kw)
+
+    monkeypatch.setattr(base, "make_controller", spy)
+    cfg = resolve_config("overtake")
+    run_scenario(RunConfig(cfg, controller="mpc", end=1.0, overrides={"control_period": "0.2"}))
+    run_scenario(RunConfig(cfg, controller="mpc", end=1.0,
+                           overrides={"control_period": "0.2", "dt": "0.1"}))
+    assert seen[0]["dt"] == "0.2" and seen[1]["dt"] == "0.1"
