@@ -32,15 +32,30 @@ def corners(
     c, s = np.cos(psi), np.sin(psi)
     hx = 0.5 * length[:, None] * _SIGNS[None, :, 0]  # (M, 4) body-frame x
     hy = 0.5 * width[:, None] * _SIGNS[None, :, 1]
-    px = x[:, None] + c[:, None] * hx - s[:, None] * hy
-    py = y[:, None] + s[:, None] * hx + c[:, None] * hy
-    return np.stack([px, py], axis=-1)
+    out = np.empty((x.shape[0], 4, 2))
+    out[..., 0] = x[:, None] + c[:, None] * hx - s[:, None] * hy
+    out[..., 1] = y[:, None] + s[:, None] * hx + c[:, None] * hy
+    return out
 
 
 def _axes(psi: FloatArray) -> FloatArray:
     """(M, 2, 2) unit axes (heading, left normal) of M rectangles."""
     c, s = np.cos(psi), np.sin(psi)
-    return np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], axis=1)
+    out = np.empty((psi.shape[0], 2, 2))
+    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, s, -s, c
+    return out
+
+
+def _sat(ce: FloatArray, psi_e: float, co: FloatArray, psi_o: FloatArray) -> BoolArray:
+    """Strict overlap of the ego corners ce (4, 2) with M rectangles' corners co (M, 4, 2)."""
+    m = co.shape[0]
+    ax = np.concatenate(
+        [np.broadcast_to(_axes(np.array([psi_e])), (m, 2, 2)), _axes(psi_o)], axis=1
+    )  # (M, 4 axes, 2)
+    pe = np.einsum("mad,kd->mak", ax, ce)  # (M, 4 axes, 4 corners)
+    po = np.einsum("mad,mkd->mak", ax, co)
+    separated = (pe.max(-1) <= po.min(-1)) | (po.max(-1) <= pe.min(-1))  # (M, 4)
+    return ~separated.any(axis=1)
 
 
 def overlaps(
@@ -59,28 +74,15 @@ def overlaps(
     (M,) bool
         Touching (zero-width intersection) does not count as overlap.
     """
-    x = np.atleast_1d(np.asarray(x, dtype=float))
-    m = x.shape[0]
-    if m == 0:
-        return np.zeros(0, dtype=bool)
-    ce = corners(*ego)  # (1, 4, 2)
-    co = corners(x, y, psi, length, width)  # (M, 4, 2)
-    psi_o = np.atleast_1d(np.asarray(psi, dtype=float))
-    ax = np.concatenate(
-        [np.broadcast_to(_axes(np.array([ego[2]])), (m, 2, 2)), _axes(psi_o)], axis=1
-    )  # (M, 4 axes, 2)
-    pe = np.einsum("mad,kd->mak", ax, ce[0])  # (M, 4 axes, 4 corners)
-    po = np.einsum("mad,mkd->mak", ax, co)
-    separated = (pe.max(-1) <= po.min(-1)) | (po.max(-1) <= pe.min(-1))  # (M, 4)
-    return ~separated.any(axis=1)
+    return clearance_and_overlap(ego, x, y, psi, length, width)[1]
 
 
 def _point_segment_dist(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
     """Distance of points p (..., 2) to segments a-b (..., 2), broadcasting."""
     ab = b - a
     t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-12), 0.0, 1.0)
-    q = a + t[..., None] * ab
-    return np.hypot(*np.moveaxis(p - q, -1, 0))
+    d = p - (a + t[..., None] * ab)
+    return np.sqrt(np.sum(d * d, -1))
 
 
 def clearance(
@@ -97,11 +99,27 @@ def clearance(
     -------
     (M,) float [m]
     """
+    return clearance_and_overlap(ego, x, y, psi, length, width)[0]
+
+
+def clearance_and_overlap(
+    ego: tuple[float, float, float, float, float],
+    x: ArrayLike, y: ArrayLike, psi: ArrayLike, length: ArrayLike, width: ArrayLike,
+) -> tuple[FloatArray, BoolArray]:
+    """:func:`clearance` and :func:`overlaps` at once (corners computed once).
+
+    Returns
+    -------
+    clearance : (M,) float [m]
+    overlap : (M,) bool
+    """
     x = np.atleast_1d(np.asarray(x, dtype=float))
     if x.shape[0] == 0:
-        return np.zeros(0)
+        return np.zeros(0), np.zeros(0, dtype=bool)
+    psi_o = np.atleast_1d(np.asarray(psi, dtype=float))
     ce = corners(*ego)[0]  # (4, 2)
-    co = corners(x, y, psi, length, width)  # (M, 4, 2)
+    co = corners(x, y, psi_o, length, width)  # (M, 4, 2)
+    over = _sat(ce, float(ego[2]), co, psi_o)
     ea, eb = ce, np.roll(ce, -1, axis=0)  # ego edges (4, 2)
     oa, ob = co, np.roll(co, -1, axis=1)  # other edges (M, 4, 2)
     # ego corners (k) to other edges (j): (M, 4k, 4j)
@@ -109,7 +127,7 @@ def clearance(
     # other corners (k) to ego edges (j): (M, 4k, 4j)
     d2 = _point_segment_dist(co[:, :, None, :], ea[None, None, :, :], eb[None, None, :, :])
     d = np.minimum(d1.min(axis=(1, 2)), d2.min(axis=(1, 2)))
-    return np.where(overlaps(ego, x, y, psi, length, width), 0.0, d)
+    return np.where(over, 0.0, d), over
 
 
 def longitudinal_ttc(

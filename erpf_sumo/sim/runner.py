@@ -452,8 +452,7 @@ class _Run:
         x, y = road.front_to_centre(fx, fy, psi, length)
         vx, vy = spd * np.cos(psi), spd * np.sin(psi)
         ego = (self.x, self.y, self.psi, self.ego_len, self.ego_w)
-        clear = geometry.clearance(ego, x, y, psi, length, width)
-        over = geometry.overlaps(ego, x, y, psi, length, width)
+        clear, over = geometry.clearance_and_overlap(ego, x, y, psi, length, width)
         ttc = geometry.longitudinal_ttc(self.x, self.y, self.v, self.ego_len, self.ego_w,
                                         x, y, vx, length, width)
         return _Sensed(ids, x, y, psi, vx, vy, length, width, clear, over, ttc)
