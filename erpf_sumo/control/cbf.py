@@ -64,6 +64,18 @@ def barrier(
     return (dx / A) ** 2 + (dy / B) ** 2 - 1.0, A, B
 
 
+def _stop_limit(room: float, dt: float, delta: float) -> float:
+    """Largest u >= 0 whose effect can still be ramped to 0 within ``room``.
+
+    Applying u for one step and then lowering it by ``delta`` per step moves the integrated
+    quantity (v for u = a, y for u = v_y) by at most dt (u + u^2 / (2 delta)); solve
+    dt (u + u^2 / (2 delta)) <= room for u.
+    """
+    if room <= 0.0:
+        return 0.0
+    return float(-delta + np.sqrt(delta * delta + 2.0 * delta * room / dt))
+
+
 class CBFController:
     """Tracking MPC + discrete-time CBF-QP filter on u_0 (see the module docstring)."""
 
@@ -111,11 +123,20 @@ class CBFController:
         m = len(nb)
         K = self._K
         # bounds on u from the box, the step-change bounds and the one-step state bounds
-        lo = np.array([max(p.a_min, -s0[2] / dt), max(-p.vy_max, (prob.y_lo - s0[1]) / dt)])
-        hi = np.array([min(p.a_max, (p.v_max - s0[2]) / dt),
-                       min(p.vy_max, (prob.y_hi - s0[1]) / dt)])
+        # Tightened like the MPC's QP, and such that the step-change bounds can still bring
+        # v_y (a) back to 0 before the road edge (v = 0 / v_max): otherwise the re-plan with
+        # u_0 pinned would be infeasible.
+        bo = p.bound_backoff
+        dmax = np.array([p.da_max, p.dvy_max]) - bo
+        lo = np.array([
+            max(p.a_min, -_stop_limit(s0[2], dt, dmax[0])),
+            max(-p.vy_max, -_stop_limit(s0[1] - prob.y_lo - bo, dt, dmax[1])),
+        ])
+        hi = np.array([
+            min(p.a_max, _stop_limit(p.v_max - bo - s0[2], dt, dmax[0])),
+            min(p.vy_max, _stop_limit(prob.y_hi - bo - s0[1], dt, dmax[1])),
+        ])
         if prob.u_prev is not None:
-            dmax = np.array([p.da_max, p.dvy_max])
             lo = np.maximum(lo, prob.u_prev - dmax)
             hi = np.minimum(hi, prob.u_prev + dmax)
         info: dict[str, Any] = {"cbf_h": np.full(m, np.nan), "cbf_slack": 0.0}
@@ -198,11 +219,11 @@ class CBFController:
                 if r.ok:
                     U = r.U
                     U[0] = u_f
+                    res["U"] = U
+                    res["J"] = mpc.objective(U, prob)[0]
                 else:
-                    U = U_nom.copy()
-                    U[0] = u_f
-                res["U"] = U
-                res["J"] = mpc.objective(U, prob)[0]
+                    # the filtered u_0 has no admissible continuation: not a valid plan
+                    res = dict(res, ok=False, qp_status="cbf-replan-" + r.status)
         cmd = mpc._finish(obs, prob, res, t0)
         cmd.diagnostics.update(info)
         cmd.diagnostics["cbf_active_steps"] = self.filter_active_steps

@@ -32,8 +32,9 @@ from erpf_sumo.control.model import (
     reference,
     rollout,
     rollout_batch,
-    tracking_cost,
+    stacked,
     tracking_cost_batch,
+    weights,
 )
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, Predictor
@@ -43,7 +44,8 @@ from erpf_sumo.control.safety import emergency_plan, plan_collides
 FloatArray = NDArray[np.float64]
 
 #: Tolerance to which returned plans satisfy the constraints: inputs exactly (clipped),
-#: step changes and states within FEAS_TOL (OSQP eps 1e-4 plus polishing gives ~1e-6).
+#: step changes and states within FEAS_TOL of the true bounds (OSQP eps 1e-4 leaves
+#: primal errors up to ~3e-3 here; the QP bounds are tightened by bound_backoff = 5e-3).
 FEAS_TOL = 1e-3
 
 DIAG_KEYS = ("eta", "ef", "a", "b", "ttc", "twh", "risk")
@@ -106,6 +108,7 @@ class RiskMPC:
         self.risk_in_cost = bool(risk_in_cost and risk is not None)
         self.predictor: Predictor = predictor if predictor is not None else ConstantVelocity()
         self.qp = make_qp(params)
+        self._precompute()
         self.last_problem: StepProblem | None = None
         self.reset()
 
@@ -143,25 +146,24 @@ class RiskMPC:
         base = prob.U_init
         a0 = base[0, 0] if prob.u_prev is None else prob.u_prev[0]
         k = np.arange(1, N + 1, dtype=float)
-        longs = [base[:, 0]]
-        for target in (0.5 * p.a_min, p.a_min):
-            a_ramp = np.maximum(target, np.minimum(a0, 0.0) - p.da_max * k)
-            v = np.maximum(prob.s0[2] + dt * np.cumsum(a_ramp), 0.0)
-            longs.append(np.diff(np.concatenate(([prob.s0[2]], v))) / dt)
+        targets = np.array([0.5 * p.a_min, p.a_min])[:, None]
+        a_ramp = np.maximum(targets, min(a0, 0.0) - p.da_max * k[None, :])  # (2, N)
+        v = np.maximum(prob.s0[2] + dt * np.cumsum(a_ramp, axis=1), 0.0)
+        a_brake = np.diff(v, axis=1, prepend=prob.s0[2]) / dt
+        longs = np.vstack([base[None, :, 0], a_brake])  # (3, N)
         y0 = prob.s0[1]
-        lats = [base[:, 1]]
-        for c in np.asarray(lane_centres, dtype=float):
-            if abs(c - y0) < 0.5 or not (prob.y_lo <= c <= prob.y_hi):
-                continue
-            dy = c - y0
-            T = max(1.5 * abs(dy) / p.vy_max, np.sqrt(6.0 * abs(dy) * dt / p.dvy_max), 2 * dt)
-            tau = np.minimum(np.arange(N + 1) * dt / T, 1.0)
-            y = y0 + dy * tau * tau * (3.0 - 2.0 * tau)
-            lats.append(np.diff(y) / dt)
-        C = len(longs) * len(lats)
-        out = np.empty((C, N, NU))
-        out[:, :, 0] = np.repeat(np.array(longs), len(lats), axis=0)
-        out[:, :, 1] = np.tile(np.array(lats), (len(longs), 1))
+        c = np.asarray(lane_centres, dtype=float)
+        c = c[(np.abs(c - y0) >= 0.5) & (c >= prob.y_lo) & (c <= prob.y_hi)]
+        dy = (c - y0)[:, None]  # (L, 1)
+        T = np.maximum(np.maximum(1.5 * np.abs(dy) / p.vy_max,
+                                  np.sqrt(6.0 * np.abs(dy) * dt / p.dvy_max)), 2 * dt)
+        tau = np.minimum(np.arange(N + 1)[None, :] * dt / T, 1.0)
+        y = dy * tau * tau * (3.0 - 2.0 * tau)  # (L, N+1), relative to y0
+        lats = np.vstack([base[None, :, 1], np.diff(y, axis=1) / dt])  # (1 + L, N)
+        nl, nv = longs.shape[0], lats.shape[0]
+        out = np.empty((nl * nv, N, NU))
+        out[:, :, 0] = np.repeat(longs, nv, axis=0)
+        out[:, :, 1] = np.tile(lats, (nl, 1))
         return out
 
     def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> tuple[FloatArray, int]:
@@ -174,9 +176,12 @@ class RiskMPC:
         S = rollout_batch(prob.s0, cand, p.dt)
         J = tracking_cost_batch(p, S, cand, prob.s_ref, prob.u_prev)
         m = prob.pred.shape[1]
-        obs = np.broadcast_to(prob.pred[None, 1:], (C, p.N, m, 2)).reshape(C * p.N, m, 2)
-        ev = self.risk.evaluate(prob.snap, S[:, 1:, :2].reshape(C * p.N, 2), obs)
-        J = J + p.gamma * np.asarray(ev.per_step).reshape(C, p.N).sum(axis=1)
+        # risk on every stride-th step (k = stride, 2 stride, ..), weighted by the stride
+        ks = np.arange(p.multi_start_stride, p.N + 1, p.multi_start_stride)
+        nk = ks.size
+        obs = np.broadcast_to(prob.pred[None, ks], (C, nk, m, 2)).reshape(C * nk, m, 2)
+        ev = self.risk.evaluate(prob.snap, S[:, ks, :2].reshape(C * nk, 2), obs)
+        J = J + p.gamma * p.multi_start_stride * np.asarray(ev.per_step).reshape(C, nk).sum(1)
         i = int(np.argmin(J))
         return cand[i], i
 
@@ -184,37 +189,66 @@ class RiskMPC:
         p = self.params
         return np.clip(U, [p.a_min, -p.vy_max], [p.a_max, p.vy_max])
 
+    def _precompute(self) -> None:
+        p = self.params
+        N = p.N
+        Q, QN, R, Rd = weights(p)
+        self._Ws = np.vstack([np.tile(Q, (N, 1)), QN[None]])  # (N+1, 3)
+        self._Wr = np.tile(R, (N, 1))  # (N, 2)
+        self._Wd = np.tile(Rd, (N, 1))  # (N, 2), row 0 is the u_0 - u_prev term
+        self._Wd0 = self._Wd.copy()
+        self._Wd0[0] = 0.0
+        calA, calB = stacked(N, p.dt)
+        self._calA, self._calBT = calA, np.ascontiguousarray(calB.T)
+        self._u_lo = np.tile([p.a_min, -p.vy_max], (N, 1))
+        self._u_hi = np.tile([p.a_max, p.vy_max], (N, 1))
+        self._du_max = np.array([p.da_max, p.dvy_max])
+
+    def rollout(self, s0: FloatArray, U: FloatArray) -> FloatArray:
+        """States (N+1, 3) under inputs U (N, 2): S = calA s0 + calB U."""
+        return (self._calA @ s0 + U.reshape(-1) @ self._calBT).reshape(-1, 3)
+
+    def tracking(self, S: FloatArray, U: FloatArray, prob: StepProblem) -> float:
+        """Tracking part of the objective (same value as :func:`.model.tracking_cost`)."""
+        e = S - prob.s_ref
+        if prob.u_prev is None:
+            dU = np.diff(U, axis=0, prepend=U[:1])
+            Wd = self._Wd0
+        else:
+            dU = np.diff(U, axis=0, prepend=prob.u_prev[None])
+            Wd = self._Wd
+        return float(np.vdot(e * e, self._Ws) + np.vdot(U * U, self._Wr)
+                     + np.vdot(dU * dU, Wd))
+
     def objective(
         self, U: FloatArray, prob: StepProblem
     ) -> tuple[float, Any, FloatArray]:
         """True (nonconvex) objective J(U) = tracking + gamma * risk; also the risk evaluation
         (None without risk) and the states (N+1, 3)."""
-        p = self.params
-        S = rollout(prob.s0, U, p.dt)
-        j = tracking_cost(p, S, U, prob.s_ref, prob.u_prev)
+        S = self.rollout(prob.s0, U)
+        j = self.tracking(S, U, prob)
         ev = None
         if self.risk_in_cost and prob.pred.shape[1] > 0:
             ev = self.risk.evaluate(prob.snap, S[1:, :2], prob.pred[1:])
-            j += p.gamma * float(ev.value)
+            j += self.params.gamma * float(ev.value)
         return j, ev, S
 
     def feasible(self, U: FloatArray, S: FloatArray, prob: StepProblem, tol: float = FEAS_TOL
                  ) -> bool:
         """Inputs, step changes and states within their bounds (+ ``tol``)."""
         p = self.params
-        if np.any(U[:, 0] < p.a_min - tol) or np.any(U[:, 0] > p.a_max + tol):
-            return False
-        if np.any(np.abs(U[:, 1]) > p.vy_max + tol):
-            return False
-        dU = np.diff(U, axis=0)
-        if prob.u_prev is not None:
-            dU = np.vstack([U[:1] - prob.u_prev, dU])
-        if np.any(np.abs(dU[:, 0]) > p.da_max + tol) or np.any(np.abs(dU[:, 1]) > p.dvy_max + tol):
-            return False
+        if prob.u_prev is None:
+            dU = np.diff(U, axis=0)
+        else:
+            dU = np.diff(U, axis=0, prepend=prob.u_prev[None])
         y, v = S[1:, 1], S[1:, 2]
-        if np.any(y < prob.y_lo - tol) or np.any(y > prob.y_hi + tol):
-            return False
-        return not (np.any(v < -tol) or np.any(v > p.v_max + tol))
+        worst = max(
+            float(np.max(self._u_lo - U)), float(np.max(U - self._u_hi)),
+            float(np.max(np.abs(dU) - self._du_max)) if dU.size else -1.0,
+            prob.y_lo - float(y.min()), float(y.max()) - prob.y_hi,
+            -float(v.min()), float(v.max()) - p.v_max,
+        )
+        return worst <= tol
 
     # ------------------------------------------------------------------ the step
     def prepare(self, obs: Observation) -> StepProblem:
@@ -240,6 +274,7 @@ class RiskMPC:
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
         )
         prob.extra["start"] = 0
+        prob.extra["U_shift"] = prob.U_init
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
             prob.U_init, prob.extra["start"] = self.pick_start(prob, obs.road.lane_centres)
         return prob
@@ -269,10 +304,11 @@ class RiskMPC:
         passes = 0
         status = "not run"
         gamma = p.gamma
+        beta = 1.0
         for _ in range(p.sqp_max_passes):
             passes += 1
             P_bar = S[1:, :2]
-            curv = np.asarray(ev.curv, dtype=float)
+            curv = beta * np.asarray(ev.curv, dtype=float)
             grad = np.asarray(ev.grad, dtype=float)
             risk_H = gamma * curv
             risk_q = gamma * (grad - np.einsum("kij,kj->ki", curv, P_bar))
@@ -293,9 +329,9 @@ class RiskMPC:
             else:
                 ok = True
                 # Predicted decrease of the convex model m (m(U) = J(U) at the start).
-                S_qp = rollout(prob.s0, r.U, p.dt)
+                S_qp = self.rollout(prob.s0, r.U)
                 dP = S_qp[1:, :2] - P_bar
-                m_qp = tracking_cost(p, S_qp, r.U, prob.s_ref, prob.u_prev) + gamma * (
+                m_qp = self.tracking(S_qp, r.U, prob) + gamma * (
                     float(ev.value) + float(np.sum(grad * dP))
                     + 0.5 * float(np.einsum("ki,kij,kj->", dP, curv, dP))
                 )
@@ -313,6 +349,16 @@ class RiskMPC:
                     alpha *= 0.5
                 if not accepted:
                     break
+                # Curvature scaling (a trust-region-like control of the model): the
+                # Gauss-Newton curvature drops the risk's negative curvature and so can be
+                # much too stiff; when the model predicts well, soften it for longer steps,
+                # when a step had to be cut, stiffen it again. Any beta > 0 keeps the model
+                # convex with the exact gradient, so the direction stays a descent direction.
+                ratio = (J - J_new) / pred_dec
+                if alpha == 1.0 and ratio > 0.75:
+                    beta = max(beta * 0.25, p.curv_scale_min)
+                elif alpha < 1.0 or ratio < 0.25:
+                    beta = min(beta * 4.0, 1.0)
             step = float(np.max(np.abs(U_new - U)))
             dec = J - J_new
             U, J, ev, S = U_new, J_new, ev_new, S_new
@@ -358,7 +404,7 @@ class RiskMPC:
         p = self.params
         nb = obs.neighbours
         if self._U_prev is not None:
-            U = self._clip(prob.U_init)
+            U = self._clip(prob.extra.get("U_shift", prob.U_init))
             S = rollout(prob.s0, U, p.dt)
             if not plan_collides(S[1:, :2], prob.pred[1:], obs.ego_length, obs.ego_width,
                                  nb.length, nb.width, p.collision_margin_x,

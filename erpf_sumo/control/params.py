@@ -91,6 +91,9 @@ class MPCParams:
     """Comfort bound on |a_k - a_{k-1}| per step [m/s^2] (1.0 per 0.1 s = 10 m/s^3)."""
     dvy_max: float = 0.3
     """Comfort bound on |v_y,k - v_y,k-1| per step [m/s] (0.3 per 0.1 s = 3 m/s^2)."""
+    bound_backoff: float = 5e-3
+    """The QP uses the road-edge, v_max and step-change bounds tightened by this much, so
+    that OSQP's inexact solutions (eps 1e-4) still meet the true bounds [m, m/s, ...]."""
     y_margin: float = 0.0
     """Extra clearance to the road edges beyond half the ego width [m]."""
 
@@ -106,12 +109,18 @@ class MPCParams:
     shifted previous plan and its combinations with moderate/hard braking and with a lane
     change to every other lane. The risk term is nonconvex; this picks the homotopy class
     (stay / brake / change lane) before the local SQP refines it."""
+    multi_start_stride: int = 3
+    """The multi-start ranks candidates with the risk sampled on every stride-th step
+    (times the stride): a ranking, not the objective the SQP then minimises [steps]."""
     sqp_max_passes: int = 4
     """Maximum SQP passes (convexify, solve QP, line search) per control step [-]."""
     sqp_tol: float = 1e-3
     """Stop when a pass lowers the true objective by less than sqp_tol * max(1, |J|) [-]."""
     sqp_step_tol: float = 1e-3
     """... or when the accepted step is below this in infinity norm [m/s^2, m/s]."""
+    curv_scale_min: float = 1.0 / 64.0
+    """Smallest factor on the risk curvature model (adapted per pass, 1 at each step's
+    first pass; see docs/control.md) [-]."""
     ls_max_halvings: int = 8
     """Armijo backtracking: at most this many step halvings before the pass is rejected [-]."""
     ls_armijo: float = 1e-4
@@ -127,10 +136,14 @@ class MPCParams:
     """OSQP initial ADMM step size [-]."""
     adaptive_rho: bool = True
     """Let OSQP adapt rho (costs a refactorisation when it changes) [-]."""
-    polish: bool = True
-    """OSQP solution polishing (active-set refinement for accurate constraint values) [-]."""
+    polish: bool = False
+    """OSQP solution polishing (active-set refinement). Off by default: it costs an extra
+    factorisation (~75 us of a ~115 us solve here) and the plan is re-rolled out exactly from
+    the clipped inputs anyway [-]."""
     scaling: int = 10
     """OSQP Ruiz scaling iterations [-]."""
+    check_termination: int = 5
+    """OSQP checks its stopping criteria every this many iterations [-]."""
 
     collision_margin_x: float = 0.5
     """Longitudinal margin added to the footprints when checking a fallback plan [m]."""
@@ -146,9 +159,14 @@ class MPCParams:
         _positive(self, "dt", "v_max", "vy_max", "da_max", "dvy_max", "a_max")
         _non_negative(
             self, "q_x", "q_y", "q_v", "qN_x", "qN_y", "qN_v", "r_da", "r_dvy", "gamma",
-            "y_margin", "collision_margin_x", "collision_margin_y",
+            "y_margin", "collision_margin_x", "collision_margin_y", "bound_backoff",
         )
         _positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
+        _positive(self, "curv_scale_min")
+        if self.curv_scale_min > 1.0:
+            raise ValueError(
+                f"parameter 'curv_scale_min' must be <= 1, got {self.curv_scale_min!r}"
+            )
         _non_negative(self, "eps_rel")
         _finite("a_min", self.a_min)
         if self.a_min >= 0:
@@ -162,9 +180,13 @@ class MPCParams:
                 f"parameter 'formulation' must be one of {typing.get_args(Formulation)}, "
                 f"got {self.formulation!r}"
             )
-        for n in ("sqp_max_passes", "max_iter", "ls_max_halvings"):
+        for n in ("sqp_max_passes", "max_iter", "ls_max_halvings", "check_termination"):
             if getattr(self, n) < 1:
                 raise ValueError(f"parameter {n!r} must be >= 1, got {getattr(self, n)!r}")
+        if not 1 <= self.multi_start_stride <= self.N:
+            raise ValueError(
+                f"parameter 'multi_start_stride' must be in [1, N], got {self.multi_start_stride!r}"
+            )
         if self.scaling < 0:
             raise ValueError(f"parameter 'scaling' must be >= 0, got {self.scaling!r}")
         if not 0.0 < self.ls_armijo < 1.0:
@@ -188,7 +210,7 @@ class CBFParams:
     """Time headway in the longitudinal barrier axis (ahead only) [s]."""
     d0_x: float = 2.0
     """Standstill longitudinal clearance in the barrier axis [m]."""
-    d0_y: float = 0.3
+    d0_y: float = 0.8
     """Lateral clearance in the barrier axis [m]."""
     w_a: float = 1.0
     """Filter weight on (a - a_nom)^2 [s^4/m^2]."""

@@ -82,6 +82,7 @@ def _settings(p: MPCParams) -> dict[str, object]:
         adaptive_rho=p.adaptive_rho,
         polishing=p.polish,
         scaling=p.scaling,
+        check_termination=p.check_termination,
         warm_starting=True,
         verbose=False,
     )
@@ -124,6 +125,31 @@ class _Base:
         info = res.info
         ok = int(info.status_val) == _SOLVED
         return res.x, ok, str(info.status), int(info.iter)
+
+
+def _relative(d: QPInputs) -> QPInputs:
+    """The same problem with x measured from the current x0 (conditioning: OSQP's relative
+    tolerances scale with the largest |value|). Risk term: p = p' + o, o = (x0, 0), so
+    q' = q + H o. The optimal U is unchanged."""
+    x0 = float(d.s0[0])
+    if x0 == 0.0:
+        return d
+    s0 = d.s0.copy()
+    s0[0] = 0.0
+    s_ref = d.s_ref.copy()
+    s_ref[:, 0] -= x0
+    risk_q = d.risk_q
+    if d.risk_H is not None:
+        risk_q = d.risk_q + d.risk_H[:, :, 0] * x0
+    return QPInputs(s0, s_ref, d.u_prev, d.y_lo, d.y_hi, d.risk_H, risk_q, d.u0_fix)
+
+
+def _backed_off(d: QPInputs, bo: float) -> QPInputs:
+    """Road-edge bounds tightened by ``bo`` (so an inexact solve still meets the true ones)."""
+    if bo == 0.0:
+        return d
+    return QPInputs(d.s0, d.s_ref, d.u_prev, d.y_lo + bo, d.y_hi - bo, d.risk_H, d.risk_q,
+                    d.u0_fix)
 
 
 class SparseQP(_Base):
@@ -177,6 +203,14 @@ class SparseQP(_Base):
         di0[:NU] -= 2.0 * Rd
         self._di_vals_noprev = di0
         self._du_vals = -2.0 * np.tile(Rd, N - 1)
+        self._qw = -2.0 * np.concatenate([np.tile(Q, N), QN])
+        P0 = np.zeros(self._P_pattern.nnz)
+        P0[self._pos_ds] = self._ds_vals
+        P0[self._pos_du] = self._du_vals
+        self._P0_prev = P0.copy()
+        self._P0_prev[self._pos_di] = self._di_vals_prev
+        self._P0_noprev = P0
+        self._P0_noprev[self._pos_di] = self._di_vals_noprev
 
     def _build_A(self) -> None:
         p = self.p
@@ -209,10 +243,12 @@ class SparseQP(_Base):
                     vals.append(np.full(N, -B[i, j]))
         r = NX * (N + 1)
         self._row_eq = slice(0, r)
-        # identity on s_1..s_N
-        nsb = NX * N
+        # identity on (y_k, v_k), k = 1..N (x is unbounded: no rows, which also keeps the
+        # large x values out of OSQP's relative residuals)
+        nsb = 2 * N
+        kk = np.arange(1, N + 1)
         rows.append(r + np.arange(nsb))
-        cols.append(NX + np.arange(nsb))
+        cols.append((NX * kk[:, None] + np.array([1, 2])).reshape(-1))
         vals.append(np.ones(nsb))
         self._row_sb = slice(r, r + nsb)
         r += nsb
@@ -243,29 +279,25 @@ class SparseQP(_Base):
         hi = np.full(self.m, INF)
         lo[self._row_eq] = 0.0
         hi[self._row_eq] = 0.0
-        sb_lo = np.tile([-INF, -INF, 0.0], N)
-        sb_hi = np.tile([INF, INF, p.v_max], N)
+        sb_lo = np.tile([-INF, 0.0], N)
+        sb_hi = np.tile([INF, p.v_max - p.bound_backoff], N)
         lo[self._row_sb] = sb_lo
         hi[self._row_sb] = sb_hi
         lo[self._row_ub] = np.tile([p.a_min, -p.vy_max], N)
         hi[self._row_ub] = np.tile([p.a_max, p.vy_max], N)
-        dmax = np.array([p.da_max, p.dvy_max])
+        dmax = np.array([p.da_max, p.dvy_max]) - p.bound_backoff
         lo[self._row_du] = np.tile(-dmax, N)
         hi[self._row_du] = np.tile(dmax, N)
         self._lo0, self._hi0 = lo, hi
-        self._y_rows = self._row_sb.start + NX * np.arange(N) + 1
+        self._y_rows = self._row_sb.start + 2 * np.arange(N)
 
     def solve(self, d: QPInputs) -> QPResult:
         p = self.p
         N = p.N
-        P_data = np.empty(self._P_pattern.nnz)
-        P_data[self._pos_ds] = self._ds_vals
-        P_data[self._pos_di] = self._di_vals_noprev if d.u_prev is None else self._di_vals_prev
-        P_data[self._pos_du] = self._du_vals
-        P_data[self._pos_xy] = 0.0
+        d = _backed_off(_relative(d), p.bound_backoff)
+        P_data = (self._P0_noprev if d.u_prev is None else self._P0_prev).copy()
         q = np.zeros(self.n)
-        qs = -2.0 * np.concatenate([np.tile(self.Q, N), self.QN]) * d.s_ref.reshape(-1)
-        q[: self.ns] = qs
+        q[: self.ns] = self._qw * d.s_ref.reshape(-1)
         if d.risk_H is not None:
             P_data[self._pos_xx] += d.risk_H[:, 0, 0]
             P_data[self._pos_yy] += d.risk_H[:, 1, 1]
@@ -334,6 +366,7 @@ class CondensedQP(_Base):
     def solve(self, d: QPInputs) -> QPResult:
         p = self.p
         N = p.N
+        d = _backed_off(_relative(d), p.bound_backoff)
         e0 = self.calA @ d.s0 - d.s_ref.reshape(-1)
         H = self._H_core.copy()
         g = 2.0 * self.calB.T @ (self._qdiag * e0)
@@ -350,7 +383,7 @@ class CondensedQP(_Base):
             g += self.Bp.T @ lin.reshape(-1)
         P_data = np.empty(self._P_pattern.nnz)
         P_data[self._P_pos] = H[self._triu]
-        dmax = np.tile([p.da_max, p.dvy_max], N)
+        dmax = np.tile([p.da_max, p.dvy_max], N) - p.bound_backoff
         lo_d, hi_d = -dmax.copy(), dmax.copy()
         if d.u_prev is None:
             lo_d[:NU], hi_d[:NU] = -INF, INF
@@ -363,7 +396,7 @@ class CondensedQP(_Base):
             [np.tile([p.a_min, -p.vy_max], N), lo_d, d.y_lo - y0, -v0]
         )
         hi = np.concatenate(
-            [np.tile([p.a_max, p.vy_max], N), hi_d, d.y_hi - y0, p.v_max - v0]
+            [np.tile([p.a_max, p.vy_max], N), hi_d, d.y_hi - y0, p.v_max - p.bound_backoff - v0]
         )
         if d.u0_fix is not None:
             lo[:NU] = d.u0_fix

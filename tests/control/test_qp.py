@@ -104,8 +104,9 @@ def _random_risk(rng, N):
 @pytest.mark.parametrize("with_prev", [False, True])
 def test_sparse_and_condensed_give_the_same_plan(rng, with_prev) -> None:
     """Same data (risk blocks and active constraints included) -> same plan."""
-    p_s = MPCParams(formulation="sparse", eps_abs=1e-8, eps_rel=1e-8, max_iter=100000)
-    p_c = MPCParams(formulation="condensed", eps_abs=1e-8, eps_rel=1e-8, max_iter=100000)
+    tight = dict(eps_abs=1e-8, eps_rel=1e-8, max_iter=100000, bound_backoff=0.0)
+    p_s = MPCParams(formulation="sparse", **tight)
+    p_c = MPCParams(formulation="condensed", **tight)
     s0 = np.array([0.0, 1.75, 28.0])
     s_ref = reference(p_s, s0, 34.0, 5.25)
     Hr, qr = _random_risk(rng, p_s.N)
@@ -140,3 +141,20 @@ def test_qp_set_up_once_and_pattern_fixed(rng) -> None:
         assert r.ok
         assert qp.solver is solver
         assert qp._P_pattern.nnz == nnz
+
+
+@pytest.mark.parametrize("cls", [SparseQP, CondensedQP])
+def test_solution_independent_of_the_road_frame_origin(rng, cls) -> None:
+    """The QP is solved relative to x0: shifting x0, x_ref and the risk expansion point by
+    1 km gives the same inputs (the shifted risk model q + H o is handled inside)."""
+    p = MPCParams(eps_abs=1e-8, eps_rel=1e-8, max_iter=100000)
+    Hr, qr = _random_risk(rng, p.N)
+    out = []
+    for x0 in (0.0, 1000.0):
+        s0 = np.array([x0, 1.75, 28.0])
+        s_ref = reference(p, s0, 30.0, 5.25)
+        # the same quadratic risk model written around the shifted positions
+        o = np.array([x0, 0.0])
+        q_shift = qr - np.einsum("kij,j->ki", Hr, o)
+        out.append(cls(p).solve(QPInputs(s0, s_ref, None, 0.9, 6.1, Hr, q_shift)).U)
+    np.testing.assert_allclose(out[0], out[1], atol=1e-6)
