@@ -82,7 +82,7 @@ def build_report(
     fig_dir = root / "figures"
     fig_dir.mkdir(exist_ok=True)
     result = ReportResult(path=root / "report.md")
-    example = _example_runs(ok, seed)
+    example = _example_runs(representative_runs(ok), seed)
     ex_seed = None if example.empty else int(example["seed"].iloc[0])
 
     def draw(name: str, make: Callable[[], object]) -> None:
@@ -98,7 +98,8 @@ def build_report(
             result.missing[name] = f"could not be drawn: {type(exc).__name__}: {exc}"
             print(f"erpf-sumo report: figure {name}: {result.missing[name]}", file=sys.stderr)
 
-    draw("comparison", lambda: F.comparison_bars(stats, scen_order, ctrl_order))
+    rep = representative_runs(ok)
+    draw("comparison", lambda: F.comparison_bars(summarise_runs(rep), scen_order, ctrl_order))
     for scen in scen_order:
         ex = example[example["scenario"] == scen]
         draw(f"trajectories_{scen}",
@@ -106,10 +107,20 @@ def build_report(
                  _logs(store, "steps", ex), f"{scen}, seed {ex_seed}", ctrl_order))
         draw(f"ef_distance_{scen}", lambda scen=scen, ex=ex: _ef_figure(store, scen, ex, ok))
     heat_scen = _heatmap_scenario(scen_order, example)
-    draw("field_heatmaps", lambda: _heatmap_figure(store, heat_scen, example))
+    heat = _HeatmapSource(store, heat_scen, example)
+    for i in (0, 1):
+        draw(f"field_heatmap_{i + 1}", lambda i=i: heat.figure(i))
     draw("ellipse_grid", _ellipse_grid_figure)
+    studies = _varied_keys(ok)
+    for key in studies:
+        draw(f"param_{_safe(key)}", lambda key=key: F.param_study(ok, key, _default_of))
 
-    text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed, heat_scen, result)
+    heat_label = heat_scen or "no scene"
+    if heat.instants:
+        heat_label = f"{heat_scen}, {heat.ctrl} run, seed {ex_seed}"
+    text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed,
+                     (heat_label, heat.instants), result,
+                     studies)
     tmp = result.path.with_name(f".{result.path.name}.{os.getpid()}.tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(result.path)
@@ -139,11 +150,26 @@ def _order(present, preferred: Sequence[str], asked: Sequence[str] | None, what:
     return first + sorted(p for p in present if p not in first)
 
 
-def _example_runs(ok: pd.DataFrame, seed: int | None) -> pd.DataFrame:
-    """The successful default-parameter runs of the example seed."""
-    base = ok[ok["overrides"] == ""]
-    if base.empty:
-        base = ok[ok["overrides"] == ok["overrides"].min()] if len(ok) else ok
+def representative_runs(ok: pd.DataFrame) -> pd.DataFrame:
+    """One parameter set per (scenario, controller): the defaults ("" overrides) if run,
+    else the set with the most runs (first by label on a tie). Figures that compare
+    controllers use these; the table shows every set."""
+    if ok.empty:
+        return ok
+    keep = []
+    for _, g in ok.groupby(["scenario", "controller"], sort=False):
+        counts = g["overrides"].value_counts()
+        if "" in counts.index:
+            label = ""
+        else:
+            best = counts.max()
+            label = sorted(counts.index[counts == best])[0]
+        keep.append(g[g["overrides"] == label])
+    return pd.concat(keep)
+
+
+def _example_runs(base: pd.DataFrame, seed: int | None) -> pd.DataFrame:
+    """The runs of the example seed among ``base``."""
     if base.empty:
         return base
     seeds = sorted(base["seed"].unique())
@@ -185,24 +211,44 @@ def _ef_threshold() -> float:
 
 def _heatmap_scenario(scen_order: Sequence[str], example: pd.DataFrame) -> str | None:
     have = set(example[example["controller"].isin(["erpf", "rpf"])]["scenario"])
-    for pref in ("benchmark_overtake", "overtake", *scen_order):
+    for pref in ("benchmark_overtake", "uncertain_hdvs", "overtake", *scen_order):
         if pref in have:
             return pref
     return next(iter(sorted(have)), None)
 
 
-def _heatmap_figure(store: ResultStore, scen: str | None, example: pd.DataFrame):
-    if scen is None:
-        raise F.MissingData("no erpf or rpf run to take a traffic scene from")
-    from erpf_sumo.report import risk_adapter
+class _HeatmapSource:
+    """The run whose logs feed the two field heatmaps (an erpf run, else an rpf one)."""
 
-    ex = example[example["scenario"] == scen]
-    steps = _logs(store, "steps", ex)
-    nbs = _logs(store, "neighbours", ex)
-    ctrl = "erpf" if "erpf" in nbs else ("rpf" if "rpf" in nbs else None)
-    if ctrl is None:
-        raise F.MissingData(f"no neighbour log of an erpf or rpf run in {scen}")
-    return risk_adapter.heatmaps(steps.get(ctrl), nbs[ctrl], f"{scen}, {ctrl} run")
+    def __init__(self, store: ResultStore, scen: str | None, example: pd.DataFrame) -> None:
+        self.scen = scen
+        self.error: str | None = None
+        self.instants: list[float] = []
+        if scen is None:
+            self.error = "no erpf or rpf run to take a traffic scene from"
+            return
+        ex = example[example["scenario"] == scen]
+        self.steps = _logs(store, "steps", ex)
+        self.nbs = _logs(store, "neighbours", ex)
+        self.ctrl = "erpf" if "erpf" in self.nbs else ("rpf" if "rpf" in self.nbs else None)
+        if self.ctrl is None:
+            self.error = f"no neighbour log of an erpf or rpf run in {scen}"
+            return
+        self.run = ex[ex["controller"] == self.ctrl].iloc[0]
+
+    def figure(self, i: int):
+        from erpf_sumo.report import risk_adapter as R
+
+        if self.error:
+            raise F.MissingData(self.error)
+        steps = self.steps.get(self.ctrl)
+        if steps is None:
+            raise F.MissingData(f"no per-step log of the {self.ctrl} run in {self.scen}")
+        if not self.instants:
+            self.instants = R.pick_instants(steps, self.nbs[self.ctrl])
+        params = R.risk_params_of(self.ctrl, F.parse_label(str(self.run["overrides"])))
+        title = f"{self.scen}, {self.ctrl}, seed {int(self.run['seed'])}"
+        return R.heatmap(steps, self.nbs[self.ctrl], self.instants[i], title, params)
 
 
 def _ellipse_grid_figure():
@@ -211,18 +257,55 @@ def _ellipse_grid_figure():
     return risk_adapter.ellipse_grid()
 
 
+def _varied_keys(ok: pd.DataFrame) -> list[str]:
+    """Parameters that take two or more values within one scenario and controller."""
+    keys: set[str] = set()
+    for _, g in ok.groupby(["scenario", "controller"]):
+        labels = [F.parse_label(lab) for lab in g["overrides"].unique()]
+        names = set().union(*labels) if labels else set()
+        for k in names:
+            if len({lab.get(k) for lab in labels}) >= 2:
+                keys.add(k)
+    return sorted(keys)
+
+
+def _safe(key: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in key)
+
+
+def _default_of(controller: str, key: str) -> object:
+    """The default of parameter ``key`` for ``controller`` (None if unknown)."""
+    try:
+        from erpf_sumo.control.controllers import controller_params
+
+        params = controller_params(controller)
+    except (ImportError, ValueError):
+        params = {}
+    if key in params:
+        return params[key]
+    try:
+        from erpf_sumo.sim.params import ScenarioParams
+
+        return getattr(ScenarioParams(), key, None)
+    except ImportError:
+        return None
+
+
 # ---------------------------------------------------------------------- markdown
 _CAPTIONS = {
     "comparison": "Mean speed and collisions per run for each controller (the paper's "
                   "comparison figure); black diamonds: the paper's numbers.",
-    "field_heatmaps": "ERPF vs RPF risk field around the ego at two instants of one run.",
+    "field_heatmap_1": "Risk cost an ego would see at each point of the road under RPF, "
+                       "ERPF 'Original' and ERPF, with the run's own distance history.",
+    "field_heatmap_2": "The same, at the second instant.",
     "ellipse_grid": "Risk ellipses over TTC x TWH with their a/b ratios.",
 }
 
 
 def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: list[str],
-              ctrl_order: list[str], ex_seed: int | None, heat_scen: str | None,
-              result: ReportResult) -> str:
+              ctrl_order: list[str], ex_seed: int | None,
+              heat: tuple[str, list[float]],
+              result: ReportResult, studies: Sequence[str] = ()) -> str:
     n_ok = int((runs["run_status"] == "ok").sum())
     n_failed = len(runs) - n_ok
     seeds = sorted(runs["seed"].unique())
@@ -256,9 +339,19 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
         lines += _figure_md(f"ef_distance_{scen}", f"EF and distance, {scen} (seed {ex_seed})",
                             result, "EF per neighbour with the critical threshold, and distance "
                             "to each neighbour with the safety distance.")
-    lines += _figure_md("field_heatmaps", f"Risk field heatmaps ({heat_scen or 'no scene'})",
-                        result)
+    label, instants = heat
+    for i in (1, 2):
+        when = f"at t = {instants[i - 1]:.1f} s " if len(instants) >= i else f"{i}/2 "
+        lines += _figure_md(f"field_heatmap_{i}", f"ERPF vs RPF risk field {when}({label})",
+                            result)
     lines += _figure_md("ellipse_grid", "Risk ellipse grid", result)
+    if studies:
+        lines += ["## Parameter study", "",
+                  "Runs without the parameter in their overrides used its default.", ""]
+        for key in studies:
+            lines += _figure_md(f"param_{_safe(key)}", f"Parameter {key}", result,
+                                f"Collisions, mean speed and RMS jerk against {key}, "
+                                "one line per scenario and controller.")
     failed = runs[runs["run_status"] != "ok"]
     if len(failed):
         lines += ["## Failed runs", "",

@@ -8,7 +8,7 @@ that reason in place of the figure.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -55,8 +55,8 @@ def comparison_bars(
     Parameters
     ----------
     stats : DataFrame
-        :func:`erpf_sumo.report.tables.summarise_runs` output (default parameter set rows
-        are used: ``overrides == ""``).
+        :func:`erpf_sumo.report.tables.summarise_runs` output, one parameter set per
+        (scenario, controller) (see ``build.representative_runs``).
     scenarios, controllers : sequence of str
         Order of the groups and of the bars in a group.
 
@@ -64,10 +64,9 @@ def comparison_bars(
     """
     if stats.empty:
         raise MissingData("no successful runs")
-    sub = stats.xs("", level="overrides", drop_level=True) if "" in set(
-        stats.index.get_level_values("overrides")) else None
-    if sub is None or sub.empty:
-        raise MissingData("no runs with the default parameters (no --set)")
+    sub = stats.droplevel("overrides") if "overrides" in stats.index.names else stats
+    if not sub.index.is_unique:
+        raise ValueError("comparison_bars needs one parameter set per scenario and controller")
     fig = Figure(figsize=(max(7.0, 1.9 * len(scenarios) + 2.5), 6.4), layout="constrained")
     ax_v, ax_c = fig.subplots(2, 1, sharex=True)
     n = max(len(controllers), 1)
@@ -92,6 +91,11 @@ def comparison_bars(
         err = np.vstack([c_mean - c_lo, c_hi - c_mean])
         ax_c.bar(xs, c_mean, width, color=colour, yerr=np.nan_to_num(err), capsize=2,
                  error_kw={"elinewidth": 0.8, "ecolor": "#333333"})
+        for x_i, m_i, hi_i in zip(xs, c_mean, c_hi, strict=True):
+            if np.isfinite(m_i):
+                ax_c.annotate(f"{m_i:.2g}", (x_i, hi_i if np.isfinite(hi_i) else m_i),
+                              xytext=(0, 2), textcoords="offset points", ha="center",
+                              va="bottom", fontsize=7, color="#333333")
         for i, scen in enumerate(scenarios):
             pm = paper_metrics(scen, ctrl)
             kw = {"marker": "D", "color": "black", "ms": 5, "zorder": 5}
@@ -110,7 +114,7 @@ def comparison_bars(
         ax.set_axisbelow(True)
     ax_v.legend(ncols=min(n + 1, 6), loc="lower center", bbox_to_anchor=(0.5, 1.0),
                 frameon=False, fontsize=9)
-    ax_c.set_ylim(bottom=0)
+    ax_c.set_ylim(bottom=0, top=max(ax_c.get_ylim()[1] * 1.08, 1.0))
     return fig
 
 
@@ -205,6 +209,74 @@ def ef_distance(
     for ax in (ax_ef, ax_d):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, ncols=min(len(ids) + 1, 4), loc="upper right")
+    return fig
+
+
+def parse_label(label: str) -> dict[str, str]:
+    """``"k1=v1,k2=v2"`` (``RunSpec.overrides_label``) -> dict; a comma inside a value is kept."""
+    out: dict[str, str] = {}
+    last = None
+    for piece in (label or "").split(","):
+        if "=" in piece:
+            last, _, v = piece.partition("=")
+            out[last] = v
+        elif last is not None:
+            out[last] += "," + piece
+    return out
+
+
+def param_study(
+    runs: pd.DataFrame, key: str, default_of: Callable[[str, str], object]
+) -> Figure:
+    """Collisions, mean speed and RMS jerk against the value of parameter ``key``.
+
+    Parameters
+    ----------
+    runs : DataFrame
+        Successful runs; ``overrides`` labels carry the parameter values.
+    key : str
+        The parameter studied.
+    default_of : callable
+        ``default_of(controller, key)``: the value a run without ``key`` in its overrides
+        used (None if unknown: such runs are left out).
+
+    One line per (scenario, controller) with at least two values of ``key``; metrics are
+    means over that value's runs (all seeds, and all values of any other varied key).
+    """
+    vals = []
+    for lab, ctrl in zip(runs["overrides"].fillna(""), runs["controller"], strict=True):
+        v = parse_label(lab).get(key, default_of(ctrl, key))
+        try:
+            vals.append(float(v))  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            vals.append(np.nan)
+    df = runs.assign(_v=vals).dropna(subset=["_v"])
+    metrics = [("collisions", "collisions per run"), ("mean_speed_mps", "mean speed [m/s]"),
+               ("rms_jerk_mps3", "RMS jerk [m/s³]")]
+    fig = Figure(figsize=(8.0, 8.0), layout="constrained")
+    axes = fig.subplots(len(metrics), 1, sharex=True)
+    n = 0
+    for (scen, ctrl), g in df.groupby(["scenario", "controller"], sort=True):
+        if g["_v"].nunique() < 2:
+            continue
+        for ax, (col, _) in zip(axes, metrics, strict=True):
+            if col not in g:
+                continue
+            m = pd.to_numeric(g[col], errors="coerce").groupby(g["_v"]).mean()
+            ax.plot(m.index, m.to_numpy(), marker="o", lw=1.4, label=f"{scen} / {ctrl}",
+                    color=_qualitative(12)[n % 10])
+        n += 1
+    if n == 0:
+        raise MissingData(f"no scenario and controller with two or more values of {key!r}")
+    xs = df["_v"].to_numpy()
+    if np.all(xs > 0) and xs.max() / xs.min() >= 10:
+        axes[-1].set_xscale("log")
+    for ax, (_, label) in zip(axes, metrics, strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].set_title(f"parameter study: {key} (mean over runs)")
+    axes[0].legend(fontsize=8, ncols=2)
+    axes[-1].set_xlabel(key)
     return fig
 
 

@@ -38,7 +38,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"result store directory (default {DEFAULT_OUT})")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="parameter override passed to every run (repeatable); part of the run key")
+                   help="parameter override for every run (repeatable); CONTROLLER:KEY=VALUE "
+                   "applies to that controller only; part of the run key")
+    p.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="parameter study: one parameter set per value (repeatable: every "
+                   "combination); KEY may be scoped as CONTROLLER:KEY")
     p.add_argument("--end", type=float, metavar="SECONDS",
                    help="simulation end time of every run (default: the scenario's)")
     p.add_argument("--retry-failed", action="store_true",
@@ -51,7 +55,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def handle(args: argparse.Namespace) -> int:
     from erpf_sumo.sweep.engine import run_sweep
-    from erpf_sumo.sweep.spec import build_matrix, parse_overrides, parse_seed_range
+    from erpf_sumo.sweep.spec import build_matrix, parse_overrides, parse_seed_range, parse_vary
     from erpf_sumo.sweep.store import ResultStore
 
     run_fn = _load_runner(args.runner) if args.runner else None
@@ -73,11 +77,18 @@ def handle(args: argparse.Namespace) -> int:
     if args.end is not None and not args.end > 0:
         raise UserError(f"--end must be a positive number of seconds, got {args.end}")
     overrides = parse_overrides(args.overrides)
+    vary = parse_vary(args.vary)
+    both = sorted(set(overrides) & set(vary))
+    if both:
+        raise UserError(f"{both[0]} is given with both --set and --vary; keep one")
     if run_fn is None:
-        _check_overrides(overrides, controllers)
+        from itertools import product
+
+        for values in product(*vary.values()):
+            _check_overrides({**overrides, **dict(zip(vary, values, strict=True))}, controllers)
     try:
         specs = build_matrix(
-            scenarios, controllers, seeds, overrides=overrides, end=args.end,
+            scenarios, controllers, seeds, overrides=overrides, vary=vary, end=args.end,
             sumo_args=tuple(getattr(args, "sumo_args", ()) or ()), configs=configs,
         )
     except ValueError as exc:

@@ -161,8 +161,8 @@ def run_sweep(
                 counts["failed"] += 1
                 failed_keys.append(outcome.spec.key)
             if bar is not None:
-                bar.update(1)
                 bar.set_postfix(done=counts["done"], failed=counts["failed"], refresh=False)
+                bar.update(1)
             if on_outcome is not None:
                 on_outcome(outcome)
 

@@ -16,6 +16,7 @@ import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from itertools import product
 
 from erpf_sumo.errors import UserError
 
@@ -116,11 +117,12 @@ def build_matrix(
     seeds: Iterable[int],
     *,
     overrides: Mapping[str, str] | None = None,
+    vary: Mapping[str, Sequence[str]] | None = None,
     end: float | None = None,
     sumo_args: Sequence[str] = (),
     configs: Mapping[str, str] | None = None,
 ) -> list[RunSpec]:
-    """Every (scenario, controller, seed) combination, scenario-major.
+    """Every (scenario, controller, parameter set, seed) combination, scenario-major.
 
     Parameters
     ----------
@@ -130,26 +132,43 @@ def build_matrix(
         ``KEY -> VALUE`` applied to every run, and ``CONTROLLER:KEY -> VALUE`` applied to
         the runs of that controller only (so tuning one controller leaves the run keys of
         the others unchanged). A scoped key wins over the same unscoped key.
+    vary : mapping, optional
+        ``KEY -> [V1, V2, ...]`` (keys may be scoped as in ``overrides``): one parameter set
+        per combination of values (Cartesian product), each on top of ``overrides``. A
+        controller that a scoped key does not apply to gets one parameter set, not copies.
     end : float, optional [s]
     sumo_args : sequence of str
     configs : mapping, optional
         ``scenario -> .sumocfg path`` for scenarios that are not bundled.
     """
     seeds = list(seeds)
-    per_ctrl = {c: controller_overrides(overrides or {}, c) for c in controllers}
+    vary = dict(vary or {})
+    for key, values in vary.items():
+        if not values:
+            raise ValueError(f"vary: no values for {key!r}")
+    combos = [dict(zip(vary, vals, strict=True)) for vals in product(*vary.values())]
+    per_ctrl: dict[str, list[dict[str, str]]] = {}
+    for c in controllers:
+        sets: list[dict[str, str]] = []
+        for combo in combos:
+            ov = controller_overrides({**(overrides or {}), **combo}, c)
+            if ov not in sets:
+                sets.append(ov)
+        per_ctrl[c] = sets
     configs = dict(configs or {})
     return [
         RunSpec(
             scenario=s,
             controller=c,
             seed=int(k),
-            overrides=tuple(per_ctrl[c].items()),
+            overrides=tuple(ov.items()),
             end=end,
             sumo_args=tuple(sumo_args),
             config=configs.get(s),
         )
         for s in scenarios
         for c in controllers
+        for ov in per_ctrl[c]
         for k in seeds
     ]
 
@@ -194,4 +213,27 @@ def parse_overrides(items: Sequence[str]) -> dict[str, str]:
         if key in out:
             raise UserError(f"--set {key} is given twice ({out[key]!r} and {value!r}); keep one")
         out[key] = value.strip()
+    return out
+
+
+def parse_vary(items: Sequence[str]) -> dict[str, list[str]]:
+    """``["k=v1,v2", "ctrl:k=v1,v2", ...]`` from repeated ``--vary`` options. Raises UserError."""
+    out: dict[str, list[str]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        vals = [v.strip() for v in values.split(",") if v.strip()]
+        try:
+            (pkey,) = parse_overrides([f"{key}=x"]).keys()
+        except UserError:
+            pkey = ""
+        if not sep or not pkey or not vals:
+            raise UserError(
+                f"--vary {item!r} is not KEY=V1,V2,... or CONTROLLER:KEY=V1,V2,... "
+                "(e.g. --vary erpf:gamma=0.5,1,2)"
+            )
+        if pkey in out:
+            raise UserError(f"--vary {pkey} is given twice; list all its values in one option")
+        if len(set(vals)) != len(vals):
+            raise UserError(f"--vary {pkey}: a value is listed twice ({','.join(vals)})")
+        out[pkey] = vals
     return out

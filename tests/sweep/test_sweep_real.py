@@ -122,18 +122,27 @@ def test_cli_rejects_bad_input_in_one_line(tmp_path, capsys) -> None:
     assert not (tmp_path / "x" / "runs").exists() or not list((tmp_path / "x" / "runs").iterdir())
 
 
-def test_cli_sweep_with_scoped_override(tmp_path, capsys) -> None:
+def test_cli_parameter_study_with_scoped_vary(tmp_path, capsys) -> None:
+    from erpf_sumo.report.build import build_report
+
     argv = ["sweep", "--scenarios", "lane_change", "--controllers", "mpc", "erpf",
             "--seeds", "1", "--workers", "2", "--out", str(tmp_path), "--no-progress",
-            "--set", "erpf:gamma=4.0", "--end", "5"]
+            "--vary", "erpf:gamma=0.5,4.0", "--set", "erpf:lam=2.0", "--end", "6"]
     assert cli_main(argv) == 0
-    assert "2 runs: 0 already stored, 2 done, 0 failed" in capsys.readouterr().out
-    runs = pd.read_parquet(tmp_path / "runs").set_index("controller")
-    assert runs.loc["erpf", "overrides"] == "gamma=4.0" and runs.loc["mpc", "overrides"] == ""
-    assert runs.loc["mpc", "sim_time_s"] == pytest.approx(5.0, abs=0.11)
-    # the mpc run's key is the one of a sweep without the erpf-only override
-    plain = build_matrix(["lane_change"], ["mpc"], [0], end=5.0)[0]
-    assert runs.loc["mpc", "run_key"] == plain.key
+    assert "3 runs: 0 already stored, 3 done, 0 failed" in capsys.readouterr().out
+    runs = pd.read_parquet(tmp_path / "runs").sort_values("overrides")
+    assert list(runs["overrides"]) == ["", "gamma=0.5,lam=2.0", "gamma=4.0,lam=2.0"]
+    assert (runs["sim_time_s"] - 6.0).abs().max() < 0.11
+    # the mpc run's key is the one of a sweep without the erpf-only parameters
+    plain = build_matrix(["lane_change"], ["mpc"], [0], end=6.0)[0]
+    assert runs["run_key"].iloc[0] == plain.key
+    erpf = runs[runs["controller"] == "erpf"]
+    assert erpf["rms_jerk_mps3"].nunique() == 2  # gamma reached the controller
+    res = build_report(tmp_path)
+    assert "param_gamma" in res.figures and res.figures["param_gamma"].stat().st_size > 10_000
+    assert "param_lam" not in res.figures  # one value only: no study
+    text = res.path.read_text()
+    assert "## Parameter study" in text and "| `erpf` | gamma=4.0,lam=2.0 |" in text
 
 
 def test_report_builds_every_figure(pool_store) -> None:
@@ -141,7 +150,7 @@ def test_report_builds_every_figure(pool_store) -> None:
 
     res = build_report(pool_store)
     assert res.missing == {}, res.missing
-    expected = {"comparison", "field_heatmaps", "ellipse_grid"} | {
+    expected = {"comparison", "field_heatmap_1", "field_heatmap_2", "ellipse_grid"} | {
         f"{kind}_{s}" for s in SCENARIOS for kind in ("trajectories", "ef_distance")}
     assert set(res.figures) == expected
     text = res.path.read_text()
@@ -151,6 +160,7 @@ def test_report_builds_every_figure(pool_store) -> None:
         assert f"(figures/{name}.png)" in text
     assert "### uncertain_hdvs" in text and "collisions 0/run (0–0) over 20 runs" in text
     assert "Figure not drawn" not in text
+    assert "ERPF vs RPF risk field at t = 3.0 s (uncertain_hdvs, erpf run, seed 0)" in text
 
 
 def test_report_degrades_without_logs(pool_store, tmp_path) -> None:
@@ -162,7 +172,7 @@ def test_report_degrades_without_logs(pool_store, tmp_path) -> None:
     res = build_report(tmp_path)
     assert set(res.figures) == {"comparison", "ellipse_grid"}
     text = res.path.read_text()
-    assert text.count("**Figure not drawn**") == len(res.missing) == 5
+    assert text.count("**Figure not drawn**") == len(res.missing) == 6
     assert "no per-step logs" in res.missing["trajectories_lane_change"]
     stats_rows = [ln for ln in text.splitlines() if ln.startswith("| `")]
     assert len(stats_rows) == 4

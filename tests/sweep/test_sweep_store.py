@@ -9,7 +9,13 @@ from sweep_fakes import fake_run
 
 from erpf_sumo.errors import UserError
 from erpf_sumo.sweep.execute import execute_run
-from erpf_sumo.sweep.spec import RunSpec, build_matrix, parse_overrides, parse_seed_range
+from erpf_sumo.sweep.spec import (
+    RunSpec,
+    build_matrix,
+    parse_overrides,
+    parse_seed_range,
+    parse_vary,
+)
 from erpf_sumo.sweep.store import ResultStore
 
 
@@ -43,6 +49,21 @@ def test_build_matrix_order_and_size() -> None:
     assert [(s.scenario, s.controller, s.seed) for s in specs[:5]] == [
         ("s1", "c1", 0), ("s1", "c1", 1), ("s1", "c1", 2), ("s1", "c1", 3), ("s1", "c2", 0)]
     assert all(s.overrides == (("k", "v"),) for s in specs)
+
+
+def test_vary_builds_one_parameter_set_per_combination() -> None:
+    specs = build_matrix(["s"], ["mpc", "erpf"], [0], overrides={"v_ref": "30"},
+                         vary={"erpf:gamma": ["1", "2"], "lam": ["0.5", "1"]})
+    labels = [(s.controller, s.overrides_label()) for s in specs]
+    assert labels == [
+        ("mpc", "lam=0.5,v_ref=30"), ("mpc", "lam=1,v_ref=30"),
+        ("erpf", "gamma=1,lam=0.5,v_ref=30"), ("erpf", "gamma=1,lam=1,v_ref=30"),
+        ("erpf", "gamma=2,lam=0.5,v_ref=30"), ("erpf", "gamma=2,lam=1,v_ref=30")]
+    assert len({s.key for s in specs}) == 6
+    assert parse_vary(["erpf:gamma=1, 2", "lam=3"]) == {"erpf:gamma": ["1", "2"], "lam": ["3"]}
+    for bad in (["gamma"], ["gamma="], ["=1,2"], ["g=1,1"], ["g=1", "g=2"], [":g=1"]):
+        with pytest.raises(UserError, match="--vary"):
+            parse_vary(bad)
 
 
 def test_argument_parsers() -> None:
