@@ -29,10 +29,12 @@ reference only; nothing downstream feeds them to a controller.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 from scipy.signal import savgol_coeffs, savgol_filter
 
@@ -211,7 +213,9 @@ def _odd(n: float) -> int:
 
 
 def clean_arrays(
-    cols: dict[str, np.ndarray], params: CleanParams | None = None
+    cols: dict[str, np.ndarray],
+    params: CleanParams | None = None,
+    period_labels: Sequence[str] | None = None,
 ) -> tuple[dict[str, np.ndarray], CleanReport]:
     """Clean raw rows of whole vehicles (all rows of each (period, vehicle) present).
 
@@ -219,114 +223,125 @@ def clean_arrays(
     ----------
     cols : dict of (n,) arrays
         The raw frame of :mod:`ngsim_import.reader` plus ``x_raw``, ``y_raw`` (SUMO frame,
-        front centre [m]); ``period`` as an object/str array.
+        front centre [m]); ``period`` as strings, or as integer codes into
+        ``period_labels``.
     params : CleanParams
+    period_labels : sequence of str, optional
+        Labels of the codes in ``cols["period"]``.
 
     Returns
     -------
     out : dict of (m,) arrays
         Input columns of the kept rows, sorted by (period, vehicle, t), plus ``track``,
-        ``x``, ``y`` (smoothed [m]), ``vx``, ``vy`` [m/s], ``ax`` [m/s^2].
+        ``x``, ``y`` (smoothed [m]), ``vx``, ``vy`` [m/s], ``ax`` [m/s^2], ``period``
+        (labels) and ``period_code``.
     report : CleanReport
     """
     prm = params or CleanParams()
     rep = CleanReport(rows_in=int(len(cols["t"])))
     if rep.rows_in == 0:
         return _empty_like(cols), rep
-    per_labels, per_code = np.unique(np.asarray(cols["period"], dtype=object), return_inverse=True)
+    if period_labels is None:
+        # Hash-based factorisation (np.unique would sort the strings).
+        codes, uniq = pd.factorize(np.asarray(cols["period"], dtype=object), sort=True)
+        per_labels = np.asarray(uniq, dtype=object)
+    else:
+        codes = np.asarray(cols["period"])
+        per_labels = np.asarray(list(period_labels), dtype=object)
+    per_code = codes.astype(np.int64, copy=False)
     veh = np.asarray(cols["vehicle_id"], dtype=np.int64)
     t = np.asarray(cols["t"], dtype=np.float64)
     frame = np.asarray(cols["frame"], dtype=np.int64)
-    order = np.lexsort((frame, t, veh, per_code))
-    per_code, veh, t, frame = per_code[order], veh[order], t[order], frame[order]
-    keep = np.ones(order.size, dtype=bool)
-    same_veh = np.zeros(order.size, dtype=bool)
-    same_veh[1:] = (veh[1:] == veh[:-1]) & (per_code[1:] == per_code[:-1])
+    x_raw = np.asarray(cols["x_raw"], dtype=np.float64)
+    y_raw = np.asarray(cols["y_raw"], dtype=np.float64)
+    order = _sort_order(per_code, veh, t, frame)
+    if order is not None:
+        per_code, veh, t, frame, x_raw, y_raw = (
+            a[order] for a in (per_code, veh, t, frame, x_raw, y_raw)
+        )
+    n = t.size
+    same_veh = _same_vehicle(per_code, veh)
     # Duplicate (vehicle, frame) rows; with frames renumbered (derived files) also same t.
-    dup = np.zeros(order.size, dtype=bool)
+    dup = np.zeros(n, dtype=bool)
     dup[1:] = same_veh[1:] & ((frame[1:] == frame[:-1]) | (t[1:] == t[:-1]))
     rep.duplicates = int(dup.sum())
-    keep &= ~dup
-    x_raw = np.asarray(cols["x_raw"], dtype=np.float64)[order]
-    y_raw = np.asarray(cols["y_raw"], dtype=np.float64)[order]
     finite = np.isfinite(x_raw) & np.isfinite(y_raw) & np.isfinite(t)
-    rep.non_finite = int((~finite & keep).sum())
-    keep &= finite
-    order, per_code, veh, t, frame, x_raw, y_raw = (
-        a[keep] for a in (order, per_code, veh, t, frame, x_raw, y_raw)
-    )
-    n = order.size
-    same_veh = np.zeros(n, dtype=bool)
-    same_veh[1:] = (veh[1:] == veh[:-1]) & (per_code[1:] == per_code[:-1])
+    rep.non_finite = int((~finite & ~dup).sum())
+    keep = finite & ~dup
+    if not keep.all():
+        sel = np.flatnonzero(keep)
+        order = sel if order is None else order[sel]
+        per_code, veh, t, frame, x_raw, y_raw = (
+            a[sel] for a in (per_code, veh, t, frame, x_raw, y_raw)
+        )
+        n = t.size
+        same_veh = _same_vehicle(per_code, veh)
     # Sampling period per period: the median positive step within vehicles.
     dts = np.diff(t)
     dt_of_period = np.full(len(per_labels), 0.1)
     for k in range(len(per_labels)):
-        sel = same_veh[1:] & (per_code[1:] == k) & (dts > 0)
-        if sel.any():
-            dt_of_period[k] = float(np.round(np.median(dts[sel]), 4))
-    dt_row = dt_of_period[per_code]
+        sel_k = same_veh[1:] & (dts > 0)
+        if len(per_labels) > 1:
+            sel_k &= per_code[1:] == k
+        if sel_k.any():
+            dt_of_period[k] = float(np.round(np.median(dts[sel_k]), 4))
+    dt_row = dt_of_period[per_code] if len(per_labels) > 1 else np.full(n, dt_of_period[0])
 
-    def step_ok(i_from: IntArray, i_to: IntArray) -> NDArray[np.bool_]:
-        dtt = t[i_to] - t[i_from]
-        sx = (px[i_to] - px[i_from]) / dtt
-        sy = np.abs(py[i_to] - py[i_from]) / dtt
+    def steps_ok(px: FloatArray, py: FloatArray) -> NDArray[np.bool_]:
+        """(n-1,) whether the step from row i to row i+1 is physically possible."""
+        with np.errstate(divide="ignore", invalid="ignore"):  # steps across vehicles
+            sx = np.diff(px) / dts
+            sy = np.abs(np.diff(py)) / dts
         return (sx <= prm.max_speed) & (sx >= -prm.max_reverse) & (sy <= prm.max_lat_speed)
 
-    px, py = x_raw, y_raw
+    ok = steps_ok(x_raw, y_raw)
     # Spikes: one row jumping away and back, while skipping it is a possible step.
-    idx = np.arange(n)
-    inner = np.zeros(n, dtype=bool)
-    inner[1:-1] = same_veh[1:-1] & same_veh[2:]
-    ii = idx[inner]
     spike = np.zeros(n, dtype=bool)
-    if ii.size:
-        bad_in = ~step_ok(ii - 1, ii)
-        bad_out = ~step_ok(ii, ii + 1)
-        skip_ok = step_ok(ii - 1, ii + 1)
-        spike[ii] = bad_in & bad_out & skip_ok
+    if n > 2:
+        cand = np.flatnonzero(same_veh[1:-1] & same_veh[2:] & ~ok[:-1] & ~ok[1:]) + 1
+        if cand.size:
+            dtt = t[cand + 1] - t[cand - 1]
+            sx = (x_raw[cand + 1] - x_raw[cand - 1]) / dtt
+            sy = np.abs(y_raw[cand + 1] - y_raw[cand - 1]) / dtt
+            skip_ok = (sx <= prm.max_speed) & (sx >= -prm.max_reverse) & (sy <= prm.max_lat_speed)
+            spike[cand[skip_ok]] = True
     rep.spikes = int(spike.sum())
     # A rejected spike is replaced by linear interpolation between its neighbours for the
     # smoother (keeping the sampling uniform); x_raw / y_raw keep the recorded values.
-    xs_in, ys_in = x_raw.copy(), y_raw.copy()
+    xs_in, ys_in = x_raw, y_raw
     if rep.spikes:
+        xs_in, ys_in = x_raw.copy(), y_raw.copy()
         sp = np.flatnonzero(spike)
         w = (t[sp] - t[sp - 1]) / (t[sp + 1] - t[sp - 1])
         xs_in[sp] = (1 - w) * x_raw[sp - 1] + w * x_raw[sp + 1]
         ys_in[sp] = (1 - w) * y_raw[sp - 1] + w * y_raw[sp + 1]
-    px, py = xs_in, ys_in
+        ok = steps_ok(xs_in, ys_in)
     # Track boundaries: new vehicle, gap, or a lasting impossible jump.
-    new_track = ~same_veh
-    j = np.flatnonzero(same_veh)
     gap = np.zeros(n, dtype=bool)
     jump = np.zeros(n, dtype=bool)
-    if j.size:
-        gap[j] = (t[j] - t[j - 1]) > prm.gap_factor * dt_row[j]
-        jump[j] = ~gap[j] & ~step_ok(j - 1, j)
+    gap[1:] = same_veh[1:] & (dts > prm.gap_factor * dt_row[1:])
+    jump[1:] = same_veh[1:] & ~gap[1:] & ~ok
     rep.gaps = int(gap.sum())
     rep.jumps = int(jump.sum())
     for i in np.flatnonzero(gap)[:20]:
         rep.gap_examples.append(
             (str(per_labels[per_code[i]]), int(veh[i]), float(t[i - 1]), float(t[i]))
         )
-    new_track |= gap | jump
+    new_track = ~same_veh | gap | jump
     starts, lengths = _track_starts(new_track)
     short = lengths < prm.min_track_samples
     if short.any():
-        drop = np.repeat(short, lengths)
-        rep.short_track_rows = int(drop.sum())
-        k3 = ~drop
-        order, per_code, veh, t, frame, x_raw, y_raw, xs_in, ys_in, dt_row, new_track = (
-            a[k3]
-            for a in (order, per_code, veh, t, frame, x_raw, y_raw, xs_in, ys_in, dt_row, new_track)
+        k3 = np.flatnonzero(~np.repeat(short, lengths))
+        rep.short_track_rows = int(n - k3.size)
+        order = k3 if order is None else order[k3]
+        per_code, veh, t, frame, x_raw, y_raw, xs_in, ys_in, dt_row, new_track = (
+            a[k3] for a in (per_code, veh, t, frame, x_raw, y_raw, xs_in, ys_in, dt_row, new_track)
         )
         starts, lengths = _track_starts(new_track)
-    n = order.size
+    n = t.size
     # Track number within its vehicle.
     track_id = np.cumsum(new_track) - 1
-    first_track_of_vehicle = np.zeros(n, dtype=np.int64)
-    veh_start = np.ones(n, dtype=bool)
-    veh_start[1:] = (veh[1:] != veh[:-1]) | (per_code[1:] != per_code[:-1])
+    veh_start = ~_same_vehicle(per_code, veh)
     first_track_of_vehicle = np.maximum.accumulate(np.where(veh_start, track_id, 0))
     track = (track_id - first_track_of_vehicle).astype(np.int32)
 
@@ -337,11 +352,17 @@ def clean_arrays(
     ax = np.empty(n)
     track_dt = dt_row[starts] if n else np.zeros(0)
     for dtv in np.unique(track_dt):
-        sel = track_dt == dtv
-        s_sel, l_sel = starts[sel], lengths[sel]
-        rows = np.concatenate([np.arange(s, s + ln) for s, ln in zip(s_sel, l_sel, strict=True)])
-        # Re-index the selected tracks as one contiguous concatenation.
-        new_starts = np.concatenate([[0], np.cumsum(l_sel)[:-1]]).astype(np.int64)
+        sel_t = track_dt == dtv
+        s_sel, l_sel = starts[sel_t], lengths[sel_t]
+        if sel_t.all():
+            rows: slice | IntArray = slice(None)
+            new_starts = s_sel
+        else:
+            # Re-index the selected tracks as one contiguous concatenation.
+            rows = np.concatenate(
+                [np.arange(a, a + ln) for a, ln in zip(s_sel, l_sel, strict=True)]
+            )
+            new_starts = np.concatenate([[0], np.cumsum(l_sel)[:-1]]).astype(np.int64)
         w = _odd(prm.window_s / dtv)
         wa = _odd(prm.accel_window_s / dtv)
         xs, ys = xs_in[rows], ys_in[rows]
@@ -353,15 +374,48 @@ def clean_arrays(
         ax[rows] = savgol_tracks(xs, new_starts, l_sel, wa, p, 2, dtv)
 
     out: dict[str, np.ndarray] = {}
+    done = {"x_raw": x_raw, "y_raw": y_raw, "vehicle_id": veh, "t": t, "frame": frame}
     for name, arr in cols.items():
-        if name in ("x_raw", "y_raw"):
+        if name == "period":
             continue
-        out[name] = np.asarray(arr)[order]
-    out.update(x_raw=x_raw, y_raw=y_raw, track=track, x=x, y=y, vx=vx, vy=vy, ax=ax)
+        if name in done:
+            out[name] = done[name]
+        else:
+            a = np.asarray(arr)
+            out[name] = a if order is None else a[order]
+    out["period_code"] = per_code.astype(np.int32)
+    out["period"] = per_labels[per_code]
+    out.update(track=track, x=x, y=y, vx=vx, vy=vy, ax=ax)
     rep.rows_out = int(n)
     rep.tracks = int(starts.size)
     rep.vehicles = int(veh_start.sum())
     return out, rep
+
+
+def _same_vehicle(per_code: IntArray, veh: IntArray) -> NDArray[np.bool_]:
+    """(n,) whether row i belongs to the same (period, vehicle) as row i-1."""
+    same = np.zeros(veh.size, dtype=bool)
+    same[1:] = (veh[1:] == veh[:-1]) & (per_code[1:] == per_code[:-1])
+    return same
+
+
+def _sort_order(
+    per_code: IntArray, veh: IntArray, t: FloatArray, frame: IntArray
+) -> IntArray | None:
+    """Row order by (period, vehicle, t, frame), or None when already sorted (NGSIM files
+    are written vehicle by vehicle, frame by frame), found without sorting."""
+    n = t.size
+    if n > 1:
+        dp, dv = np.diff(per_code), np.diff(veh)
+        dt, df = np.diff(t), np.diff(frame)
+        ok = (dp > 0) | (
+            (dp == 0) & ((dv > 0) | ((dv == 0) & ((dt > 0) | ((dt == 0) & (df >= 0)))))
+        )
+        if bool(ok.all()):
+            return None
+    elif n <= 1:
+        return None
+    return np.lexsort((frame, t, veh, per_code))
 
 
 def _empty_like(cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

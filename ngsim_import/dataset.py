@@ -24,9 +24,12 @@ from __future__ import annotations
 import json
 import math
 import os
+import queue
 import shutil
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -168,62 +171,30 @@ def convert(
     out_p.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_p.name}.tmp-", dir=out_p.parent))
     try:
-        n_shards = max(1, math.ceil(src_p.stat().st_size / SHARD_BYTES))
-        stage = tmp / "_stage"
-        stage.mkdir()
-        writers: dict[int, pq.ParquetWriter] = {}
-        mem: list[pa.Table] = []
-        seen_periods: set[str] = set()
+
+        def blocks() -> Iterator[pa.Table]:
+            for tab in _prefetch(
+                iter_ngsim(src_p, location=location, period=period, block_size=block_size)
+            ):
+                if tab.num_rows:
+                    report.rows_read += tab.num_rows
+                    yield _stage_table(tab)
+
+        sink = _Sink(tmp, prm)
         try:
-            for tab in iter_ngsim(src_p, location=location, period=period, block_size=block_size):
-                if tab.num_rows == 0:
-                    continue
-                report.rows_read += tab.num_rows
-                tab = _stage_table(tab)
-                seen_periods.update(pc.unique(tab.column("period")).to_pylist())
-                if n_shards == 1:
-                    mem.append(tab)
-                    continue
-                shard = (
-                    pc.bit_wise_and(tab.column("vehicle_id"), n_shards - 1)
-                    if (n_shards & (n_shards - 1) == 0)
-                    else pa.array(tab.column("vehicle_id").to_numpy() % n_shards)
-                )
-                shard_np = np.asarray(shard)
-                for k in np.unique(shard_np):
-                    part = tab.filter(pa.array(shard_np == k))
-                    if int(k) not in writers:
-                        writers[int(k)] = pq.ParquetWriter(stage / f"{int(k)}.parquet", part.schema)
-                    writers[int(k)].write_table(part)
-        finally:
-            for w in writers.values():
-                w.close()
+            _pass_grouped(blocks(), sink)
+        except _NotGrouped:
+            # Rows of a vehicle are not contiguous (e.g. a time-ordered file): start again
+            # with the two-pass, vehicle-sharded import.
+            for child in tmp.iterdir():
+                shutil.rmtree(child) if child.is_dir() else child.unlink()
+            report.rows_read = 0
+            sink = _Sink(tmp, prm)
+            n_shards = max(2, math.ceil(src_p.stat().st_size / SHARD_BYTES))
+            _pass_sharded(blocks(), sink, tmp / "_stage", n_shards)
         if report.rows_read == 0:
             raise UserError(_empty_message(src_p, location, period))
-        total = CleanReport()
-        periods: dict[str, dict[str, float]] = {}
-        sources: list[pa.Table | Path]
-        if n_shards == 1:
-            sources = [pa.concat_tables(mem)]
-        else:
-            sources = sorted(stage.glob("*.parquet"))
-        del mem
-        schema = dataset_schema()
-        for k, srcs in enumerate(sources):
-            tab = srcs if isinstance(srcs, pa.Table) else pq.read_table(srcs)
-            cols = {
-                name: tab.column(name).to_numpy(zero_copy_only=False) for name in tab.schema.names
-            }
-            del tab
-            cleaned, rep = clean_arrays(cols, prm)
-            del cols
-            total.merge(rep)
-            if rep.rows_out == 0:
-                continue
-            _update_periods(periods, cleaned)
-            _write_part(tmp, cleaned, schema, k)
-            del cleaned
-        shutil.rmtree(stage)
+        total, periods = sink.total, sink.periods
         if total.rows_out == 0:
             raise UserError(
                 f"{src_p}: no rows left after cleaning ({total.rows_in} read: "
@@ -260,6 +231,149 @@ def convert(
     return report
 
 
+class _NotGrouped(Exception):
+    """The rows of some (period, vehicle) are not contiguous in the source."""
+
+
+_UNUSED = frozenset({"local_x", "local_y", "global_x", "global_y", "total_frames"})
+_SINK_ROWS = 1 << 18  # rows gathered before cleaning and writing a part (fewer, larger files)
+
+
+class _Sink:
+    """Cleans tables of whole vehicles and appends them to the dataset being built."""
+
+    def __init__(self, root: Path, prm: CleanParams) -> None:
+        self.root = root
+        self.prm = prm
+        self.schema = dataset_schema()
+        self.total = CleanReport()
+        self.periods: dict[str, dict[str, float]] = {}
+        self.k = 0
+        self._pending: list[pa.Table] = []
+        self._rows = 0
+
+    def put(self, tab: pa.Table) -> None:
+        if tab.num_rows:
+            self._pending.append(tab)
+            self._rows += tab.num_rows
+        if self._rows >= _SINK_ROWS:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._rows:
+            whole = pa.concat_tables(self._pending) if len(self._pending) > 1 else self._pending[0]
+            self._pending, self._rows = [], 0
+            self._clean_write(whole)
+
+    def _clean_write(self, tab: pa.Table) -> None:
+        enc = pc.dictionary_encode(tab.column("period")).combine_chunks()
+        labels = enc.dictionary.to_pylist()
+        cols = {
+            n: tab.column(n).to_numpy(zero_copy_only=False)
+            for n in tab.schema.names
+            if n not in _UNUSED and n != "period"
+        }
+        cols["period"] = enc.indices.to_numpy(zero_copy_only=False)
+        del tab, enc
+        cleaned, rep = clean_arrays(cols, self.prm, period_labels=labels)
+        del cols
+        self.total.merge(rep)
+        if rep.rows_out:
+            _update_periods(self.periods, cleaned)
+            _write_part(self.root, cleaned, self.schema, self.k)
+            self.k += 1
+
+
+def _pass_grouped(blocks: Iterator[pa.Table], sink: _Sink) -> None:
+    """One pass for sources whose vehicles' rows are contiguous (the NGSIM files): every
+    vehicle but the last of a block is complete and cleaned; the last is carried over."""
+    codes: dict[str, int] = {}
+    finished: set[int] = set()
+    carry: pa.Table | None = None
+    for tab in blocks:
+        if carry is not None and carry.num_rows:
+            tab = pa.concat_tables([carry, tab])
+        labels = pc.unique(tab.column("period")).to_pylist()
+        for lab in labels:
+            codes.setdefault(lab, len(codes))
+        code = pc.index_in(tab.column("period"), pa.array(list(codes))).to_numpy(
+            zero_copy_only=False
+        )
+        veh = tab.column("vehicle_id").to_numpy(zero_copy_only=False)
+        key = (code.astype(np.int64) << 40) | veh.astype(np.int64)
+        change = np.flatnonzero(key[1:] != key[:-1]) + 1
+        run_keys = key[np.concatenate([[0], change])]
+        if np.unique(run_keys).size != run_keys.size or any(int(k) in finished for k in run_keys):
+            raise _NotGrouped
+        last = int(change[-1]) if change.size else 0
+        finished.update(int(k) for k in run_keys[:-1])
+        sink.put(tab.slice(0, last))
+        carry = tab.slice(last)
+    if carry is not None:
+        sink.put(carry)
+    sink.flush()
+
+
+def _pass_sharded(blocks: Iterator[pa.Table], sink: _Sink, stage: Path, n_shards: int) -> None:
+    """Two passes for any row order: stage rows into ``n_shards`` files by vehicle id, then
+    clean one shard (holding whole vehicles) at a time."""
+    stage.mkdir()
+    writers: dict[int, pq.ParquetWriter] = {}
+    try:
+        for tab in blocks:
+            shard_np = tab.column("vehicle_id").to_numpy(zero_copy_only=False) % n_shards
+            for k in np.unique(shard_np):
+                part = tab.filter(pa.array(shard_np == k))
+                if int(k) not in writers:
+                    writers[int(k)] = pq.ParquetWriter(
+                        stage / f"{int(k)}.parquet", part.schema, compression="none"
+                    )
+                writers[int(k)].write_table(part)
+    finally:
+        for w in writers.values():
+            w.close()
+    for f in sorted(stage.glob("*.parquet")):
+        sink.put(pq.read_table(f))
+        sink.flush()
+    shutil.rmtree(stage)
+
+
+def _prefetch(it: Iterator[pa.Table], depth: int = 1) -> Iterator[pa.Table]:
+    """Run ``it`` in a background thread, ``depth`` items ahead (reading and parsing overlap
+    cleaning and writing; pyarrow and numpy release the GIL). Errors are re-raised here."""
+    q: queue.Queue[Any] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def work() -> None:
+        try:
+            for item in it:
+                if stop.is_set():
+                    return
+                q.put(item)
+            q.put(done)
+        except BaseException as exc:  # noqa: BLE001 - handed to the consumer
+            q.put(exc)
+
+    th = threading.Thread(target=work, daemon=True)
+    th.start()
+    try:
+        while True:
+            item = q.get()
+            if item is done:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        while th.is_alive():
+            try:
+                q.get_nowait()
+            except queue.Empty:
+                th.join(0.01)
+
+
 def _empty_message(src: Path, location: str, period: str | None) -> str:
     what = f"location {location!r}" + (f", period {period!r}" if period else "")
     return (
@@ -269,36 +383,74 @@ def _empty_message(src: Path, location: str, period: str | None) -> str:
 
 
 def _update_periods(periods: dict[str, dict[str, float]], c: dict[str, np.ndarray]) -> None:
-    per = np.asarray(c["period"], dtype=object)
-    for label in np.unique(per):
-        sel = per == label
-        tt = c["t"][sel]
+    code = c["period_code"]
+    n_codes = int(code.max()) + 1
+    first = np.full(n_codes, -1)
+    first[code[::-1]] = np.arange(code.size)[::-1]  # first row of each code
+    # Rows are sorted by (period, vehicle, t): each period is one contiguous block.
+    for k in np.flatnonzero(first >= 0):
+        lo = int(first[k])
+        hi = int(np.searchsorted(code, k, side="right"))
+        tt = c["t"][lo:hi]
+        vv = c["vehicle_id"][lo:hi]
+        label = str(c["period"][lo])
         entry = periods.setdefault(
-            str(label), {"t_start": math.inf, "t_end": -math.inf, "rows": 0, "vehicles": 0}
+            label, {"t_start": math.inf, "t_end": -math.inf, "rows": 0, "vehicles": 0}
         )
         entry["t_start"] = float(min(entry["t_start"], tt.min()))
         entry["t_end"] = float(max(entry["t_end"], tt.max()))
-        entry["rows"] = int(entry["rows"] + sel.sum())
-        entry["vehicles"] = int(entry["vehicles"] + np.unique(c["vehicle_id"][sel]).size)
+        entry["rows"] = int(entry["rows"] + (hi - lo))
+        entry["vehicles"] = int(entry["vehicles"] + 1 + np.count_nonzero(np.diff(vv)))
+
+
+_DICT_COLUMNS = (
+    "vehicle_id",
+    "track",
+    "lane_id",
+    "v_class",
+    "length",
+    "width",
+    "preceding",
+    "following",
+)
 
 
 def _write_part(root: Path, c: dict[str, np.ndarray], schema: pa.Schema, k: int) -> None:
+    """Write cleaned rows into the hive layout ``period=P/bucket=B/part-k.parquet``.
+
+    Rows are grouped by (period, bucket) with one stable argsort and written with
+    ``pyarrow.parquet.write_table`` per group (faster than ``dataset.write_dataset``'s
+    generic partitioner); the partition keys live in the paths, as in any hive dataset.
+    """
+    bucket = np.floor(c["t"] / BUCKET_S).astype(np.int64)
+    code = c["period_code"].astype(np.int64)
+    key = (code << 40) | (bucket - bucket.min())
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    cut = np.flatnonzero(ks[1:] != ks[:-1]) + 1
+    bounds = np.concatenate([[0], cut, [ks.size]])
     arrays = []
     for f in schema:
-        arr = np.asarray(c[f.name])
-        arrays.append(pa.array(arr, type=f.type, from_pandas=True))
-    tab = pa.Table.from_arrays(arrays, schema=schema)
-    tab = tab.append_column("period", pa.array(np.asarray(c["period"], dtype=object), pa.string()))
-    tab = tab.append_column("bucket", pa.array(np.floor(c["t"] / BUCKET_S).astype(np.int64)))
-    ds.write_dataset(
-        tab,
-        root,
-        format="parquet",
-        partitioning=_partitioning(),
-        basename_template=f"part-{k}-{{i}}.parquet",
-        existing_data_behavior="overwrite_or_ignore",
-        max_rows_per_group=1 << 20,
-    )
+        a = np.asarray(c[f.name])
+        # NaN -> null only where a missing integer column arrived as float NaN.
+        arrays.append(
+            pa.array(
+                a, type=f.type, from_pandas=a.dtype.kind == "f" and not pa.types.is_floating(f.type)
+            )
+        )
+    tab = pa.Table.from_arrays(arrays, schema=schema).take(pa.array(order))
+    per_sorted = c["period"][order]
+    buck_sorted = bucket[order]
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        d = root / f"period={per_sorted[lo]}" / f"bucket={int(buck_sorted[lo])}"
+        d.mkdir(parents=True, exist_ok=True)
+        pq.write_table(
+            tab.slice(int(lo), int(hi - lo)),
+            d / f"part-{k}.parquet",
+            compression="snappy",
+            use_dictionary=list(_DICT_COLUMNS),
+            row_group_size=1 << 20,
+        )
 
 
 @dataclass(frozen=True)

@@ -315,38 +315,7 @@ def iter_ngsim(
         Naming the file, line and column of the first bad row.
     """
     info = detect_layout(path)
-    if info.layout == "csv-header":
-        yield from _iter_csv(info, location, period, block_size)
-    else:
-        yield from _iter_text(info, location, period, block_size)
-
-
-def _iter_csv(
-    info: SourceInfo, location: str | None, period: str | None, block_size: int
-) -> Iterator[pa.Table]:
-    wanted = [c for c in info.columns if c in RENAME or c == "Location"]
-    types = {c: _arrow_type(c) for c in wanted}
-    ropts = pcsv.ReadOptions(
-        block_size=block_size, column_names=list(info.columns), skip_rows=1, use_threads=True
-    )
-    popts = pcsv.ParseOptions(delimiter=info.delimiter, invalid_row_handler=_raise_width)
-    copts = pcsv.ConvertOptions(
-        column_types=types, include_columns=wanted, strings_can_be_null=False
-    )
-    try:
-        reader = pcsv.open_csv(
-            info.path, read_options=ropts, parse_options=popts, convert_options=copts
-        )
-        for batch in reader:
-            yield _convert_block(info, batch, location, period)
-    except _WidthError:
-        raise _find_width_error(info) from None
-    except pa.ArrowInvalid as exc:
-        if "Expected" in str(exc) and "columns" in str(exc):
-            raise _find_width_error(info) from None
-        # Row numbers in pyarrow's message count the header line as row 1 here? They count
-        # data rows after skip_rows; +1 makes them file lines.
-        raise _bad_value_error(info, exc, info.path, 1, 0) from None
+    yield from _iter_blocks(info, location, period, block_size)
 
 
 class _WidthError(Exception):
@@ -357,17 +326,32 @@ def _raise_width(row: pcsv.InvalidRow) -> str:
     return "error"
 
 
-def _iter_text(
+def _iter_blocks(
     info: SourceInfo, location: str | None, period: str | None, block_size: int
 ) -> Iterator[pa.Table]:
-    names = list(TEXT_COLUMNS)
-    types = {c: _arrow_type(c) for c in names}
-    ropts = pcsv.ReadOptions(column_names=names, use_threads=True, block_size=block_size * 2)
-    popts = pcsv.ParseOptions(delimiter=",", invalid_row_handler=_raise_width)
-    copts = pcsv.ConvertOptions(column_types=types, strings_can_be_null=False)
-    line0 = 0  # lines before the current block
+    """Both layouts: read ``block_size`` bytes at a time, cut at the last newline, parse the
+    block with pyarrow's multi-threaded CSV parser (whitespace runs of the text layout
+    collapsed to commas first), convert, yield."""
+    names = list(info.columns)
+    wanted = [c for c in names if c in RENAME or c == "Location"]
+    types = {c: _arrow_type(c) for c in wanted}
+    ropts = pcsv.ReadOptions(column_names=names, use_threads=True, block_size=1 << 22)
+    popts = pcsv.ParseOptions(
+        delimiter=info.delimiter if info.layout == "csv-header" else ",",
+        invalid_row_handler=_raise_width,
+    )
+    copts = pcsv.ConvertOptions(
+        column_types=types, include_columns=wanted, strings_can_be_null=False
+    )
+    collapse = info.layout == "text-18" and info.delimiter == " "
+    line0 = 0  # file lines before the current block
     rest = b""
     with info.path.open("rb") as fh:
+        if info.layout == "csv-header":  # skip up to and including the header line
+            for raw in fh:
+                line0 += 1
+                if raw.strip():
+                    break
         while True:
             chunk = fh.read(block_size)
             data = rest + chunk
@@ -382,7 +366,7 @@ def _iter_text(
             else:
                 rest = b""
             n_lines = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
-            csv = _text_block_to_csv(data) if info.delimiter == " " else data
+            csv = _text_block_to_csv(data) if collapse else data
             try:
                 table = pcsv.read_csv(
                     pa.py_buffer(csv),
@@ -394,6 +378,7 @@ def _iter_text(
                 if "Expected" in str(exc) and "columns" in str(exc):
                     raise _find_width_error(info, start_line=line0 + 1) from None
                 raise _bad_value_error(info, exc, pa.py_buffer(csv), 0, line0) from None
+            del csv, data
             yield _convert_block(info, table, location, period)
             line0 += n_lines
             if not chunk:
