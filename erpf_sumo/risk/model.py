@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -169,18 +168,8 @@ class RiskModel:
         self.use_history = bool(use_history)
         self.use_ellipse = bool(use_ellipse)
         self.history = DistanceHistory(params.n_history, params.forget_after)
-        self._ws: dict[tuple[int, int], dict[str, Any]] = {}
-        p = params
-        # constants of the fused kernel (folded once; see _kernel)
-        self._consts = (
-            p.epsilon, p.d_safe, 1.0 / p.d_safe,
-            -0.5 / p.d_safe,  # th_k: z/2 = dbar/(2 d_safe) - d/(2 d_safe)
-            0.5 * p.alpha * p.lam, p.alpha * (1.0 + 0.5 * p.lam),  # alpha eta = c + k th
-            -0.25 * p.alpha * p.lam / p.d_safe, 0.25 * p.alpha * p.lam / p.d_safe,  # e1
-            -0.5 / p.d_safe,  # e2_k
-            p.alpha, -p.alpha_r, p.w_ellipse * math.exp(p.alpha_r), p.alpha_r,
-            p.erf_smooth**2,
-        )
+        self._ws: dict[tuple[int, int], _Work] = {}
+        self._c = _Consts(params)
 
     def reset(self) -> None:
         """Forget the distance history (start of a run)."""
@@ -284,37 +273,18 @@ class RiskModel:
             return RiskEval(0.0, np.zeros((n, 2)), np.zeros((n, 2, 2)), z, np.zeros(0))
         return self._kernel(snap, ego, obs, n, m)
 
-    def _workspace(self, snap: RiskSnapshot, n: int, m: int) -> dict[str, Any]:
+    def _workspace(self, snap: RiskSnapshot, n: int, m: int) -> _Work:
         key = (n, m)
         ws = self._ws.get(key)
         if ws is None:
-            h = 2 if self.use_ellipse else 1
-            ws = {
-                "D": np.empty((2, h, n, m)),
-                "V": np.empty((2, h, n, m)),
-                "T": np.empty((2, h, n, m)),
-                "Q": np.empty((h, n, m)),
-                "R": np.empty((h, n, m)),
-                "X": np.empty((h, n, m)),
-                "G": np.empty((h, n, m)),
-                "H": np.empty((h, n, m)),
-                "B": np.empty((6, h, n, m)),
-                "S7": np.empty((7, n)),
-                "w": [np.empty((n, m)) for _ in range(8)],
-                "ones": np.ones(m),
-                "coef": np.empty((2, h, n, m)),
-                "zoff": np.empty((n, m)),
-                "snap": None,
-            }
             if len(self._ws) > 8:  # horizon/neighbour counts vary little; bound the cache
                 self._ws.clear()
-            self._ws[key] = ws
-        if ws["snap"] is not snap:
+            ws = self._ws[key] = _Work(n, m, 2 if self.use_ellipse else 1)
+        if ws.snap is not snap:
             # per-snapshot constants broadcast once to (.., N, M): later ufuncs skip broadcasting
-            h = ws["coef"].shape[1]
-            ws["coef"][...] = snap.coef_t[:, :h]
-            np.multiply(snap.dbar, 0.5 / self.params.d_safe, out=ws["zoff"])
-            ws["snap"] = snap
+            ws.coef[...] = snap.coef_t[:, : ws.coef.shape[1]]
+            np.multiply(snap.dbar, 0.5 / self.params.d_safe, ws.zoff)
+            ws.snap = snap
         return ws
 
     def _kernel(
@@ -323,115 +293,112 @@ class RiskModel:
         """Fused evaluation into preallocated buffers (same maths as :func:`_terms`).
 
         Work arrays are (H, N, M): half 0 holds the RPF term, half 1 the ellipse term, so
-        shared steps (differences, quadratic forms, sqrt, exp, the weighted sums) run once
-        over both and each half is a contiguous block; vectors are stored component-first
+        shared steps (differences, quadratic forms, sqrt, the weighted sums) run once over
+        both and each half is a contiguous block; vectors are stored component-first
         (2, H, N, M). Per term with vector v ((s^2 dx, dy) for the RPF, (dx/a^2, dy/b^2)
         for the ellipse) and radius r (d, or ERF_s): grad = sum g v, curv = sum h v v^T
-        with g = f'(r)/r, h = max(f''(r), 0)/r^2. Constant factors are folded into the
-        coefficients; G holds -g (both terms decrease outward) and the sign is restored
-        in the final transpose.
+        with g = f'(r)/r, h = max(f''(r), 0)/r^2. G holds -g and H holds h/2 (constant
+        factors folded into the coefficients); the final row scaling restores them.
+        Every ufunc gets its output positionally and 0-d array constants: at these sizes
+        the call overhead, not the arithmetic, is the cost. (fmax/fmin stand for
+        maximum/minimum, identical on the finite values here, because the latter
+        deprecate a positional output.)
         """
-        eps, ds, ids, th_k, eta_k, eta_c, e1_k, e1_c, e2_k, alpha, ar_neg, ce_k, ar, delta2 = (
-            self._consts
-        )
-        ws = self._workspace(snap, n, m)
-        D, V, T, Q, R, X, G, H, B, S7 = (ws[k] for k in ("D", "V", "T", "Q", "R", "X", "G",
-                                                          "H", "B", "S7"))
-        inv, phi, p1, p2, act, eta, e1, w4 = ws["w"]
+        c = self._c
+        w = self._workspace(snap, n, m)
+        mul, add, div, mx = np.multiply, np.add, np.divide, np.fmax
         ell = self.use_ellipse
-        hist = self.use_history
+        d = w.d
         # D[c, h, k, i] = ego[k, c] - obs[k, i, c] for both halves h at once
-        np.subtract(ego.T[:, None, :, None], obs.transpose(2, 0, 1)[:, None], out=D)
-        np.multiply(D, ws["coef"], out=V)
-        np.multiply(V, D, out=T)
-        np.add(T[0], T[1], out=Q)
+        np.subtract(ego.T[:, None, :, None], obs.transpose(2, 0, 1)[:, None], w.D)
+        mul(w.D, w.coef, w.V)
+        mul(w.V, w.D, w.T)
+        add(w.T0, w.T1, w.Q)
         if ell:
-            Q[1] += delta2
-        np.sqrt(Q, out=R)
-        d = R[0]
+            add(w.Q1, c.delta2, w.Q1)
+        np.sqrt(w.Q, w.R)
 
         # --- RPF x history: f(d) = alpha * eta(d) * phi(d) -------------------------
-        np.maximum(d, eps, out=inv)
-        np.minimum(inv, ds, out=inv)
-        np.equal(inv, d, out=act, casting="unsafe")  # 1 where epsilon < d < d_safe
-        np.divide(1.0, inv, out=inv)
-        np.subtract(inv, ids, out=phi)  # phi, 0 for d >= d_safe
-        np.multiply(inv, inv, out=p1)
-        p1 *= act  # -phi'
-        np.multiply(inv, p1, out=p2)  # phi''/2
-        if ell:
-            np.multiply(R[1], ar_neg, out=X[1])
-            np.exp(X[1], out=X[1])
-        f1 = G[0]
-        f2 = H[0]
-        cost = B[0, 0]  # RPF half of the cost channel
-        if hist:
+        inv, phi, p1, p2, eta, e1, w4 = w.inv, w.phi, w.p1, w.p2, w.eta, w.e1, w.w4
+        mx(d, c.eps, inv)
+        np.fmin(inv, c.ds, inv)
+        np.equal(inv, d, w.act, casting="unsafe")  # 1 where epsilon < d < d_safe
+        div(c.one, inv, inv)
+        np.subtract(inv, c.ids, phi)  # phi, 0 for d >= d_safe
+        mul(inv, inv, p1)
+        mul(p1, w.act, p1)  # -phi'
+        mul(inv, p1, p2)  # phi''/2
+        f1, f2, cost = w.G0, w.H0, w.cost0
+        if self.use_history:
             # sigmoid(z) = (1 + tanh(z/2))/2 with z = (dbar - d)/d_safe: tanh never
             # overflows, and sigma(1 - sigma) = (1 - th^2)/4, 1 - 2 sigma = -th.
-            th = X[0]
-            np.multiply(d, th_k, out=th)
-            th += ws["zoff"]
-            np.tanh(th, out=th)
-            np.multiply(th, eta_k, out=eta)
-            eta += eta_c  # alpha * eta
-            np.multiply(th, th, out=e1)
-            e1 *= e1_k
-            e1 += e1_c  # -alpha eta' = alpha lam/(4 d_safe) (1 - th^2)
-            np.multiply(eta, phi, out=cost)
+            th = w.th
+            mul(d, c.th_k, th)
+            add(th, w.zoff, th)
+            np.tanh(th, th)
+            mul(th, c.eta_k, eta)
+            add(eta, c.eta_c, eta)  # alpha * eta
+            mul(th, th, e1)
+            mul(e1, c.e1_k, e1)
+            add(e1, c.e1_c, e1)  # -alpha eta' = alpha lam/(4 d_safe) (1 - th^2)
+            mul(eta, phi, cost)
             # -f' = alpha (-eta' phi - eta phi') = e1 phi + (alpha eta) p1
-            np.multiply(e1, phi, out=f1)
-            np.multiply(eta, p1, out=w4)
-            f1 += w4
+            mul(e1, phi, f1)
+            mul(eta, p1, w4)
+            add(f1, w4, f1)
             # f''/2 = alpha (eta''/2 phi + eta' phi' + eta phi''/2)
             #       = e1 (p1 - th phi/(2 d_safe)) + (alpha eta) p2
-            np.multiply(th, phi, out=w4)
-            w4 *= e2_k
-            w4 += p1
-            np.multiply(w4, e1, out=f2)
-            np.multiply(eta, p2, out=w4)
-            f2 += w4
+            mul(th, phi, w4)
+            mul(w4, c.e2_k, w4)
+            add(w4, p1, w4)
+            mul(w4, e1, f2)
+            mul(eta, p2, w4)
+            add(f2, w4, f2)
         else:
-            np.multiply(phi, alpha, out=cost)
-            np.multiply(p1, alpha, out=f1)
-            np.multiply(p2, alpha, out=f2)
+            mul(phi, c.alpha, cost)
+            mul(p1, c.alpha, f1)
+            mul(p2, c.alpha, f2)
         # -g = -f'/d; h/2 = max(f''/2, 0)/d^2; at d == 0 the direction vector v is 0 anyway.
-        np.maximum(d, _TINY, out=w4)
-        np.divide(f1, w4, out=f1)
-        np.maximum(f2, 0.0, out=f2)
-        np.maximum(Q[0], _TINY * _TINY, out=w4)
-        np.divide(f2, w4, out=f2)
+        mx(d, c.tiny, w4)
+        div(f1, w4, f1)
+        mx(f2, c.zero, f2)
+        mx(w.Q0, c.tiny2, w4)
+        div(f2, w4, f2)
 
         # --- ellipse: c(E) = w exp(-alpha_r (E - 1)), E = sqrt(ERF^2 + delta^2) -------
         if ell:
-            ce = B[0, 1]
-            np.multiply(X[1], ce_k, out=ce)
+            ce, x1 = w.cost1, w.x1
+            mul(w.R1, c.ar_neg, x1)
+            np.exp(x1, x1)
+            mul(x1, c.ce_k, ce)
             # -g = -c'/E = alpha_r c / E,  h/2 = c''/(2 E^2) = (-g) alpha_r / (2 E)
-            np.divide(ar, R[1], out=w4)
-            np.multiply(ce, w4, out=G[1])
-            np.multiply(G[1], w4, out=H[1])
-            H[1] *= 0.5
+            div(c.ar, w.R1, w4)
+            mul(ce, w4, w.G1)
+            mul(w4, c.half, w4)
+            mul(w.G1, w4, w.H1)
 
-        np.multiply(G, V[0], out=B[1])
-        np.multiply(G, V[1], out=B[2])
-        np.multiply(H, V[0], out=T[0])
-        np.multiply(T[0], V[0], out=B[3])
-        np.multiply(T[0], V[1], out=B[4])
-        np.multiply(H, V[1], out=T[1])
-        np.multiply(T[1], V[1], out=B[5])
-        # sums over obstacles per channel and half -> (6, H, N); then over the halves
-        Sh = np.dot(B.reshape(-1, m), ws["ones"]).reshape(6, -1, n)
+        G, H, V0, V1 = w.G, w.H, w.V0, w.V1
+        mul(G, V0, w.B1)
+        mul(G, V1, w.B2)
+        mul(H, V0, w.T0)
+        mul(w.T0, V0, w.B3)
+        mul(w.T0, V1, w.B4)
+        mul(w.T0, V1, w.B5)
+        mul(H, V1, w.T1)
+        mul(w.T1, V1, w.B6)
+        # sums over obstacles per channel and half, then over the halves
+        np.dot(w.Bflat, w.ones, w.Sh)
         if ell:
-            np.add(Sh[:, 0], Sh[:, 1], out=S7[:6])
+            add(w.Sh0, w.Sh1, w.S7)
         else:
-            np.copyto(S7[:6], Sh[:, 0])
-        # rows cost, -gx, -gy, hxx/2, hxy/2, hxy/2, hyy/2
-        S7[6] = S7[5]
-        S7[5] = S7[4]
-        out = np.multiply(S7.T, _OUT_SIGN)
-        per_step = out[:, 0]
-        curv = out[:, 3:7].reshape(n, 2, 2)
-        per_obs = B[0, 0, 0] + B[0, 1, 0] if ell else B[0, 0, 0].copy()
-        return RiskEval(float(S7[0].sum()), out[:, 1:3], curv, per_step, per_obs)
+            np.copyto(w.S7, w.Sh0)
+        # rows cost, -gx, -gy, hxx/2, hxy/2, hxy/2, hyy/2 -> (N, 7) with signs restored
+        out = mul(w.S7.T, _OUT_SIGN)
+        per_obs = add(w.cost0[0], w.cost1[0]) if ell else w.cost0[0].copy()
+        return RiskEval(
+            math.fsum(w.S7[0].tolist()), out[:, 1:3], out[:, 3:7].reshape(n, 2, 2), out[:, 0],
+            per_obs,
+        )
 
     def field(
         self, snap: RiskSnapshot, X: ArrayLike, Y: ArrayLike, obs_xy_now: ArrayLike
@@ -465,6 +432,64 @@ class RiskModel:
         dy = Y.reshape(-1, 1) - obs[None, :, 1]
         cost = _terms(self.params, self.use_history, self.use_ellipse, snap, dx, dy)[0]
         return cost.sum(axis=1).reshape(X.shape)
+
+
+class _Consts:
+    """Kernel constants as 0-d arrays (a ufunc converts a Python float on every call)."""
+
+    def __init__(self, p: RiskParams) -> None:
+        vals = {
+            "eps": p.epsilon, "ds": p.d_safe, "ids": 1.0 / p.d_safe, "one": 1.0, "zero": 0.0,
+            "half": 0.5, "tiny": _TINY, "tiny2": _TINY * _TINY,
+            "th_k": -0.5 / p.d_safe,  # z/2 = dbar/(2 d_safe) - d/(2 d_safe)
+            "eta_k": 0.5 * p.alpha * p.lam,  # alpha eta = eta_c + eta_k th
+            "eta_c": p.alpha * (1.0 + 0.5 * p.lam),
+            "e1_k": -0.25 * p.alpha * p.lam / p.d_safe,  # e1 = e1_c + e1_k th^2
+            "e1_c": 0.25 * p.alpha * p.lam / p.d_safe,
+            "e2_k": -0.5 / p.d_safe,
+            "alpha": p.alpha, "ar_neg": -p.alpha_r, "ar": p.alpha_r,
+            "ce_k": p.w_ellipse * math.exp(p.alpha_r), "delta2": p.erf_smooth**2,
+        }
+        for k, v in vals.items():
+            setattr(self, k, np.array(v))
+
+
+class _Work:
+    """Preallocated buffers and their views for one (N, M) problem size."""
+
+    def __init__(self, n: int, m: int, h: int) -> None:
+        e = np.empty
+        self.snap: RiskSnapshot | None = None
+        self.coef = e((2, h, n, m))
+        self.zoff = e((n, m))
+        self.D = e((2, h, n, m))
+        self.V = e((2, h, n, m))
+        self.V0, self.V1 = self.V
+        self.T = e((2, h, n, m))
+        self.T0, self.T1 = self.T
+        self.Q = e((h, n, m))
+        self.R = e((h, n, m))
+        self.G = e((h, n, m))
+        self.H = e((h, n, m))
+        self.B = e((7, h, n, m))
+        self.B1, self.B2, self.B3, self.B4, self.B5, self.B6 = self.B[1:]
+        self.Bflat = self.B.reshape(7 * h * n, m)
+        self.Sh = e(7 * h * n)
+        sh = self.Sh.reshape(7, h, n)
+        self.S7 = e((7, n))
+        self.ones = np.ones(m)
+        self.Q0, self.d, self.G0, self.H0 = self.Q[0], self.R[0], self.G[0], self.H[0]
+        self.cost0 = self.B[0, 0]
+        self.Sh0 = sh[:, 0]
+        if h == 2:
+            self.Q1, self.R1, self.G1, self.H1 = self.Q[1], self.R[1], self.G[1], self.H[1]
+            self.cost1 = self.B[0, 1]
+            self.Sh1 = sh[:, 1]
+        self.inv, self.phi, self.p1, self.p2, self.act, self.eta, self.e1, self.w4 = (
+            e((n, m)) for _ in range(8)
+        )
+        self.th = e((n, m))
+        self.x1 = e((n, m))
 
 
 def _terms(
