@@ -91,37 +91,37 @@ def time_to_collision(
 
 
 def time_window_of_hazard(
-    v_ego: ArrayLike,
-    v_obs: ArrayLike,
-    l_ego: ArrayLike,
-    l_obs: ArrayLike,
-    p: RiskParams,
+    gap: ArrayLike, v_ego: ArrayLike, v_obs: ArrayLike, p: RiskParams
 ) -> FloatArray:
     """Time window of hazard (this project's definition; the paper gives none).
 
-    TWH = min(t_react + (l_ego + l_obs) / max(|v_ego - v_obs|, v_floor), twh_max)
+    TWH = min(t_react + v_close / a_max, twh_max),
+    v_close = |v_ego - v_obs| if the gap closes (or is zero), else 0.
 
-    Meaning: once the two footprints start to overlap longitudinally they stay side by
-    side for (l_ego + l_obs)/|v_rel| seconds if the speeds persist; during that window any
-    lateral deviation of either vehicle (lateral position uncertainty) is a collision, and
-    the window opens t_react earlier because a deviation takes that long to be noticed and
-    countered. Slow relative speeds give long windows (risk persists), fast passes short
-    ones; twh_max bounds it by the horizon.
+    Meaning: the time during which the conflict with this neighbour persists even if the
+    ego starts resolving it now: a reaction / manoeuvre-onset time, plus the time a
+    maximal deceleration a_max needs to cancel the closing speed. While this window is
+    open, a lateral deviation of either vehicle (the lateral position uncertainty the
+    paper attributes to TWH) can still end in contact; once the closing speed is gone the
+    hazard is over. Fast approaches therefore have long windows, equal speeds and
+    opening gaps only the reaction time; twh_max bounds it by the planning horizon.
 
     Parameters
     ----------
+    gap : array [m]
+        Signed longitudinal centre gap x_obs - x_ego (negative: obstacle behind).
     v_ego, v_obs : array [m/s]
-    l_ego, l_obs : array [m]
-        Footprint lengths.
+        Longitudinal speeds.
     p : RiskParams
 
     Returns
     -------
     array [s] in [min(t_react, twh_max), twh_max].
     """
-    rel = np.abs(np.asarray(v_ego, float) - np.asarray(v_obs, float))
-    overlap = (np.asarray(l_ego, float) + np.asarray(l_obs, float)) / np.maximum(rel, p.v_floor)
-    return np.minimum(p.t_react + overlap, p.twh_max)
+    gap = np.asarray(gap, dtype=float)
+    rel = np.asarray(v_ego, float) - np.asarray(v_obs, float)
+    v_close = np.where(gap * rel >= 0.0, np.abs(rel), 0.0)
+    return np.minimum(p.t_react + v_close / p.a_max, p.twh_max)
 
 
 def ellipse_axes(
@@ -179,10 +179,13 @@ def adaptive_ef(ttc: ArrayLike, twh: ArrayLike, p: RiskParams) -> FloatArray:
 
     s_T = sigmoid((ttc_ref - TTC)/ttc_scale)    (-> 1 as the collision gets imminent)
     s_W = sigmoid((TWH - twh_ref)/twh_scale)    (-> 1 as the hazard window gets long)
-    EF  = 1 + ef_gain * (w_ttc*s_T + (1 - w_ttc)*s_W)
+    EF  = ef_min + ef_gain * (w_ttc*s_T + (1 - w_ttc)*s_W)
 
-    EF lies in (1, 1 + ef_gain) = (1, 3) by default, so the paper's threshold 2.2 means a
-    combined normalised score of 0.6: e.g. TTC below about 2.3 s at a typical TWH of 1.5 s.
+    EF lies in (ef_min, ef_min + ef_gain) = (0.5, 3) by default. Since the base semi-axis
+    a equals the gap, EF = 1 puts the ego exactly on the ellipse: EF < 1 (no collision
+    course, short hazard window) leaves it outside, EF > 1 inside. The paper's threshold
+    2.2 means a normalised score of 0.68, e.g. closing at 10 m/s with TTC = 2 s (EF 2.48),
+    but not at TTC = 4 s (EF 1.60).
 
     Parameters
     ----------
@@ -192,22 +195,33 @@ def adaptive_ef(ttc: ArrayLike, twh: ArrayLike, p: RiskParams) -> FloatArray:
 
     Returns
     -------
-    array [-] in (1, 1 + ef_gain).
+    array [-] in (ef_min, ef_min + ef_gain).
     """
     s_t = sigmoid((p.ttc_ref - np.asarray(ttc, float)) / p.ttc_scale)
     s_w = sigmoid((np.asarray(twh, float) - p.twh_ref) / p.twh_scale)
-    return 1.0 + p.ef_gain * (p.w_ttc * s_t + (1.0 - p.w_ttc) * s_w)
+    return p.ef_min + p.ef_gain * (p.w_ttc * s_t + (1.0 - p.w_ttc) * s_w)
 
 
 def scaled_axes(
-    a: ArrayLike, b: ArrayLike, ef: ArrayLike, p: RiskParams
+    a: ArrayLike,
+    b: ArrayLike,
+    ef: ArrayLike,
+    p: RiskParams,
+    a_floor: ArrayLike | None = None,
+    b_floor: ArrayLike | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """EF-scaled semi-axes used in the cost: (min(EF*a, a_cap), min(EF*b, b_cap)) [m]."""
-    a = np.asarray(a, float)
+    """EF-scaled semi-axes used in the cost [m].
+
+    a_s = max(min(EF*a, a_cap), a_floor),  b_s = max(min(EF*b, b_cap), b_floor)
+
+    The floors (default ``axis_min``; the snapshot passes half the obstacle's length and
+    width) keep a shrunken ellipse (EF < 1) around the obstacle's body.
+    """
     ef = np.asarray(ef, float)
-    # a exceeds a_cap only through the l_obs/2 floor; EF >= 1 never shrinks an axis.
-    a_s = np.maximum(np.minimum(ef * a, p.a_cap), a)
-    b_s = np.minimum(ef * np.asarray(b, float), p.b_cap)
+    a_floor = p.axis_min if a_floor is None else np.maximum(a_floor, p.axis_min)
+    b_floor = p.axis_min if b_floor is None else np.maximum(b_floor, p.axis_min)
+    a_s = np.maximum(np.minimum(ef * np.asarray(a, float), p.a_cap), a_floor)
+    b_s = np.maximum(np.minimum(ef * np.asarray(b, float), p.b_cap), b_floor)
     return a_s, b_s
 
 

@@ -60,7 +60,7 @@ class RiskSnapshot:
     eta_now : [-] history evolution factor at the current distance (1 without history).
     ttc : [s] time to collision, capped at ``ttc_cap`` (cap = no collision course).
     twh : [s] time window of hazard.
-    ef : [-] adaptive evolution factor in (1, 1 + ef_gain).
+    ef : [-] adaptive evolution factor in (ef_min, ef_min + ef_gain).
     a_base, b_base : [m] ellipse semi-axes before EF scaling.
     a, b : [m] EF-scaled semi-axes used in the cost.
     scale : [-] longitudinal factor s of the distance metric (1 for ``"centre"``).
@@ -230,10 +230,10 @@ class RiskModel:
             dbar = d.copy()
             eta_now = np.ones(m)
         ttc = time_to_collision(gap, ego_v, vx, cap=p.ttc_cap)
-        twh = time_window_of_hazard(ego_v, vx, ego_length, length, p)
+        twh = time_window_of_hazard(gap, ego_v, vx, p)
         a0, b0 = ellipse_axes(gap, ego_v, vx, twh, width, p, l_obs=length)
         ef = adaptive_ef(ttc, twh, p)
-        a, b = scaled_axes(a0, b0, ef, p)
+        a, b = scaled_axes(a0, b0, ef, p, a_floor=0.5 * length, b_floor=0.5 * width)
         erf = ellipse_risk_factor(gap, lat, a, b)
         risk = ellipse_risk(erf, p)
         return RiskSnapshot(

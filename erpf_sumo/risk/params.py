@@ -73,11 +73,8 @@ class RiskParams:
     speeds) still gives a proper ellipse and a finite ERF."""
 
     t_react: float = 0.5
-    """[s] Reaction / manoeuvre-onset time added to the time window of hazard."""
-
-    v_floor: float = 0.5
-    """[m/s] Lower bound on |v_rel| in the TWH overlap time (keeps TWH finite at equal
-    speeds before the twh_max cap)."""
+    """[s] Reaction / manoeuvre-onset time: the part of the time window of hazard that
+    exists even without closing speed."""
 
     twh_max: float = 3.0
     """[s] Cap on the time window of hazard (default: the planning horizon)."""
@@ -102,11 +99,17 @@ class RiskParams:
     w_ttc: float = 0.6
     """[-] Weight of the TTC sigmoid in EF (the TWH sigmoid gets 1 - w_ttc)."""
 
-    ef_gain: float = 2.0
-    """[-] EF = 1 + ef_gain * (w_ttc*s_T + (1-w_ttc)*s_W) lies in (1, 1 + ef_gain)."""
+    ef_min: float = 0.5
+    """[-] Lower end of the EF range: a neighbour with no collision course shrinks its
+    ellipse to half size, so the ego (on the base ellipse when a = gap) is outside it."""
+
+    ef_gain: float = 2.5
+    """[-] EF = ef_min + ef_gain * (w_ttc*s_T + (1-w_ttc)*s_W) lies in
+    (ef_min, ef_min + ef_gain) = (0.5, 3)."""
 
     ef_threshold: float = 2.2
-    """[-] The paper's EF threshold above which an obstacle counts as critical."""
+    """[-] The paper's EF threshold above which an obstacle counts as critical
+    (a normalised score of 0.68 with the defaults)."""
 
     # --- ellipse cost -------------------------------------------------------------------
     alpha_r: float = 2.0
@@ -136,9 +139,9 @@ class RiskParams:
             raise ValueError(
                 f"RiskParams.n_history must be an integer >= 1, got {self.n_history!r}"
             )
-        positive = (
+        positive = (  # every remaining number must be > 0
             "d_safe", "epsilon", "alpha", "lam", "forget_after", "t_horizon", "a_max",
-            "a_cap", "b_cap", "d_lat_max", "axis_min", "v_floor", "twh_max", "ttc_cap",
+            "a_cap", "b_cap", "d_lat_max", "axis_min", "twh_max", "ttc_cap", "ef_min",
             "ttc_ref", "ttc_scale", "twh_scale", "ef_gain", "ef_threshold", "alpha_r", "erf_smooth",
         )
         for name in positive:
@@ -153,10 +156,10 @@ class RiskParams:
             raise ValueError(
                 f"RiskParams.epsilon ({self.epsilon}) must be smaller than d_safe ({self.d_safe})"
             )
-        if not 1.0 < self.ef_threshold < 1.0 + self.ef_gain:
+        if not self.ef_min < self.ef_threshold < self.ef_min + self.ef_gain:
             raise ValueError(
                 f"RiskParams.ef_threshold ({self.ef_threshold}) must lie inside the EF range "
-                f"(1, 1 + ef_gain = {1.0 + self.ef_gain})"
+                f"(ef_min, ef_min + ef_gain) = ({self.ef_min}, {self.ef_min + self.ef_gain})"
             )
         object.__setattr__(self, "n_history", int(self.n_history))
 

@@ -69,13 +69,19 @@ def test_ttc_broadcasts():
     np.testing.assert_allclose(out, [[4.0, 50.0], [50.0, 2.0]])
 
 
-def test_twh_closed_form():
-    # 0.5 s reaction + (5 + 5) m overlap / 10 m/s
-    assert time_window_of_hazard(30.0, 20.0, 5.0, 5.0, P) == pytest.approx(1.5)
-    assert time_window_of_hazard(20.0, 30.0, 5.0, 5.0, P) == pytest.approx(1.5)  # symmetric
-    assert time_window_of_hazard(45.0, 15.0, 4.0, 5.0, P) == pytest.approx(0.8)
-    # equal speeds: 0.5 + 10/0.5 = 20.5 s, capped at twh_max = 3 s
-    assert time_window_of_hazard(25.0, 25.0, 5.0, 5.0, P) == 3.0
+@pytest.mark.parametrize(
+    ("gap", "v_ego", "v_obs", "expected"),
+    [
+        (40.0, 30.0, 20.0, 0.5 + 10.0 / 6.0),  # closing 10 m/s: reaction + 10/a_max
+        (-20.0, 20.0, 30.0, 0.5 + 10.0 / 6.0),  # faster car behind closes in
+        (0.0, 30.0, 20.0, 0.5 + 10.0 / 6.0),  # side by side counts as closing
+        (40.0, 20.0, 30.0, 0.5),  # opening: reaction time only
+        (40.0, 25.0, 25.0, 0.5),  # equal speeds
+        (50.0, 45.0, 15.0, 3.0),  # 0.5 + 30/6 = 5.5, capped at twh_max
+    ],
+)
+def test_twh_closed_form(gap, v_ego, v_obs, expected):
+    assert time_window_of_hazard(gap, v_ego, v_obs, P) == pytest.approx(expected, rel=1e-15)
 
 
 def test_ellipse_axes_closed_form():
@@ -104,20 +110,36 @@ def test_ellipse_axes_closed_form():
 
 
 def test_adaptive_ef_closed_form():
-    assert adaptive_ef(3.0, 1.5, P) == pytest.approx(2.0, rel=1e-15)  # both sigmoids 1/2
+    assert adaptive_ef(3.0, 1.5, P) == pytest.approx(1.75, rel=1e-15)  # both sigmoids 1/2
     s_w = 1 / (1 + math.exp(3.0))  # TWH = 0: (0 - 1.5)/0.5 = -3
-    assert adaptive_ef(math.inf, 0.0, P) == pytest.approx(1 + 2 * 0.4 * s_w, rel=1e-14)
+    assert adaptive_ef(math.inf, 0.0, P) == pytest.approx(0.5 + 2.5 * 0.4 * s_w, rel=1e-14)
     s_t = 1 / (1 + math.exp(-4.0 / 3.0))  # TTC = 2: (3 - 2)/0.75
     s_w = 1 / (1 + math.exp(-2.0))  # TWH = 2.5
-    assert adaptive_ef(2.0, 2.5, P) == pytest.approx(1 + 2 * (0.6 * s_t + 0.4 * s_w), rel=1e-14)
-    # the 2.2 threshold separates a near closing pass from relaxed following
-    assert adaptive_ef(1.0, 1.5, P) > P.ef_threshold > adaptive_ef(5.0, 1.5, P)
+    expected = 0.5 + 2.5 * (0.6 * s_t + 0.4 * s_w)
+    assert adaptive_ef(2.0, 2.5, P) == pytest.approx(expected, rel=1e-14)
+
+
+def test_ef_threshold_and_boundary_meaning():
+    """EF = 1 puts the ego on the ellipse (a = gap): safe cases shrink, threats grow."""
+    def ef(gap, v_ego, v_obs):
+        ttc = time_to_collision(gap, v_ego, v_obs, cap=P.ttc_cap)
+        return adaptive_ef(ttc, time_window_of_hazard(gap, v_ego, v_obs, P), P)
+
+    assert ef(20.0, 30.0, 20.0) > P.ef_threshold  # closing 10 m/s, TTC 2 s
+    assert ef(50.0, 45.0, 15.0) > P.ef_threshold  # the paper's 45 vs 15 m/s, TTC 1.7 s
+    assert ef(-20.0, 25.0, 35.0) > P.ef_threshold  # fast car from behind
+    assert 1.0 < ef(40.0, 30.0, 20.0) < P.ef_threshold  # TTC 4 s: inside, not critical
+    assert ef(15.0, 25.0, 25.0) < 1.0  # equal speeds: ellipse shrinks below the gap
+    assert ef(15.0, 20.0, 25.0) < 1.0  # opening gap
 
 
 def test_scaled_axes_caps_and_floor():
-    a, b = scaled_axes([10.0, 40.0, 60.0], [2.0, 4.0, 9.0], [2.0, 2.0, 1.5], P)
-    np.testing.assert_allclose(a, [20.0, 50.0, 60.0])  # 60 > cap only via the l/2 floor
-    np.testing.assert_allclose(b, [4.0, 8.0, 10.0])
+    a, b = scaled_axes([10.0, 40.0, 4.0], [2.0, 4.0, 1.0], [0.5, 2.0, 0.5], P,
+                       a_floor=2.25, b_floor=0.9)
+    np.testing.assert_allclose(a, [5.0, 50.0, 2.25])  # shrunk, capped, floored
+    np.testing.assert_allclose(b, [1.0, 8.0, 0.9])
+    a, b = scaled_axes(0.1, 9.0, 3.0, P)
+    assert (a, b) == (P.axis_min, P.b_cap)
 
 
 def test_erf_and_risk_closed_form():
@@ -149,18 +171,19 @@ def test_phi_eta_finite_bounded(d, dbar):
 
 
 @settings(max_examples=200, deadline=None)
-@given(gap=finite, v_ego=finite, v_obs=finite, l1=nonneg, l2=nonneg, w=nonneg)
-def test_ellipse_chain_finite_bounded(gap, v_ego, v_obs, l1, l2, w):
+@given(gap=finite, v_ego=finite, v_obs=finite, l2=nonneg, w=nonneg)
+def test_ellipse_chain_finite_bounded(gap, v_ego, v_obs, l2, w):
     ttc = time_to_collision(gap, v_ego, v_obs, cap=P.ttc_cap)
     assert 0.0 <= ttc <= P.ttc_cap
-    twh = time_window_of_hazard(v_ego, v_obs, l1, l2, P)
+    twh = time_window_of_hazard(gap, v_ego, v_obs, P)
     assert min(P.t_react, P.twh_max) <= twh <= P.twh_max
     a, b = ellipse_axes(gap, v_ego, v_obs, twh, w, P, l_obs=l2)
     assert P.axis_min <= a <= max(P.a_cap, l2 / 2) and P.axis_min <= b <= P.b_cap
     ef = adaptive_ef(ttc, twh, P)
-    assert 1.0 <= ef <= 1.0 + P.ef_gain
-    a_s, b_s = scaled_axes(a, b, ef, P)
-    assert a <= a_s <= max(P.a_cap, a) and b <= b_s <= P.b_cap
+    assert P.ef_min <= ef <= P.ef_min + P.ef_gain
+    a_s, b_s = scaled_axes(a, b, ef, P, a_floor=l2 / 2, b_floor=w / 2)
+    assert max(P.axis_min, l2 / 2) <= a_s <= max(P.a_cap, l2 / 2)
+    assert max(P.axis_min, w / 2) <= b_s <= max(P.b_cap, w / 2)
 
 
 @settings(max_examples=100, deadline=None)

@@ -187,13 +187,13 @@ def test_snapshot_matches_field_functions(make_snapshot):
     np.testing.assert_allclose(snap.scale, (1.8 + width) / (5.0 + length))
     np.testing.assert_allclose(snap.ttc, time_to_collision(gap, 30.0, vx, cap=p.ttc_cap))
     np.testing.assert_allclose(snap.ttc[:3], [25 / 15, 8 / 2, 12 / 3])
-    twh = time_window_of_hazard(30.0, vx, 5.0, length, p)
+    twh = time_window_of_hazard(gap, 30.0, vx, p)
     np.testing.assert_allclose(snap.twh, twh)
     a0, b0 = ellipse_axes(gap, 30.0, vx, twh, width, p, l_obs=length)
     np.testing.assert_allclose(snap.a_base, a0)
     np.testing.assert_allclose(snap.ef, adaptive_ef(snap.ttc, twh, p))
-    np.testing.assert_allclose(snap.a, np.minimum(snap.ef * a0, p.a_cap))
-    np.testing.assert_allclose(snap.b, np.minimum(snap.ef * b0, p.b_cap))
+    np.testing.assert_allclose(snap.a, np.maximum(np.minimum(snap.ef * a0, p.a_cap), length / 2))
+    np.testing.assert_allclose(snap.b, np.maximum(np.minimum(snap.ef * b0, p.b_cap), width / 2))
     np.testing.assert_allclose(snap.dbar, snap.d)  # first sight
     np.testing.assert_allclose(snap.eta_now, 1.5)  # the paper's 1 + lam/2 at d == dbar
     np.testing.assert_array_equal(snap.critical, snap.ef > 2.2)

@@ -12,7 +12,8 @@ from erpf_sumo.risk import RiskParams
 def test_defaults_valid_and_documented():
     p = RiskParams()
     assert p.epsilon == 0.1 and p.a_cap == 50.0 and p.b_cap == 10.0 and p.ef_threshold == 2.2
-    assert 1.0 < p.ef_threshold < 1.0 + p.ef_gain
+    assert p.ef_min < p.ef_threshold < p.ef_min + p.ef_gain
+    assert (p.ef_min, p.ef_min + p.ef_gain) == (0.5, 3.0)
 
 
 @pytest.mark.parametrize(
@@ -50,7 +51,7 @@ def test_epsilon_must_be_below_d_safe():
 
 def test_threshold_outside_ef_range():
     with pytest.raises(ValueError, match="ef_threshold"):
-        RiskParams(ef_gain=1.0)  # EF in (1, 2): 2.2 unreachable
+        RiskParams(ef_gain=1.0)  # EF in (0.5, 1.5): 2.2 unreachable
 
 
 def test_frozen():
