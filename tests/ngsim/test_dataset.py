@@ -74,3 +74,35 @@ def test_cli_convert_and_segments(tmp_path: Path, capsys: pytest.CaptureFixture[
     txt = capsys.readouterr().out
     assert "segment(s); replay one with: erpf-sumo replay" in txt
     assert csv.read_text().startswith("vehicle_id,side,lane_id,t_start")
+
+
+def test_time_ordered_file_takes_the_sharded_path_same_result(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A time-major file (rows of each vehicle not contiguous) cannot be cleaned in one pass;
+    # convert() restarts with the vehicle-sharded two-pass import: same dataset.
+    import pandas as pd
+
+    df = pd.read_csv(DERIVED).sort_values(["Global_Time", "Vehicle_ID"], kind="stable")
+    shuffled = tmp_path / "time_major.csv"
+    df.to_csv(shuffled, index=False)
+    import ngsim_import.dataset as dsmod
+
+    calls: list[int] = []
+    real = dsmod._pass_sharded
+
+    def spy(*args, **kw):  # noqa: ANN002, ANN003, ANN202
+        calls.append(args[3])
+        return real(*args, **kw)
+
+    monkeypatch.setattr(dsmod, "_pass_sharded", spy)
+    a = convert(DERIVED, tmp_path / "a")
+    assert calls == []  # the file is vehicle-grouped: one pass
+    b = convert(shuffled, tmp_path / "b", block_size=1 << 14)
+    assert calls == [2]
+    assert a.clean == b.clean and a.periods == b.periods
+    cols = ["vehicle_id", "track", "t", "x", "y", "vx", "ax", "lane_id"]
+    ta = load_window(tmp_path / "a", columns=cols).to_pandas()
+    tb = load_window(tmp_path / "b", columns=cols).to_pandas()
+    pd.testing.assert_frame_equal(ta, tb)
+    assert not any(p.name.startswith("_stage") for p in (tmp_path / "b").iterdir())
