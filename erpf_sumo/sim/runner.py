@@ -198,6 +198,24 @@ def _split_overrides(
     return scen, ctrl
 
 
+def _merge_options(ours: Sequence[str], extra: Sequence[str]) -> list[str]:
+    """Our (option, value) pairs, minus those the user's extra SUMO arguments set, then
+    the extra arguments (SUMO refuses an option given twice)."""
+    given = {a.split("=", 1)[0] for a in extra if a.startswith("-")}
+    if given & {"--seed", "--random"}:
+        raise UserError("set the seed with erpf-sumo's --seed N (it seeds SUMO and the HDV "
+                        "random accelerations together), not with a SUMO argument after --")
+    for bad in ("-c", "--configuration-file", "--remote-port"):
+        if bad in given:
+            raise UserError(f"the SUMO argument {bad} after -- conflicts with the runner; "
+                            "give the config as CONFIG instead")
+    out: list[str] = []
+    for i in range(0, len(ours), 2):
+        if ours[i] not in given:
+            out += [ours[i], ours[i + 1]]
+    return [*out, *extra]
+
+
 def _controller_param_names(controller: str) -> list[str]:
     """Parameter names the built-in controller module lists for ``controller`` ([] if none)."""
     try:
@@ -358,8 +376,8 @@ class _Run:
         cfg, tc = self.cfg, self.tc
         binary = _gui_binary() if cfg.gui else "sumo"
         cmd = [binary, "-c", str(cfg.config), "--seed", str(int(cfg.seed)),
-               "--lateral-resolution", repr(self.params.lateral_resolution),
-               *_BASE_OPTIONS, *cfg.sumo_args]
+               *_merge_options(("--lateral-resolution", repr(self.params.lateral_resolution),
+                                *_BASE_OPTIONS), cfg.sumo_args)]
         if cfg.gui:
             cmd += ["--start", "true", "--quit-on-end", "true"]
         _close(tc)  # one simulation per process: never run on top of a stale one

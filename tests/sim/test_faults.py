@@ -184,3 +184,9 @@ def test_gui_without_display(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(UserError, match=r"--gui needs a graphical display"):
         run_scenario(RunConfig(resolve_config("overtake"), controller="sim-test", gui=True))
+
+
+def test_sumo_seed_after_dashes_is_refused() -> None:
+    with pytest.raises(UserError, match=r"set the seed with erpf-sumo's --seed N"):
+        run_scenario(RunConfig(resolve_config("overtake"), controller="sim-test",
+                               sumo_args=("--seed", "3")))

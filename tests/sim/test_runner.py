@@ -104,6 +104,11 @@ def test_scripted_rear_end_is_one_collision_for_us_and_for_sumo(tmp_path: Path) 
     assert sumo_onset.iloc[0] == pytest.approx(2.7, abs=1e-6)
     # The overlap lasts several steps (it is one event, not one per step).
     assert (res.neighbours["overlap"]).sum() >= 5
+    # A SUMO argument after `--` replaces the runner's default for that option: with SUMO's
+    # collision detection off only our own check sees the collision.
+    off = run_scenario(RunConfig(cfg, controller="sim-test", overrides={"accel": "0"},
+                                 sumo_args=("--collision.action", "none")))
+    assert off.summary["collisions"] == 1 and off.summary["sumo_collisions"] == 0
 
 
 def test_same_seed_same_run_other_seed_other_hdvs() -> None:
