@@ -504,8 +504,18 @@ class _Run:
         target = self.reference.update(self.x, self.v, self.ego_len, nb)
         obs = Observation(self.ctx.time, self.x, self.y, self.v, self.ego_len, self.ego_w,
                           self.road_view, p.v_ref, self.reference.y_ref, nb)
+        try:
+            obs.validate()
+        except ValueError as exc:
+            raise SimulationError(f"bad observation at t={self.ctx.time:.2f} s: {exc}") from None
         t0 = time.perf_counter()
-        cmd = self.controller.step(obs)
+        try:
+            cmd = self.controller.step(obs)
+        except Exception as exc:  # a controller bug: keep the logs, say who failed
+            raise SimulationError(
+                f"controller {self.cfg.controller!r} failed at t={self.ctx.time:.2f} s: "
+                f"{type(exc).__name__}: {exc}"
+            ) from exc
         wall = time.perf_counter() - t0
         if not (math.isfinite(cmd.accel) and math.isfinite(cmd.v_lat)):
             raise SimulationError(

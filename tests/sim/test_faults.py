@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from simhelpers import ego_xml, hdv_xml, make_net, make_scenario
 
@@ -190,3 +191,34 @@ def test_sumo_seed_after_dashes_is_refused() -> None:
     with pytest.raises(UserError, match=r"set the seed with erpf-sumo's --seed N"):
         run_scenario(RunConfig(resolve_config("overtake"), controller="sim-test",
                                sumo_args=("--seed", "3")))
+
+
+def test_controller_exception_keeps_partial_logs(net: Path) -> None:
+    from erpf_sumo.control.base import available, register
+
+    class Boom:
+        name = "sim-boom"
+
+        def __init__(self) -> None:
+            self.n = 0
+
+        def reset(self) -> None:
+            self.n = 0
+
+        def step(self, obs):
+            self.n += 1
+            if self.n > 3:
+                raise RuntimeError("matrix not positive definite")
+            from erpf_sumo.control.base import Command
+
+            return Command(0.0, 0.0, np.zeros((1, 3)))
+
+    if "sim-boom" not in available():
+        register("sim-boom")(Boom)
+    cfg = scenario(net, "boom", [ego_xml(100, 0, 20)])
+    with pytest.raises(SimulationError, match=r"controller 'sim-boom' failed at t=0.40 s: "
+                                              r"RuntimeError: matrix not positive definite"
+                       ) as info:
+        run_scenario(RunConfig(cfg, controller="sim-boom"))
+    assert len(info.value.partial.steps) == 3
+    assert isinstance(info.value.__cause__, RuntimeError)
