@@ -46,6 +46,7 @@ _BASE_OPTIONS = (
     "--no-warnings", "true",
     "--duration-log.disable", "true",
 )
+_GUI_OPTIONS = ("--start", "true", "--quit-on-end", "true")  # sumo-gui: run, then close
 _END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of the road edge
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
 
@@ -379,7 +380,7 @@ class _Run:
                *_merge_options(("--lateral-resolution", repr(self.params.lateral_resolution),
                                 *_BASE_OPTIONS), cfg.sumo_args)]
         if cfg.gui:
-            cmd += ["--start", "true", "--quit-on-end", "true"]
+            cmd += list(_GUI_OPTIONS)
         _close(tc)  # one simulation per process: never run on top of a stale one
         try:
             tc.start(cmd)

@@ -221,3 +221,23 @@ def test_controller_sample_time_follows_the_control_period(monkeypatch) -> None:
     run_scenario(RunConfig(cfg, controller="mpc", end=1.0,
                            overrides={"control_period": "0.2", "dt": "0.1"}))
     assert seen[0]["dt"] == "0.2" and seen[1]["dt"] == "0.1"
+
+
+def test_gui_code_path_through_traci(monkeypatch: pytest.MonkeyPatch) -> None:
+    """--gui drives SUMO through traci (TCP) instead of libsumo; here with plain `sumo` as
+    the binary, since the test machine has no display."""
+    import sumo
+
+    from erpf_sumo.sim import runner
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(runner, "_gui_binary", lambda: str(Path(sumo.SUMO_HOME) / "bin" / "sumo"))
+    monkeypatch.setattr(runner, "_GUI_OPTIONS", ())
+    cfg = resolve_config("overtake")
+    via_traci = run_scenario(RunConfig(cfg, controller="sim-test", end=3.0, gui=True))
+    via_lib = run_scenario(RunConfig(cfg, controller="sim-test", end=3.0))
+    assert via_traci.summary["status"] == "completed"
+    drop = ["solve_time_s"]
+    pd.testing.assert_frame_equal(via_traci.steps.drop(columns=drop),
+                                  via_lib.steps.drop(columns=drop))
+    pd.testing.assert_frame_equal(via_traci.neighbours, via_lib.neighbours)
