@@ -241,3 +241,28 @@ def test_gui_code_path_through_traci(monkeypatch: pytest.MonkeyPatch) -> None:
     pd.testing.assert_frame_equal(via_traci.steps.drop(columns=drop),
                                   via_lib.steps.drop(columns=drop))
     pd.testing.assert_frame_equal(via_traci.neighbours, via_lib.neighbours)
+
+
+def test_hdvs_react_to_the_ego(tmp_path: Path) -> None:
+    """SUMO's car-following sees the ego: a follower brakes when the ego brakes."""
+    net = make_net(tmp_path, "one", lanes=1, width=3.5)
+    cfg = make_scenario(tmp_path, "brake", net, "\n".join([
+        ego_xml(200.0, 0, 20.0, {"v_ref": 20}), hdv_xml("follower", 170.0, 0, 20.0)]),
+        end=6.0)
+    res = run_scenario(RunConfig(cfg, controller="sim-test", overrides={"accel": "-3"}))
+    nb = res.neighbours.set_index("t")
+    assert res.steps["v"].iloc[-1] == pytest.approx(20.0 - 3.0 * 5.8, abs=1e-6)
+    assert nb["vx"].iloc[-1] < 8.0  # it would keep 20 m/s on an empty road
+    assert res.summary["collisions"] == 0 and res.summary["sumo_collisions"] == 0
+
+
+def test_sensing_radius_limits_the_neighbours() -> None:
+    cfg = resolve_config("highway3")
+    wide = run_scenario(RunConfig(cfg, controller="sim-test", end=5.0))
+    near = run_scenario(RunConfig(cfg, controller="sim-test", end=5.0,
+                                  overrides={"sensing_radius": "30"}))
+    first = wide.neighbours[wide.neighbours["step"] == 0].set_index("id")["distance_m"]
+    # v6 starts 110 m ahead: outside the default 100 m radius; v3 is 50 m away.
+    assert "v6" not in first.index and first["v3"] == pytest.approx(50.12, abs=0.01)
+    assert near.neighbours["distance_m"].max() <= 30.5
+    assert len(near.neighbours) < len(wide.neighbours)
