@@ -30,6 +30,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -183,7 +184,9 @@ def convert(
         sink = _Sink(tmp, prm)
         try:
             _pass_grouped(blocks(), sink)
+            sink.close()
         except _NotGrouped:
+            sink.close_quietly()  # its partial output is discarded just below
             # Rows of a vehicle are not contiguous (e.g. a time-ordered file): start again
             # with the two-pass, vehicle-sharded import.
             for child in tmp.iterdir():
@@ -191,7 +194,13 @@ def convert(
             report.rows_read = 0
             sink = _Sink(tmp, prm)
             n_shards = max(2, math.ceil(src_p.stat().st_size / SHARD_BYTES))
-            _pass_sharded(blocks(), sink, tmp / "_stage", n_shards)
+            try:
+                _pass_sharded(blocks(), sink, tmp / "_stage", n_shards)
+            finally:
+                sink.close()
+        except BaseException:
+            sink.close_quietly()
+            raise
         if report.rows_read == 0:
             raise UserError(_empty_message(src_p, location, period))
         total, periods = sink.total, sink.periods
@@ -251,6 +260,10 @@ class _Sink:
         self.k = 0
         self._pending: list[pa.Table] = []
         self._rows = 0
+        # One part is written in the background while the next is cleaned (Parquet
+        # encoding releases the GIL); at most one is in flight, which bounds memory.
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ngsim-write")
+        self._writing: Future[None] | None = None
 
     def put(self, tab: pa.Table) -> None:
         if tab.num_rows:
@@ -280,8 +293,31 @@ class _Sink:
         self.total.merge(rep)
         if rep.rows_out:
             _update_periods(self.periods, cleaned)
-            _write_part(self.root, cleaned, self.schema, self.k)
+            self.wait()
+            self._writing = self._pool.submit(_write_part, self.root, cleaned, self.schema, self.k)
             self.k += 1
+
+    def wait(self) -> None:
+        """Block until the part being written is on disk (re-raising its error)."""
+        if self._writing is not None:
+            fut, self._writing = self._writing, None
+            fut.result()
+
+    def close_quietly(self) -> None:
+        """Stop the writer after an error elsewhere (its own error is not raised)."""
+        try:
+            self.wait()
+        except Exception:  # noqa: BLE001 - the original error is the one that matters
+            pass
+        self._pool.shutdown(wait=True)
+
+    def close(self) -> None:
+        """Flush, wait for the writer and stop it."""
+        try:
+            self.flush()
+            self.wait()
+        finally:
+            self._pool.shutdown(wait=True)
 
 
 def _pass_grouped(blocks: Iterator[pa.Table], sink: _Sink) -> None:

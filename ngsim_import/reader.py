@@ -124,8 +124,8 @@ def detect_layout(path: str | Path) -> SourceInfo:
     return SourceInfo(p, "text-18", delim, TEXT_COLUMNS, period)
 
 
-def period_of_time(t: np.ndarray) -> np.ndarray:
-    """Study-period label (``"0400-0415"``, 12-hour clock as NGSIM names them) for epoch times.
+def period_codes(t: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Study-period codes and labels (``"0400-0415"``, 12-hour clock as NGSIM names them).
 
     The slot is the 15-minute PDT slot containing ``t + PERIOD_LEAD_S``: each NGSIM period's
     clock starts about a minute before its nominal start.
@@ -136,22 +136,41 @@ def period_of_time(t: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    (n,) object array of str
+    codes : (n,) int32
+        Index into ``labels`` per row.
+    labels : list of str
     """
     slot = np.floor((np.asarray(t, dtype=np.float64) + PERIOD_LEAD_S + PDT_OFFSET_S) / 900.0)
-    uniq, inv = np.unique(slot.astype(np.int64), return_inverse=True)
+    slot_i = slot.astype(np.int64)
+    lo = int(slot_i.min()) if slot_i.size else 0
+    if slot_i.size and int(slot_i.max()) - lo < 1024:  # the usual case: no sort needed
+        present = np.zeros(int(slot_i.max()) - lo + 1, dtype=bool)
+        present[slot_i - lo] = True
+        uniq = np.flatnonzero(present) + lo
+        remap = np.cumsum(present) - 1
+        inv = remap[slot_i - lo]
+    else:
+        uniq, inv = np.unique(slot_i, return_inverse=True)
     labels = []
     for s in uniq:
         m0 = int(s * 15) % (24 * 60)
         m1 = (m0 + 15) % (24 * 60)
         h0, h1 = (m0 // 60) % 12 or 12, (m1 // 60) % 12 or 12
         labels.append(f"{h0:02d}{m0 % 60:02d}-{h1:02d}{m1 % 60:02d}")
-    return np.asarray(labels, dtype=object)[inv]
+    return inv.astype(np.int32), labels
+
+
+def period_of_time(t: np.ndarray) -> np.ndarray:
+    """Study-period label per epoch time (see :func:`period_codes`); (n,) object array."""
+    codes, labels = period_codes(t)
+    return np.asarray(labels, dtype=object)[codes]
 
 
 def _arrow_type(name: str) -> pa.DataType:
     if name in INT_COLUMNS:
         return pa.int64()
+    if name == "Location":  # few distinct values: filter on the dictionary
+        return pa.dictionary(pa.int32(), pa.string())
     if name in PORTAL_EXTRA:
         return pa.string()
     return pa.float64()
@@ -237,8 +256,14 @@ def _convert_block(
     """Filter one block by location and period, rename to the raw frame and convert to SI."""
     names = block.schema.names
     if location is not None and "Location" in names:
-        loc = pc.utf8_lower(pc.utf8_trim_whitespace(block.column("Location")))
-        block = block.filter(pc.equal(loc, location.lower()))
+        loc = block.column("Location")
+        loc = loc.combine_chunks() if isinstance(loc, pa.ChunkedArray) else loc
+        if pa.types.is_dictionary(loc.type):
+            hit = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc.dictionary)), location.lower())
+            mask = pc.take(hit, loc.indices)
+        else:
+            mask = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc)), location.lower())
+        block = block.filter(pc.fill_null(mask, False))
     n = block.num_rows
     cols: dict[str, pa.Array] = {}
     for ngsim, (name, scale) in RENAME.items():
@@ -252,11 +277,13 @@ def _convert_block(
         else:
             typ = pa.int64() if ngsim in INT_COLUMNS else pa.float64()
             cols[name] = pa.nulls(n, typ)
-    t = cols["t"].to_numpy(zero_copy_only=False)
     if info.period is not None:
-        per = pa.array(np.full(n, info.period, dtype=object), pa.string())
+        codes, labels = np.zeros(n, dtype=np.int32), [info.period]
     else:
-        per = pa.array(period_of_time(t), pa.string()) if n else pa.array([], pa.string())
+        codes, labels = period_codes(cols["t"].to_numpy(zero_copy_only=False))
+    per = pa.DictionaryArray.from_arrays(
+        pa.array(codes, pa.int32()), pa.array(labels, pa.string())
+    ).cast(pa.string())
     table = pa.table({"period": per, **cols})
     if period is not None and n:
         table = table.filter(pc.equal(table.column("period"), period))
@@ -344,17 +371,17 @@ def _iter_blocks(
         column_types=types, include_columns=wanted, strings_can_be_null=False
     )
     collapse = info.layout == "text-18" and info.delimiter == " "
-    line0 = 0  # file lines before the current block
+    offset0 = 0  # byte offset of the current block in the file
     rest = b""
     with info.path.open("rb") as fh:
         if info.layout == "csv-header":  # skip up to and including the header line
             for raw in fh:
-                line0 += 1
+                offset0 += len(raw)
                 if raw.strip():
                     break
         while True:
             chunk = fh.read(block_size)
-            data = rest + chunk
+            data = rest + chunk if rest else chunk
             if not data:
                 break
             if chunk:
@@ -362,27 +389,38 @@ def _iter_blocks(
                 if cut == 0:
                     rest = data
                     continue
-                data, rest = data[:cut], data[cut:]
+                rest = data[cut:]
             else:
-                rest = b""
-            n_lines = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
-            csv = _text_block_to_csv(data) if collapse else data
+                cut, rest = len(data), b""
+            buf = pa.py_buffer(data)
+            csv = pa.py_buffer(_text_block_to_csv(data[:cut])) if collapse else buf.slice(0, cut)
             try:
                 table = pcsv.read_csv(
-                    pa.py_buffer(csv),
-                    read_options=ropts,
-                    parse_options=popts,
-                    convert_options=copts,
+                    csv, read_options=ropts, parse_options=popts, convert_options=copts
                 )
             except pa.ArrowInvalid as exc:
+                line0 = _lines_before(info.path, offset0)
                 if "Expected" in str(exc) and "columns" in str(exc):
                     raise _find_width_error(info, start_line=line0 + 1) from None
-                raise _bad_value_error(info, exc, pa.py_buffer(csv), 0, line0) from None
-            del csv, data
+                raise _bad_value_error(info, exc, csv, 0, line0) from None
+            del csv, buf, data
             yield _convert_block(info, table, location, period)
-            line0 += n_lines
+            offset0 += cut
             if not chunk:
                 break
+
+
+def _lines_before(path: Path, offset: int) -> int:
+    """Newlines in the first ``offset`` bytes of ``path`` (error path only)."""
+    n = 0
+    with path.open("rb") as fh:
+        while offset > 0:
+            part = fh.read(min(offset, 1 << 24))
+            if not part:
+                break
+            n += part.count(b"\n")
+            offset -= len(part)
+    return n
 
 
 def read_ngsim(
