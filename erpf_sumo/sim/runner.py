@@ -337,7 +337,7 @@ class _Run:
         self.files: ScenarioFiles = read_scenario(cfg.config, cfg.ego_id)
         scen_file, ctrl_file = _split_overrides(
             self.files.ego_params, cfg.controller,
-            f"{self.files.route_files[0]}: <param> of {cfg.ego_id!r}",
+            f"{self.files.ego_file}: <param> of {cfg.ego_id!r}",
         )
         scen_set, ctrl_set = _split_overrides(cfg.overrides, cfg.controller, "--set")
         try:

@@ -13,6 +13,11 @@ from pathlib import Path
 
 from erpf_sumo.errors import UserError
 
+# Generic vehicle <param> keys that SUMO itself interprets (devices such as SSM, model
+# parameters): left to SUMO, never treated as scenario or controller parameters.
+SUMO_PARAM_PREFIXES = ("device.", "has.", "junctionModel.", "carFollowModel.",
+                       "laneChangeModel.", "lc")
+
 
 @dataclass(frozen=True)
 class ScenarioFiles:
@@ -36,6 +41,8 @@ class ScenarioFiles:
         The ego's XML attributes (departPos, departSpeed, departLane, ...).
     vehicle_ids : tuple[str, ...]
         Every ``<vehicle>`` id in the route files.
+    ego_file : Path | None
+        The route file that defines the ego.
     """
 
     config: Path
@@ -48,6 +55,7 @@ class ScenarioFiles:
     ego_params: dict[str, str] = field(default_factory=dict)
     ego_attrs: dict[str, str] = field(default_factory=dict)
     vehicle_ids: tuple[str, ...] = ()
+    ego_file: Path | None = None
 
 
 def _parse_xml(path: Path, what: str) -> ET.Element:
@@ -133,6 +141,7 @@ def read_scenario(config: Path, ego_id: str = "ego") -> ScenarioFiles:
         key, val = p.get("key"), p.get("value")
         if key is None or val is None:
             raise UserError(f"{rf}: ego {ego_id!r} has a <param> without key or value")
-        params[key] = val
+        if not key.startswith(SUMO_PARAM_PREFIXES):  # SUMO's own params are SUMO's business
+            params[key] = val
     return ScenarioFiles(config, net_file, route_files, end, step, ego_id, depart, params,
-                         dict(veh.attrib), tuple(ids))
+                         dict(veh.attrib), tuple(ids), rf)

@@ -222,3 +222,13 @@ def test_controller_exception_keeps_partial_logs(net: Path) -> None:
         run_scenario(RunConfig(cfg, controller="sim-boom"))
     assert len(info.value.partial.steps) == 3
     assert isinstance(info.value.__cause__, RuntimeError)
+
+
+def test_sumo_device_params_on_the_ego_are_left_to_sumo(net: Path, tmp_path: Path) -> None:
+    out = tmp_path / "ssm.xml"
+    cfg = scenario(net, "ssm", [ego_xml(100, 0, 20, {"has.ssm.device": "true",
+                                                     "device.ssm.file": str(out)}),
+                                hdv_xml("a", 140, 0, 10)])
+    res = run(cfg)
+    assert res.summary["status"] == "completed"
+    assert "<conflict" in out.read_text() or "<SSMLog" in out.read_text()
