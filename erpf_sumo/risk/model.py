@@ -268,9 +268,8 @@ class RiskModel:
                 f"ego_xy must be (N, 2) and obs_xy (N, M, 2) with M = {m}; "
                 f"got {ego.shape} and {obs.shape}"
             )
-        if m == 0:
-            z = np.zeros(n)
-            return RiskEval(0.0, np.zeros((n, 2)), np.zeros((n, 2, 2)), z, np.zeros(0))
+        if m == 0 or n == 0:  # nothing to price (per_obstacle is then all zeros)
+            return RiskEval(0.0, np.zeros((n, 2)), np.zeros((n, 2, 2)), np.zeros(n), np.zeros(m))
         return self._kernel(snap, ego, obs, n, m)
 
     def _workspace(self, snap: RiskSnapshot, n: int, m: int) -> _Work:

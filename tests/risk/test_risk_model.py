@@ -263,6 +263,8 @@ def test_no_neighbours_and_shape_errors(make_snapshot):
     res = model.evaluate(snap, np.zeros((5, 2)), np.zeros((5, 0, 2)))
     assert res.value == 0.0 and res.grad.shape == (5, 2) and res.curv.shape == (5, 2, 2)
     snap = make_snapshot(model)
+    res = model.evaluate(snap, np.zeros((0, 2)), np.zeros((0, 4, 2)))  # empty horizon
+    assert res.value == 0.0 and res.per_obstacle.shape == (4,) and res.curv.shape == (0, 2, 2)
     with pytest.raises(ValueError, match="obs_xy"):
         model.evaluate(snap, np.zeros((5, 2)), np.zeros((5, 3, 2)))
     with pytest.raises(ValueError, match="nb_y"):
