@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from simhelpers import make_net
 
 from erpf_sumo.errors import UserError
@@ -106,3 +108,29 @@ def test_bundled_nets_are_what_make_nets_builds(tmp_path: Path) -> None:
         shapes = lambda n: sorted((ln.getID(), tuple(ln.getShape()), ln.getWidth())  # noqa: E731
                                   for e in n.getEdges() for ln in e.getLanes())
         assert shapes(a) == shapes(b), fresh.name
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    angle=st.floats(-math.pi, math.pi), ox=st.floats(-1e4, 1e4), oy=st.floats(-1e4, 1e4),
+    widths=st.lists(st.floats(2.5, 4.5), min_size=1, max_size=6),
+    x_offset=st.floats(0, 500),
+)
+def test_from_lanes_recovers_any_straight_layout(angle, ox, oy, widths, x_offset) -> None:
+    """Lane shapes generated from a known layout give back its centres, widths and map."""
+    e = np.array([math.cos(angle), math.sin(angle)])
+    n = np.array([-e[1], e[0]])
+    w = np.array(widths)
+    centres = np.cumsum(w) - w / 2
+    origin = np.array([ox, oy])
+    shapes = [[tuple(origin + c * n), tuple(origin + 1000.0 * e + c * n)] for c in centres]
+    road = RoadFrame.from_lanes("e", shapes, list(w), x_offset)
+    np.testing.assert_allclose(road.lane_centres, centres, atol=1e-6)
+    np.testing.assert_allclose(road.origin, origin, atol=1e-6)
+    assert road.y_max == pytest.approx(w.sum())
+    pt = origin + 300.0 * e + 1.0 * n
+    np.testing.assert_allclose(road.to_road(*pt), (300.0 - x_offset, 1.0), atol=1e-6)
+    assert road.lane_index(centres).tolist() == list(range(len(w)))
+    psi = 0.2
+    back = road.heading_to_road(road.heading_to_sumo(psi))
+    assert float(back) == pytest.approx(psi, abs=1e-9)
