@@ -43,6 +43,7 @@ N_MAIN = 6
 EGO_LENGTH = 5.0  # [m]
 EGO_WIDTH = 2.0  # [m]
 _END_MARGIN = 8.0  # [m] the run stops before the ego could come this close to the net's end
+_KEY = 1.0e6  # [s] key stride: longer than any record
 _SLOW = 0.5  # [m/s] below this a recorded vehicle's heading is taken as along the road
 
 
@@ -200,6 +201,8 @@ class RecordedTraffic:
         self.log_positions = log_positions
         self.first = rec.t[rec.starts[:-1]]
         self.last = rec.t[rec.starts[1:] - 1]
+        # One sorted key over all vehicles' samples: (vehicle index) * _KEY + t.
+        self._key = np.repeat(np.arange(rec.ids.size), np.diff(rec.starts)) * _KEY + rec.t
         self.present: dict[int, str] = {}  # vehicle index -> "replayed" | "driven"
         self.done: set[int] = set()
         self._requested: dict[int, tuple[float, float, float]] = {}
@@ -236,10 +239,14 @@ class RecordedTraffic:
         eps = 1e-6
         active = np.flatnonzero((self.first <= tau + eps) & (self.last >= tau - eps))
         # Remove replayed vehicles whose record has ended.
-        for i in [i for i, kind in self.present.items() if kind == "replayed"]:
-            if self.last[i] < tau - eps:
+        ended = [
+            i for i, kind in self.present.items() if kind == "replayed" and self.last[i] < tau - eps
+        ]
+        if ended:
+            live = set(tc.vehicle.getIDList()) | set(tc.simulation.getPendingVehicles())
+            for i in ended:
                 sid = sumo_id(self.rec.ids[i])
-                if sid in tc.vehicle.getIDList() or sid in tc.simulation.getPendingVehicles():
+                if sid in live:
                     tc.vehicle.remove(sid)
                 del self.present[i]
                 self.done.add(i)
@@ -247,9 +254,7 @@ class RecordedTraffic:
             return
         # Interpolate every active vehicle's state at tau (vectorised over vehicles).
         st, en = self.rec.starts[active], self.rec.starts[active + 1]
-        j = np.empty(active.size, dtype=np.int64)
-        for k, (a, b) in enumerate(zip(st, en, strict=True)):
-            j[k] = a + np.searchsorted(self.rec.t[a:b], tau - eps)
+        j = np.searchsorted(self._key, active * _KEY + (tau - eps))
         j1 = np.minimum(j, en - 1)
         j0 = np.maximum(j1 - 1, st)
         t0, t1 = self.rec.t[j0], self.rec.t[j1]
@@ -288,11 +293,10 @@ class RecordedTraffic:
                     self.skipped.append(vid)
                     self.done.add(i)
                     continue
-                ctx.controlled_ids.add(sid) if not driven else None
-                if driven:
-                    tc.vehicle.setParameter(sid, "insertionChecks", "none")
+                if driven:  # SUMO drives it from here on
                     self.present[i] = "driven"
                     continue
+                ctx.controlled_ids.add(sid)
                 tc.vehicle.setSpeedMode(sid, 0)
                 tc.vehicle.setLaneChangeMode(sid, 0)
                 self.present[i] = "replayed"

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from erpf_sumo.cli import main
@@ -173,3 +174,24 @@ def test_replay_cli(
     assert "expected START:END" in capsys.readouterr().err
     assert main(["replay", str(tmp_path), "--out", str(out)]) == 2
     assert "not an NGSIM dataset" in capsys.readouterr().err
+
+
+def test_same_seed_same_result(derived_dataset: Path, tmp_path: Path) -> None:
+    def once(name: str):  # noqa: ANN202
+        return run_replay(
+            ReplayConfig(
+                derived_dataset,
+                tmp_path / name,
+                window=(10.0, 20.0),
+                leader=1,
+                controller="erpf",
+                sumo_traffic=True,
+                seed=3,
+            )
+        )
+
+    a, b = once("a"), once("b")
+    pd.testing.assert_frame_equal(
+        a.run.steps.drop(columns=["solve_time_s"]), b.run.steps.drop(columns=["solve_time_s"])
+    )
+    pd.testing.assert_frame_equal(a.trace, b.trace)
