@@ -294,3 +294,11 @@ def test_evaluate_results_independent_of_later_calls(make_snapshot, rng):
     np.testing.assert_array_equal(r1.curv, c1)
     np.testing.assert_array_equal(r1.per_step, s1)
     np.testing.assert_array_equal(r1.per_obstacle, o1)
+
+
+def test_static_variant_keeps_no_history(make_snapshot):
+    model = RiskModel(RiskParams(), use_history=False)
+    make_snapshot(model, t=0.0)
+    snap = make_snapshot(model, t=0.1)
+    assert len(model.history) == 0
+    np.testing.assert_array_equal(snap.dbar, snap.d)
