@@ -613,9 +613,19 @@ class _Run:
             "controller": self.cfg.controller, "seed": int(self.cfg.seed),
             "status": status, "error": self.error,
         }
-        if logs is None:
-            summary = {**base, "collisions": 0, "sumo_collisions": 0, "steps": 0}
-            return RunResult(summary, pd.DataFrame(), pd.DataFrame())
+        if logs is None:  # failed before the first control step: every metric empty
+            z = np.zeros(0)
+            p = self.params
+            empty = summarise(
+                t=z, x=z, y=z, v=z, accel=z, v_lat=z, y_ref=z, solve_time_s=z,
+                fallback=np.zeros(0, dtype=bool), x_final=0.0, x_start=0.0,
+                control_period=p.control_period, step_length=getattr(self, "dt", math.nan),
+                fine_clearance=z, fine_ttc=z, collisions=0, sumo_collisions=0,
+                v_ref=p.v_ref, clearance_threshold=p.clearance_threshold,
+                ttc_threshold=p.ttc_threshold, lane_tolerance=p.lane_tolerance,
+            )
+            empty["v_ref_mps"] = None if math.isnan(p.v_ref) else p.v_ref
+            return RunResult({**base, **empty}, pd.DataFrame(), pd.DataFrame())
         k, j = logs.k, logs.j
         p = self.params
         summary = summarise(

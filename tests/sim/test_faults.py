@@ -78,8 +78,11 @@ def test_ego_blocked_at_insertion(net: Path) -> None:
     cfg = scenario(net, "blocked", [hdv_xml("a", 100, 0, 10),
                                     ego_xml(102, 0, 10, checks=True)])
     with pytest.raises(SimulationError, match=r"ego 'ego' is not in the simulation at "
-                                              r"t=0.10 s .*insertionChecks"):
+                                              r"t=0.10 s .*insertionChecks") as info:
         run(cfg)
+    s = info.value.partial.summary
+    assert s["status"] == "error" and s["steps"] == 0 and s["collisions"] == 0
+    assert s["min_clearance_m"] is None and "insertionChecks" in s["error"]
 
 
 class _Remove:
