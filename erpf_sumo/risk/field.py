@@ -85,7 +85,8 @@ def time_to_collision(
     gap = np.asarray(gap, dtype=float)
     rel = np.asarray(v_ego, dtype=float) - np.asarray(v_obs, dtype=float)
     closing = (gap * rel >= 0.0) & (rel != 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # a tiny relative speed overflows to inf, which the cap then clips: no collision course
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ttc = np.where(closing, np.abs(gap) / np.where(closing, np.abs(rel), 1.0), np.inf)
     return np.minimum(ttc, cap)
 
