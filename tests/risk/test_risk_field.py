@@ -57,6 +57,7 @@ def test_eta_closed_form():
         (40.0, 25.0, 25.0, math.inf),  # zero relative speed
         (0.0, 25.0, 25.0, math.inf),  # coincident, equal speeds
         (0.0, 30.0, 20.0, 0.0),  # side by side, different speeds
+        (1e10, 1e-310, 0.0, math.inf),  # vanishing relative speed overflows to inf
     ],
 )
 def test_ttc_cases(gap, v_ego, v_obs, expected):
