@@ -305,6 +305,7 @@ class RiskMPC:
         status = "not run"
         gamma = p.gamma
         beta = 1.0
+        mu = 0.0
         for _ in range(p.sqp_max_passes):
             passes += 1
             P_bar = S[1:, :2]
@@ -313,7 +314,8 @@ class RiskMPC:
             risk_H = gamma * curv
             risk_q = gamma * (grad - np.einsum("kij,kj->ki", curv, P_bar))
             r = self.qp.solve(
-                QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo, prob.y_hi, risk_H, risk_q)
+                QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo, prob.y_hi, risk_H, risk_q,
+                         prox=mu, U_prox=U)
             )
             iters += r.iterations
             status = r.status
@@ -337,6 +339,8 @@ class RiskMPC:
                 )
                 pred_dec = J - m_qp
                 if pred_dec <= 1e-12 * max(1.0, abs(J)):
+                    # no predicted progress: converged to the QP's accuracy (the current
+                    # plan may sit in the bound_backoff margin the QP excludes)
                     break
                 alpha = 1.0
                 accepted = False
@@ -348,6 +352,16 @@ class RiskMPC:
                         break
                     alpha *= 0.5
                 if not accepted:
+                    # No sufficient decrease along this direction (kinks of the risk at
+                    # d = d_safe, an inexact QP): shrink the trust region and redo the pass,
+                    # first by restoring the full curvature, then with a growing proximal
+                    # term mu |U - U_bar|^2 (Levenberg-Marquardt); give up at prox_max.
+                    if beta < 1.0:
+                        beta = 1.0
+                        continue
+                    if mu < p.prox_max:
+                        mu = max(10.0 * mu, p.prox_init)
+                        continue
                     break
                 # Curvature scaling (a trust-region-like control of the model): the
                 # Gauss-Newton curvature drops the risk's negative curvature and so can be
@@ -357,6 +371,7 @@ class RiskMPC:
                 ratio = (J - J_new) / pred_dec
                 if alpha == 1.0 and ratio > 0.75:
                     beta = max(beta * 0.25, p.curv_scale_min)
+                    mu = 0.0 if mu <= p.prox_init else 0.1 * mu
                 elif alpha < 1.0 or ratio < 0.25:
                     beta = min(beta * 4.0, 1.0)
             step = float(np.max(np.abs(U_new - U)))

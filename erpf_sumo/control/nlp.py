@@ -85,9 +85,12 @@ def build_nlp(ctrl: Any, prob: Any) -> StepNLP:
     return StepNLP(H, g, c, calA, calB, G, h, lb, ub, ctrl, prob)
 
 
-def solve_slsqp(nlp: StepNLP, U0: FloatArray, maxiter: int = 500, ftol: float = 1e-9
+def solve_slsqp(nlp: StepNLP, U0: FloatArray, maxiter: int = 200, ftol: float = 1e-4
                 ) -> dict[str, Any]:
-    """SLSQP from ``U0`` (N, 2) with analytic gradients; returns U, J, time, iterations."""
+    """SLSQP from ``U0`` (N, 2) with analytic gradients; returns U, J, time, iterations.
+
+    ``ftol`` is SLSQP's absolute objective-change stopping test (J is O(10^2..10^3) here).
+    """
     t0 = time.perf_counter()
     res = minimize(
         nlp.fun_grad, np.clip(U0.reshape(-1), nlp.lb, nlp.ub), jac=True, method="SLSQP",

@@ -121,6 +121,11 @@ class MPCParams:
     curv_scale_min: float = 1.0 / 64.0
     """Smallest factor on the risk curvature model (adapted per pass, 1 at each step's
     first pass; see docs/control.md) [-]."""
+    prox_init: float = 1.0
+    """First weight of the proximal trust-region term mu |U - U_bar|^2 after a failed line
+    search [cost per (m/s^2)^2]."""
+    prox_max: float = 1e4
+    """The SQP gives up on a step (keeps the current plan) once mu would exceed this [-]."""
     ls_max_halvings: int = 8
     """Armijo backtracking: at most this many step halvings before the pass is rejected [-]."""
     ls_armijo: float = 1e-4
@@ -162,7 +167,7 @@ class MPCParams:
             "y_margin", "collision_margin_x", "collision_margin_y", "bound_backoff",
         )
         _positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
-        _positive(self, "curv_scale_min")
+        _positive(self, "curv_scale_min", "prox_init", "prox_max")
         if self.curv_scale_min > 1.0:
             raise ValueError(
                 f"parameter 'curv_scale_min' must be <= 1, got {self.curv_scale_min!r}"

@@ -61,6 +61,8 @@ class QPInputs:
     risk_H : (N, 2, 2) or None, PSD blocks on (x_k, y_k), k = 1..N (gamma included)
     risk_q : (N, 2) or None, linear term on (x_k, y_k), k = 1..N (gamma included)
     u0_fix : (2,) or None, pins u_0 to this value (the CBF filter re-plans around its u_0)
+    prox : float, weight mu of a proximal term mu |U - U_prox|^2 (SQP trust region)
+    U_prox : (N, 2) or None, its centre
     """
 
     s0: FloatArray
@@ -71,6 +73,8 @@ class QPInputs:
     risk_H: FloatArray | None = None
     risk_q: FloatArray | None = None
     u0_fix: FloatArray | None = None
+    prox: float = 0.0
+    U_prox: FloatArray | None = None
 
 
 def _settings(p: MPCParams) -> dict[str, object]:
@@ -141,7 +145,8 @@ def _relative(d: QPInputs) -> QPInputs:
     risk_q = d.risk_q
     if d.risk_H is not None:
         risk_q = d.risk_q + d.risk_H[:, :, 0] * x0
-    return QPInputs(s0, s_ref, d.u_prev, d.y_lo, d.y_hi, d.risk_H, risk_q, d.u0_fix)
+    return QPInputs(s0, s_ref, d.u_prev, d.y_lo, d.y_hi, d.risk_H, risk_q, d.u0_fix,
+                    d.prox, d.U_prox)
 
 
 def _backed_off(d: QPInputs, bo: float) -> QPInputs:
@@ -149,7 +154,7 @@ def _backed_off(d: QPInputs, bo: float) -> QPInputs:
     if bo == 0.0:
         return d
     return QPInputs(d.s0, d.s_ref, d.u_prev, d.y_lo + bo, d.y_hi - bo, d.risk_H, d.risk_q,
-                    d.u0_fix)
+                    d.u0_fix, d.prox, d.U_prox)
 
 
 class SparseQP(_Base):
@@ -304,6 +309,9 @@ class SparseQP(_Base):
             P_data[self._pos_xy] = d.risk_H[:, 0, 1]
             q[NX : self.ns : NX] += d.risk_q[:, 0]
             q[NX + 1 : self.ns : NX] += d.risk_q[:, 1]
+        if d.prox > 0.0:
+            P_data[self._pos_di] += 2.0 * d.prox
+            q[self.ns :] -= 2.0 * d.prox * d.U_prox.reshape(-1)
         lo = self._lo0.copy()
         hi = self._hi0.copy()
         lo[:NX] = d.s0
@@ -381,6 +389,9 @@ class CondensedQP(_Base):
             pos0 = (self.Ap @ d.s0).reshape(N, 2)
             lin = np.matmul(d.risk_H, pos0[:, :, None])[:, :, 0] + d.risk_q
             g += self.Bp.T @ lin.reshape(-1)
+        if d.prox > 0.0:
+            H[np.arange(self.n), np.arange(self.n)] += 2.0 * d.prox
+            g -= 2.0 * d.prox * d.U_prox.reshape(-1)
         P_data = np.empty(self._P_pattern.nnz)
         P_data[self._P_pos] = H[self._triu]
         dmax = np.tile([p.da_max, p.dvy_max], N) - p.bound_backoff

@@ -1,0 +1,206 @@
+"""Controller benchmark: control-step time and OSQP iterations per controller and traffic
+density, and the SQP against SLSQP on the same nonconvex ERPF problem.
+
+``run()`` returns ``{"controllers": {NAME: {"1"|"6"|"12": {"median_ms", "p95_ms",
+"iterations_median", ...}}}, "flops": {...}, "meta": {...}}``; for ``erpf`` each density
+also carries ``slsqp_ratio`` (SLSQP wall time / our SQP wall time on the same problem from
+the same start) and ``objective_gap`` ((J_ours - J_slsqp) / |J_slsqp| on the true nonconvex
+objective, the worst of several snapshots). ``python bench/bench_control.py`` prints a table.
+
+Closed loop in the point-mass :class:`erpf_sumo.control.toyworld.ToyWorld` (3 lanes, ego in
+the middle lane at 28 m/s, v_ref 30 m/s, neighbours at fixed gaps and speeds), 100 control
+steps per controller; the first step (OSQP setup) is reported separately as ``setup_ms``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+from erpf_sumo.control import make_controller
+from erpf_sumo.control.nlp import build_nlp, solve_slsqp
+from erpf_sumo.control.toyworld import THREE_LANES, ToyWorld
+
+CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")
+DENSITIES = (1, 6, 12)
+STEPS = 100
+SNAPSHOTS = (15, 35, 55, 75)  # steps at which the erpf problem is also solved by SLSQP
+PAPER_FLOPS = {"per_interaction": 60.7, "per_step": 350.0, "per_time_step": 5058.0}
+
+_X = np.array([40, -25, 60, 15, -40, 90, 120, -60, 30, 75, -15, 140], dtype=float)
+_Y = np.array([5.4, 5.1, 1.75, 8.75, 1.9, 8.6, 5.25, 8.75, 1.6, 5.25, 8.9, 1.75])
+_V = np.array([22, 30, 25, 27, 28, 24, 20, 29, 26, 23, 31, 21], dtype=float)
+
+
+def world(m: int) -> ToyWorld:
+    """Ego in the middle of three lanes, ``m`` neighbours ahead, behind and alongside."""
+    return ToyWorld(
+        ego=[0.0, 5.25, 28.0], nb_xy=np.c_[_X[:m], _Y[:m]], nb_v=np.c_[_V[:m], np.zeros(m)],
+        road=THREE_LANES, v_ref=30.0, y_ref=5.25,
+    )
+
+
+def _closed_loop(name: str, m: int) -> dict[str, object]:
+    ctrl = make_controller(name)
+    w = world(m)
+    ctrl.reset()
+    times, iters, passes = [], [], []
+    snaps = []
+    collided = False
+    for i in range(STEPS):
+        obs = w.observe()
+        if name == "erpf" and i in SNAPSHOTS:
+            snaps.append(_slsqp_compare(ctrl, obs))
+        cmd = ctrl.step(obs)
+        times.append(cmd.solve_time_s)
+        iters.append(cmd.iterations)
+        passes.append(cmd.diagnostics["sqp_passes"])
+        w.advance(cmd, ctrl.params.dt)
+        collided = collided or w.collided()
+    t = np.array(times[1:]) * 1e3
+    out: dict[str, object] = {
+        "median_ms": float(np.median(t)),
+        "p95_ms": float(np.percentile(t, 95)),
+        "iterations_median": float(np.median(iters[1:])),
+        "iterations_p95": float(np.percentile(iters[1:], 95)),
+        "sqp_passes_mean": float(np.mean(passes[1:])),
+        "setup_ms": float(times[0] * 1e3),
+        "fallbacks": int(ctrl.fallbacks),
+        "collided": bool(collided),
+    }
+    if snaps:
+        for label, suffix in (("cold", ""), ("warm", "_warm")):
+            gaps = np.array([s[f"gap_{label}"] for s in snaps])
+            out["slsqp_ratio" + suffix] = float(np.median([s[f"ratio_{label}"] for s in snaps]))
+            out["objective_gap" + suffix] = float(gaps.max())
+            out["objective_gap_median" + suffix] = float(np.median(gaps))
+            out["slsqp_ms_median" + suffix] = float(
+                np.median([s[f"t_slsqp_{label}"] for s in snaps]) * 1e3)
+            out["sqp_ms_median" + suffix] = float(
+                np.median([s[f"t_ours_{label}"] for s in snaps]) * 1e3)
+            out["slsqp_iterations_median" + suffix] = float(
+                np.median([s[f"slsqp_iters_{label}"] for s in snaps]))
+            out["sqp_passes_median" + suffix] = float(
+                np.median([s[f"passes_{label}"] for s in snaps]))
+    return out
+
+
+def _slsqp_compare(ctrl, obs) -> dict[str, float]:
+    """This step's nonconvex problem solved by our SQP and by SLSQP from the same start.
+
+    Two starts: "warm" is the controller's own start (multi-start pick around the shifted
+    previous plan, what the closed loop really solves); "cold" is U = 0 (hold speed and
+    lane) for both solvers, i.e. the problem solved from scratch. The comparison runs on a
+    copy of the controller, because ``prepare`` advances the risk history.
+    """
+    import copy
+
+    solver, ctrl.qp.solver = ctrl.qp.solver, None  # OSQP objects do not deep-copy
+    try:
+        twin = copy.deepcopy(ctrl)
+    finally:
+        ctrl.qp.solver = solver
+    prob = twin.prepare(obs)
+    out: dict[str, float] = {}
+    for label, U0 in (("warm", prob.U_init.copy()), ("cold", np.zeros_like(prob.U_init))):
+        prob.U_init = U0
+        twin.solve(prob)  # OSQP set up / warmed as in the running controller
+        reps = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            res = twin.solve(prob)
+            reps.append(time.perf_counter() - t0)
+        t_ours = float(np.median(reps))
+        nlp = build_nlp(twin, prob)
+        ref = solve_slsqp(nlp, U0)
+        j_ours = nlp.fun(res["U"].reshape(-1))
+        out.update({
+            f"gap_{label}": (j_ours - ref["J"]) / abs(ref["J"]),
+            f"ratio_{label}": ref["time_s"] / t_ours,
+            f"t_ours_{label}": t_ours, f"t_slsqp_{label}": ref["time_s"],
+            f"slsqp_iters_{label}": ref["iterations"], f"passes_{label}": res["passes"],
+        })
+    return out
+
+
+def flop_counts(m: int = 6, passes: float = 1.0, qp_iters: float = 25.0) -> dict[str, float]:
+    """Analytic FLOP counts of our ERPF evaluation and SQP pass (see docs/control.md).
+
+    per_interaction: one (horizon step, neighbour) pair of the ``erpf`` cost with its
+    gradient and Gauss-Newton curvature, counted operation by operation from
+    ``erpf_sumo.risk.model`` (+, -, *, /, compare, sqrt, exp each one FLOP).
+    per_step: one horizon step: m interactions, their sums, and the QP data of that step.
+    per_time_step: one control step: multi-start ranking, ``passes`` SQP passes of N steps,
+    the line-search evaluation, and ``qp_iters`` OSQP iterations on the sparse KKT system.
+    """
+    rpf = 4 + 2 + 1 + 2 + 2 + 2 + 2  # scaled distance, phi and its two derivatives
+    hist = 4 + 3 + 2 + 2 + 1 + 3 + 2 + 4 + 7  # sigmoid eta, its derivatives, chain rule
+    geo = 2 + 2 + 1 + 2 + 1 + 6  # unit direction, gradient, PSD curvature
+    ell = 2 + 5 + 4 + 1 + 1 + 2 + 1 + 4 + 2 + 1 + 7  # ERF, exp risk, gradient, GN curvature
+    per_int = 2 + rpf + hist + geo + ell + 6  # offsets dx, dy and the 6 sums over obstacles
+    N = 30
+    qp_step = 4 + 6 + 8  # gamma*curv (4), linear term q = gamma (g - C p) (6), plan update
+    per_step = m * per_int + qp_step
+    # sparse KKT: n = 153 variables, m = 303 rows; LDL' with ~3.3k nonzeros (measured with
+    # scipy's AMD-ordered factor of the same pattern), 2 triangular solves per iteration.
+    nnz_l = 3300
+    kkt_iter = 4 * nnz_l + 2 * 900 + 20 * (153 + 303)
+    factor = 2 * 9 * nnz_l  # numeric refactorisation after the P update, per pass
+    multi = 9 * 10 * (m * per_int)  # 9 candidates x 10 strided steps
+    per_time = multi + passes * (2 * N * per_step + factor + qp_iters * kkt_iter)
+    return {"per_interaction": float(per_int), "per_step": float(per_step),
+            "per_time_step": float(per_time)}
+
+
+def run() -> dict[str, object]:
+    res: dict[str, dict[str, dict[str, object]]] = {}
+    for name in CONTROLLERS:
+        res[name] = {}
+        for m in DENSITIES:
+            res[name][str(m)] = _closed_loop(name, m)
+    e6 = res["erpf"]["6"]
+    flops = flop_counts(6, float(e6["sqp_passes_mean"]), float(e6["iterations_median"]))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return {
+        "controllers": res,
+        "flops": {"ours": flops, "paper": PAPER_FLOPS},
+        "meta": {"steps": STEPS, "snapshots": list(SNAPSHOTS), "loadavg_1min": load,
+                 "cpu_count": os.cpu_count()},
+    }
+
+
+def _table(doc: dict[str, object]) -> str:
+    lines = []
+    hdr = (f"{'controller':<11} {'nb':>3} {'median ms':>10} {'p95 ms':>8} {'OSQP it':>8} "
+           f"{'passes':>6} {'fallb':>5} {'coll':>4} {'SLSQP x':>8} {'J gap':>9}")
+    lines.append(hdr)
+    lines.append("-" * len(hdr))
+    for name, per in doc["controllers"].items():
+        for m, r in per.items():
+            ratio = f"{r['slsqp_ratio']:.0f}" if "slsqp_ratio" in r else ""
+            gap = f"{r['objective_gap']:+.2e}" if "objective_gap" in r else ""
+            lines.append(
+                f"{name:<11} {m:>3} {r['median_ms']:>10.3f} {r['p95_ms']:>8.3f} "
+                f"{r['iterations_median']:>8.0f} {r['sqp_passes_mean']:>6.2f} "
+                f"{r['fallbacks']:>5d} {int(r['collided']):>4d} {ratio:>8} {gap:>9}"
+            )
+    f = doc["flops"]
+    lines.append("")
+    lines.append(f"{'FLOPs':<16} {'ours (erpf, 6 nb)':>18} {'paper':>8}")
+    for k, label in (("per_interaction", "per interaction"), ("per_step", "per step"),
+                     ("per_time_step", "per time step")):
+        lines.append(f"{label:<16} {f['ours'][k]:>18,.0f} {f['paper'][k]:>8,.1f}")
+    meta = doc["meta"]
+    lines.append("")
+    lines.append(f"load average {meta['loadavg_1min']:.2f} on {meta['cpu_count']} CPUs; "
+                 f"{meta['steps']} steps per run")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    doc = run()
+    print(_table(doc))
+    sys.exit(0)
