@@ -68,9 +68,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rp.add_argument("data", metavar="DATA", help="dataset (from `ngsim convert`) or NGSIM file")
     rp.add_argument("--window", default=None, metavar="START:END", help="seconds of the period")
     rp.add_argument("--period", default=None, help="period (needed if the dataset has several)")
-    rp.add_argument("--leader", type=int, default=None, metavar="VEHICLE_ID")
-    rp.add_argument("--controller", default="erpf", metavar="NAME")
-    rp.add_argument("--side", choices=("left", "right", "auto"), default="auto")
+    rp.add_argument(
+        "--leader",
+        type=int,
+        default=None,
+        metavar="VEHICLE_ID",
+        help="recorded leader (default: the only vehicle, or the longest present "
+        "at the window start)",
+    )
+    rp.add_argument(
+        "--controller",
+        default="erpf",
+        metavar="NAME",
+        help="controller name (see `erpf-sumo run --help`; default erpf)",
+    )
+    rp.add_argument(
+        "--side",
+        choices=("left", "right", "auto"),
+        default="auto",
+        help="overtaking side; auto: the behaviour layer picks (left first)",
+    )
     rp.add_argument("--gap", type=float, default=15.0, help="ego start gap to leader [m]")
     rp.add_argument("--v-ref", type=float, default=None, help="ego reference speed [m/s]")
     rp.add_argument(
@@ -78,8 +95,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="recorded vehicles other than the leader are SUMO-driven (they react)",
     )
-    rp.add_argument("--seed", type=int, default=0)
-    rp.add_argument("--out", default="results/replay", metavar="DIR")
+    rp.add_argument("--seed", type=int, default=0, help="SUMO seed (default 0)")
+    rp.add_argument(
+        "--end",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="run length [s] (default: the window, capped to the section)",
+    )
+    rp.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="scenario or controller parameter, as for `erpf-sumo run` (repeatable)",
+    )
+    rp.add_argument(
+        "--out",
+        default="results/replay",
+        metavar="DIR",
+        help="output directory (default results/replay)",
+    )
     rp.set_defaults(func=_replay)
 
 

@@ -87,14 +87,15 @@ def make_overtake_figure(
             "v_ref_mps": float(res.run.summary["v_ref_mps"]),
             "final_lead_m": float(st.x.iloc[-1] - d.x.iloc[-1]),
         }
+    end = float(runs["left"].info["end_s"])
     d0 = runs["left"].leader_distance
     ax1.plot(d0.t, d0.y, color="k", lw=2.5, label="recorded truck")
     ax2.axhline(thr, color="tab:green", ls="--", lw=1.5, label=f"clearance threshold {thr:g} m")
     ax0.set(
         xlabel="x along I-80 [m]",
         ylabel="y [m] (lane 1 HOV at top)",
-        title=f"NGSIM I-80, 4:00-4:15 pm, {window[0]:g}-{window[1]:g} s: ego behind the "
-        "recorded truck",
+        title=f"NGSIM I-80, 4:00-4:15 pm, {window[0]:g}-{window[0] + end:g} s of the record: "
+        "ego behind the recorded truck",
     )
     ax0.set_ylim(-0.5, N_MAIN_LANES * LANE_WIDTH + 0.5)
     ax1.set(xlabel="t [s]", ylabel="lateral position y [m]")

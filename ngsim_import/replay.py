@@ -533,7 +533,8 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
         params["lane_policy"] = "fixed"
         params["target_lane"] = str(target)
     window_len = float(rec.t[seg][-1]) if cfg.end is None else cfg.end
-    cap = (SECTION_LENGTH - _END_MARGIN - ego_front) / max(1.1 * v_ref, v0, 1e-3)
+    # Risk-aware controllers may pass the leader above v_ref: allow 30 % over it.
+    cap = (SECTION_LENGTH - _END_MARGIN - ego_front) / max(1.3 * v_ref, v0, 1e-3)
     end = min(window_len, cap) if cfg.end is None else cfg.end
     end = math.floor(end * 10 + 1e-9) / 10
     if end < 1.0:
@@ -632,6 +633,8 @@ def replay_cli(args: Any) -> int:
         v_ref=args.v_ref,
         sumo_traffic=args.sumo_traffic,
         seed=args.seed,
+        end=args.end,
+        overrides=_parse_sets(args.overrides),
         sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
     )
     try:
@@ -653,6 +656,16 @@ def replay_cli(args: Any) -> int:
         "replay_trace.parquet, replay.json"
     )
     return 0
+
+
+def _parse_sets(items: list[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, val = item.partition("=")
+        if not sep or not key.strip():
+            raise UserError(f"--set {item!r}: expected KEY=VALUE, e.g. --set clearance_threshold=2")
+        out[key.strip()] = val.strip()
+    return out
 
 
 def _mk(p: Path) -> Path:

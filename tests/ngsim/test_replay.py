@@ -25,6 +25,7 @@ def test_raw_truck_positions_reproduced_within_5cm(truck_dataset: Path, tmp_path
         leader=36,
         raw_positions=True,
         v_ref=4.0,
+        end=100.4,
         gap=3.0,
         side="auto",
     )
@@ -174,6 +175,13 @@ def test_replay_cli(
     assert "expected START:END" in capsys.readouterr().err
     assert main(["replay", str(tmp_path), "--out", str(out)]) == 2
     assert "not an NGSIM dataset" in capsys.readouterr().err
+    bad = ["replay", str(truck_dataset), "--window", "50:60", "--out", str(out)]
+    assert main([*bad, "--set", "no_such_param=1"]) == 2
+    assert "unknown parameter 'no_such_param'" in capsys.readouterr().err
+    assert main([*bad, "--set", "novalue"]) == 2
+    assert "expected KEY=VALUE" in capsys.readouterr().err
+    assert main([*bad, "--side", "left", "--controller", "nope"]) == 2
+    assert "nope" in capsys.readouterr().err
 
 
 def test_same_seed_same_result(derived_dataset: Path, tmp_path: Path) -> None:
