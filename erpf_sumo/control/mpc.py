@@ -211,14 +211,13 @@ class RiskMPC:
     def tracking(self, S: FloatArray, U: FloatArray, prob: StepProblem) -> float:
         """Tracking part of the objective (same value as :func:`.model.tracking_cost`)."""
         e = S - prob.s_ref
-        if prob.u_prev is None:
-            dU = np.diff(U, axis=0, prepend=U[:1])
-            Wd = self._Wd0
-        else:
-            dU = np.diff(U, axis=0, prepend=prob.u_prev[None])
-            Wd = self._Wd
-        return float(np.vdot(e * e, self._Ws) + np.vdot(U * U, self._Wr)
-                     + np.vdot(dU * dU, Wd))
+        dU = U[1:] - U[:-1]
+        j = float(np.vdot(e * e, self._Ws) + np.vdot(U * U, self._Wr)
+                  + np.vdot(dU * dU, self._Wd[1:]))
+        if prob.u_prev is not None:
+            d0 = U[0] - prob.u_prev
+            j += float(d0 @ (d0 * self._Wd[0]))
+        return j
 
     def objective(
         self, U: FloatArray, prob: StepProblem
@@ -237,14 +236,13 @@ class RiskMPC:
                  ) -> bool:
         """Inputs, step changes and states within their bounds (+ ``tol``)."""
         p = self.params
-        if prob.u_prev is None:
-            dU = np.diff(U, axis=0)
-        else:
-            dU = np.diff(U, axis=0, prepend=prob.u_prev[None])
+        dU = U[1:] - U[:-1]
+        d0 = -1.0 if prob.u_prev is None else float(
+            np.max(np.abs(U[0] - prob.u_prev) - self._du_max))
         y, v = S[1:, 1], S[1:, 2]
         worst = max(
             float(np.max(self._u_lo - U)), float(np.max(U - self._u_hi)),
-            float(np.max(np.abs(dU) - self._du_max)) if dU.size else -1.0,
+            float(np.max(np.abs(dU) - self._du_max)), d0,
             prob.y_lo - float(y.min()), float(y.max()) - prob.y_hi,
             -float(v.min()), float(v.max()) - p.v_max,
         )

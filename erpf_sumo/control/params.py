@@ -106,12 +106,13 @@ class MPCParams:
 
     multi_start: bool = True
     """Start the SQP from the best (by the true objective) of a few candidate manoeuvres: the
-    shifted previous plan and its combinations with moderate/hard braking and with a lane
-    change to every other lane. The risk term is nonconvex; this picks the homotopy class
+    shifted previous plan and its combinations with moderate (a_min / 2) and hard (a_min)
+    braking and with a lane change to every other lane. The risk term is nonconvex; this picks the homotopy class
     (stay / brake / change lane) before the local SQP refines it."""
     multi_start_stride: int = 3
     """The multi-start ranks candidates with the risk sampled on every stride-th step
-    (times the stride): a ranking, not the objective the SQP then minimises [steps]."""
+    (times the stride): a ranking, not the objective the SQP then minimises. The RPF is
+    short-ranged (d_safe), so strides above 3 miss contacts in the ranking [steps]."""
     sqp_max_passes: int = 4
     """Maximum SQP passes (convexify, solve QP, line search) per control step [-]."""
     sqp_tol: float = 1e-3
