@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 LANE_POLICIES = ("keep", "fixed", "overtake")
+HDV_MODELS = ("sumo", "constant")
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,10 @@ class ScenarioParams:
     """[s] Controller period; a whole multiple of the SUMO step length."""
     sensing_radius: float = 100.0
     """[m] Radius of the context subscription around the ego (the vehicles it senses)."""
+    hdv_model: str = "sumo"
+    """'sumo': HDVs use SUMO's car-following and sublane lane changing and react to the ego;
+    'constant': as in the paper's MATLAB study, HDVs keep their speed and lane, blind to
+    everyone (they may drive through each other)."""
     hdv_accel_rate: float = 0.0
     """[1/s] Rate of random acceleration episodes per HDV (Poisson); 0 switches them off."""
     hdv_accel_max: float = 2.0
@@ -94,6 +99,11 @@ class ScenarioParams:
             raise ValueError(
                 f"scenario parameter 'lane_policy' must be one of {', '.join(LANE_POLICIES)}, "
                 f"got {self.lane_policy!r}"
+            )
+        if self.hdv_model not in HDV_MODELS:
+            raise ValueError(
+                f"scenario parameter 'hdv_model' must be one of {', '.join(HDV_MODELS)}, "
+                f"got {self.hdv_model!r}"
             )
         if self.lane_policy == "fixed" and self.target_lane < 0:
             raise ValueError("lane_policy 'fixed' needs scenario parameter 'target_lane' >= 0")

@@ -31,7 +31,7 @@ import numpy as np
 from erpf_sumo.control.base import Command, Neighbours, Observation
 from erpf_sumo.errors import UserError
 from erpf_sumo.sim import geometry
-from erpf_sumo.sim.hdv import RandomAccelerations
+from erpf_sumo.sim.hdv import RandomAccelerations, hold_constant
 from erpf_sumo.sim.metrics import summarise
 from erpf_sumo.sim.params import ScenarioParams
 from erpf_sumo.sim.reference import LaneReference
@@ -362,8 +362,11 @@ class _Run:
                             f"{self.files.ego_depart} s; raise --end")
         self.tc = _sumo_module(cfg.gui)
         self.rng = np.random.default_rng(cfg.seed)
+        self.constant_hdvs = self.params.hdv_model == "constant"
         self.hdv = RandomAccelerations(self.params.hdv_accel_rate, self.params.hdv_accel_max,
-                                       self.params.hdv_accel_duration, self.rng)
+                                       self.params.hdv_accel_duration, self.rng,
+                                       hold=self.constant_hdvs)
+        self._held: set[str] = set()
         self.logs: _Logs | None = None
         self.error = ""
         self.collisions = 0
@@ -561,9 +564,14 @@ class _Run:
         for _ in range(self.n_sub):
             for hook in self.hooks:
                 hook.before_step(self.ctx)
-            if self.hdv.enabled:
+            if self.hdv.enabled or self.constant_hdvs:
                 ids = [v for v in tc.vehicle.getIDList()
                        if v != ego and v not in self.ctx.controlled_ids]
+                if self.constant_hdvs:
+                    new_ids = [v for v in ids if v not in self._held]
+                    if new_ids:
+                        hold_constant(tc, new_ids)
+                        self._held.update(new_ids)
                 self.hdv.step(tc, self.ctx.time, dt, ids)
             v_new = max(self.v + cmd.accel * dt, 0.0)
             # Exact for a constant acceleration until the speed reaches zero.

@@ -266,3 +266,35 @@ def test_sensing_radius_limits_the_neighbours() -> None:
     assert "v6" not in first.index and first["v3"] == pytest.approx(50.12, abs=0.01)
     assert near.neighbours["distance_m"].max() <= 30.5
     assert len(near.neighbours) < len(wide.neighbours)
+
+
+def test_constant_hdvs_as_in_the_paper(tmp_path: Path) -> None:
+    """hdv_model=constant: HDVs keep speed and lane, blind to the ego and to each other."""
+    net = make_net(tmp_path, "one", lanes=1, width=3.5)
+    cfg = make_scenario(tmp_path, "brake", net, "\n".join([
+        ego_xml(200.0, 0, 20.0, {"v_ref": 20}), hdv_xml("follower", 170.0, 0, 20.0)]),
+        end=6.0)
+    res = run_scenario(RunConfig(cfg, controller="sim-test",
+                                 overrides={"accel": "-3", "hdv_model": "constant"}))
+    np.testing.assert_allclose(res.neighbours["vx"], 20.0, atol=1e-9)
+    assert res.summary["collisions"] == 1  # the blind follower runs into the braking ego
+    # benchmark_overtake: HDV3 (30 m/s) drives through HDV4 (15 m/s) instead of queueing.
+    rec_res = run_scenario(RunConfig(resolve_config("benchmark_overtake"),
+                                     controller="sim-test", overrides={"hdv_model": "constant"}))
+    nb = rec_res.neighbours
+    for vid, v in (("hdv1", 15.0), ("hdv2", 15.0), ("hdv3", 30.0), ("hdv4", 15.0)):
+        np.testing.assert_allclose(nb.loc[nb["id"] == vid, "vx"], v, atol=1e-9)
+    assert (nb.groupby("id")["y"].agg(np.ptp) < 1e-9).all()
+
+
+def test_constant_hdvs_with_random_accelerations_keep_the_new_speed() -> None:
+    res = run_scenario(RunConfig(resolve_config("uncertain_hdvs"), controller="sim-test",
+                                 seed=2, overrides={"hdv_model": "constant",
+                                                    "hdv_accel_rate": "1"}))
+    assert res.summary["hdv_accel_episodes"] > 5
+    nb = res.neighbours.sort_values(["id", "t"])
+    dv = nb.groupby("id")["vx"].diff().dropna()
+    # Speeds change only by episode accelerations (|a| <= 3 m/s^2, dt = 0.1 s) and are held
+    # in between: many steps with exactly no change, some with a change.
+    assert (dv.abs() <= 0.3 + 1e-9).all()
+    assert (dv == 0).mean() > 0.2 and (dv != 0).any()
