@@ -126,15 +126,47 @@ def _slsqp_compare(ctrl, obs) -> dict[str, float]:
     return out
 
 
+def kkt_costs() -> dict[str, float]:
+    """FLOPs of one OSQP iteration and of one KKT refactorisation for the sparse QP.
+
+    The KKT matrix [[P + sigma I, A'], [A, -I/rho]] of the default sparse QP is factored by
+    SuperLU with a minimum-degree ordering of A + A' in symmetric mode (a stand-in for
+    OSQP's AMD-ordered QDLDL); nnz(L) gives 2 triangular solves = 4 nnz(L) FLOPs, the
+    factorisation sum_j c_j^2 (c_j = nonzeros below the diagonal of column j of L).
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    from erpf_sumo.control.params import MPCParams
+    from erpf_sumo.control.qp import SparseQP
+
+    qp = SparseQP(MPCParams())
+    P = qp._P_pattern.copy()
+    P.data[:] = 1.0
+    P = P + sp.triu(P, 1).T
+    A = qp._A
+    n, m = A.shape[1], A.shape[0]
+    K = sp.bmat([[P + 1e-6 * sp.eye(n), A.T], [A, -10.0 * sp.eye(m)]], format="csc")
+    lu = splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
+    L = lu.L.tocsc()
+    col = np.diff(L.indptr) - 1
+    nnz_l = float(L.nnz - L.shape[0])
+    per_iter = 4.0 * nnz_l + 4.0 * A.nnz + 2.0 * (2 * qp._P_pattern.nnz) + 20.0 * (n + m)
+    return {"n": float(n), "m": float(m), "nnz_L": nnz_l, "iteration": per_iter,
+            "factorisation": float(np.sum(col.astype(float) ** 2))}
+
+
 def flop_counts(m: int = 6, passes: float = 1.0, qp_iters: float = 25.0) -> dict[str, float]:
-    """Analytic FLOP counts of our ERPF evaluation and SQP pass (see docs/control.md).
+    """Analytic FLOP counts of our ERPF evaluation and control step (see docs/control.md).
 
     per_interaction: one (horizon step, neighbour) pair of the ``erpf`` cost with its
     gradient and Gauss-Newton curvature, counted operation by operation from
     ``erpf_sumo.risk.model`` (+, -, *, /, compare, sqrt, exp each one FLOP).
     per_step: one horizon step: m interactions, their sums, and the QP data of that step.
-    per_time_step: one control step: multi-start ranking, ``passes`` SQP passes of N steps,
-    the line-search evaluation, and ``qp_iters`` OSQP iterations on the sparse KKT system.
+    per_time_step: one control step: multi-start ranking (9 candidates x 10 strided steps),
+    ``passes`` SQP passes (risk at the linearisation point and at the line-search point, the
+    KKT refactorisation after the P update, ``qp_iters`` OSQP iterations in total).
     """
     rpf = 4 + 2 + 1 + 2 + 2 + 2 + 2  # scaled distance, phi and its two derivatives
     hist = 4 + 3 + 2 + 2 + 1 + 3 + 2 + 4 + 7  # sigmoid eta, its derivatives, chain rule
@@ -144,15 +176,15 @@ def flop_counts(m: int = 6, passes: float = 1.0, qp_iters: float = 25.0) -> dict
     N = 30
     qp_step = 4 + 6 + 8  # gamma*curv (4), linear term q = gamma (g - C p) (6), plan update
     per_step = m * per_int + qp_step
-    # sparse KKT: n = 153 variables, m = 303 rows; LDL' with ~3.3k nonzeros (measured with
-    # scipy's AMD-ordered factor of the same pattern), 2 triangular solves per iteration.
-    nnz_l = 3300
-    kkt_iter = 4 * nnz_l + 2 * 900 + 20 * (153 + 303)
-    factor = 2 * 9 * nnz_l  # numeric refactorisation after the P update, per pass
-    multi = 9 * 10 * (m * per_int)  # 9 candidates x 10 strided steps
-    per_time = multi + passes * (2 * N * per_step + factor + qp_iters * kkt_iter)
+    k = kkt_costs()
+    multi = 9 * 10 * (m * per_int)
+    per_time = (multi + passes * (2 * N * per_step + k["factorisation"])
+                + qp_iters * k["iteration"])
+    risk_only = multi + passes * 2 * N * m * per_int
     return {"per_interaction": float(per_int), "per_step": float(per_step),
-            "per_time_step": float(per_time)}
+            "per_time_step": float(per_time), "per_time_step_risk_only": float(risk_only),
+            "kkt_nnz_L": k["nnz_L"],
+            "osqp_iteration": k["iteration"], "kkt_factorisation": k["factorisation"]}
 
 
 def run() -> dict[str, object]:
@@ -193,6 +225,10 @@ def _table(doc: dict[str, object]) -> str:
     for k, label in (("per_interaction", "per interaction"), ("per_step", "per step"),
                      ("per_time_step", "per time step")):
         lines.append(f"{label:<16} {f['ours'][k]:>18,.0f} {f['paper'][k]:>8,.1f}")
+    lines.append(f"{'  risk terms only':<16} {f['ours']['per_time_step_risk_only']:>18,.0f}")
+    lines.append(f"(OSQP: nnz(L) = {f['ours']['kkt_nnz_L']:,.0f}, "
+                 f"{f['ours']['osqp_iteration']:,.0f} FLOPs/iteration, "
+                 f"{f['ours']['kkt_factorisation']:,.0f} per refactorisation)")
     meta = doc["meta"]
     lines.append("")
     lines.append(f"load average {meta['loadavg_1min']:.2f} on {meta['cpu_count']} CPUs; "
