@@ -323,9 +323,14 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
         "from its own MATLAB study, so they are comparable in shape, not digit for digit.",
         "",
     ]
+    if "code" in runs.columns and runs["code"].dropna().nunique() > 1:
+        n_code = runs["code"].dropna().nunique()
+        lines += [f"> **Warning**: these runs were made by {n_code} different versions of the "
+                  "code (column `code` of the runs table); sweep into a fresh directory for a "
+                  "consistent comparison.", ""]
     lines += [f"- **{h}**: {meaning}" for h, meaning in column_legend()]
     lines.append("")
-    lines.append(to_markdown(stats, ctrl_order))
+    lines.append(to_markdown(stats, ctrl_order, scen_order))
     notes = [(s, paper_note(s)) for s in scen_order if paper_note(s)]
     if notes:
         lines.append("Paper notes: " + " ".join(f"*{s}*: {n}" for s, n in notes))

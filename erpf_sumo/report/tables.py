@@ -99,8 +99,9 @@ def _fmt(v: object, header: str) -> str:
     return f"{float(v):.2f}"
 
 
-def to_markdown(stats: pd.DataFrame, controller_order: Sequence[str] = ()) -> str:
-    """A Markdown table per scenario of :func:`summarise_runs` output."""
+def to_markdown(stats: pd.DataFrame, controller_order: Sequence[str] = (),
+                scenario_order: Sequence[str] = ()) -> str:
+    """A Markdown table per scenario of :func:`summarise_runs` output, in the given orders."""
     order = {c: i for i, c in enumerate(controller_order)}
     out: list[str] = []
     headers = [c for c, _ in _COLUMNS] + ["paper"]
@@ -111,7 +112,11 @@ def to_markdown(stats: pd.DataFrame, controller_order: Sequence[str] = ()) -> st
                              stats["collisions min"].astype(float),
                              stats["collisions max"].astype(float), strict=True)
     ]
-    for scenario, block in stats.groupby(level="scenario", sort=False):
+    present = list(dict.fromkeys(stats.index.get_level_values("scenario")))
+    scenarios = [s for s in scenario_order if s in present]
+    scenarios += [s for s in present if s not in scenarios]
+    for scenario in scenarios:
+        block = stats.xs(scenario, level="scenario", drop_level=False)
         out.append(f"### {scenario}\n")
         multi = block.index.get_level_values("overrides").nunique() > 1 or (
             block.index.get_level_values("overrides") != ""

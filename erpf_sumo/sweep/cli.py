@@ -49,6 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="also re-run the runs stored as failed (finished runs are never re-run)")
     p.add_argument("--runner", metavar="MODULE:FUNCTION",
                    help="advanced: run function `f(RunSpec) -> result` instead of the SUMO runner")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print how many runs are stored, failed and to run, and stop")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=handle)
 
@@ -93,10 +95,22 @@ def handle(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    if args.dry_run:
+        status = ResultStore(args.out).statuses()
+        keys = list(dict.fromkeys(s.key for s in specs))
+        ok = sum(status.get(k) == "ok" for k in keys)
+        bad = sum(status.get(k) == "failed" for k in keys)
+        todo = len(keys) - ok - (0 if args.retry_failed else bad)
+        print(f"sweep (dry run): {len(keys)} runs ({len(scenarios)} scenarios x "
+              f"{len(controllers)} controllers x {len(seeds)} seeds"
+              f"{' x parameter sets' if vary else ''}): {ok} stored, {bad} stored as failed, "
+              f"{todo} to run -> {args.out}")
+        return 0
     summary = run_sweep(
         specs, args.out, workers=args.workers, scheduler=args.scheduler, run_fn=run_fn,
         retry_failed=args.retry_failed, progress=not args.no_progress,
     )
+    _warn_mixed_code(args.out, specs)
     where = summary.scheduler or f"{summary.workers} local worker(s)"
     print(
         f"sweep: {summary.total} runs: {summary.skipped} already stored, {summary.done} done, "
@@ -115,6 +129,26 @@ def handle(args: argparse.Namespace) -> int:
               f"{os.path.join(args.out, 'runs')}; re-run with --retry-failed to retry them")
         return 1
     return 0
+
+
+def _warn_mixed_code(out: str, specs) -> None:
+    """Say so when stored runs of this matrix come from other code than the current one."""
+    import sys
+
+    from erpf_sumo.sweep.execute import code_fingerprint
+    from erpf_sumo.sweep.store import ResultStore
+
+    runs = ResultStore(out).load_runs()
+    if "code" not in runs.columns or runs.empty:
+        return
+    keys = {s.key for s in specs}
+    mine = runs[runs["run_key"].isin(keys) & runs["code"].notna()]
+    other = mine[mine["code"] != code_fingerprint()]
+    if len(other):
+        print(f"sweep: warning: {len(other)} of the {len(mine)} stored runs of this matrix were "
+              f"made by other code than the current one (code {code_fingerprint()}); they were "
+              "kept, since code is not part of the run key. Sweep into a fresh --out to redo "
+              "them all.", file=sys.stderr)
 
 
 def _scenarios(names: list[str] | None) -> tuple[list[str], dict[str, str]]:

@@ -151,6 +151,8 @@ def run_sweep(
         ]
         counts = {"done": 0, "failed": 0}
         failed_keys: list[str] = []
+        client, own_client = (_connect(scheduler) if scheduler is not None and pending
+                              else (None, False))
         bar = _progress_bar(len(pending), progress)
 
         def record(outcome: RunOutcome) -> None:
@@ -168,14 +170,16 @@ def run_sweep(
 
         try:
             if pending:
-                if scheduler is not None:
-                    _run_dask(pending, scheduler, run_fn, record)
+                if client is not None:
+                    _run_dask(pending, client, run_fn, record)
                 else:
                     n = min(workers or os.cpu_count() or 1, len(pending))
                     _run_local(pending, n, run_fn, max_tasks_per_child, record)
         finally:
             if bar is not None:
                 bar.close()
+            if own_client:
+                client.close()
             store.consolidate()
     sched_name = None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler))
     return SweepSummary(
@@ -279,44 +283,49 @@ def failed_outcome(spec: RunSpec, exc: BaseException, message: str | None = None
             "traceback": "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
             "elapsed_s": float("nan"),
             "host": None,
+            "code": None,
         }
     )
     return RunOutcome(spec=spec, row=row, steps=None, neighbours=None)
 
 
 # ---------------------------------------------------------------------- Dask
-def _run_dask(
-    pending: Sequence[RunSpec],
-    scheduler: Any,
-    run_fn: RunFn | None,
-    record: Callable[[RunOutcome], None],
-) -> None:
+def _connect(scheduler: Any) -> tuple[Any, bool]:
+    """A Dask client for ``scheduler`` (an address, a cluster or a client); True if ours."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError as exc:
         raise UserError(
             "--scheduler needs Dask distributed, which is not installed; install the extra: "
             "pip install 'erpf-sumo[distributed]'"
         ) from exc
-    own = not isinstance(scheduler, Client)
-    if own:
-        address = getattr(scheduler, "scheduler_address", scheduler)
-        try:
-            client = Client(address, timeout="20s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise UserError(
-                f"could not connect to the Dask scheduler at {address!r} ({exc}); start one "
-                "with `dask scheduler` and workers with `dask worker ADDRESS --nthreads 1`, "
-                "or check the address (tcp://HOST:PORT)"
-            ) from exc
-    else:
-        client = scheduler
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    address = getattr(scheduler, "scheduler_address", scheduler)
+    try:
+        return Client(address, timeout="10s"), True
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UserError(
+            f"could not connect to the Dask scheduler at {address!r} ({exc}); start one "
+            "with `dask scheduler` and workers with `dask worker ADDRESS --nthreads 1`, "
+            "or check the address (tcp://HOST:PORT)"
+        ) from exc
+
+
+def _run_dask(
+    pending: Sequence[RunSpec],
+    client: Any,
+    run_fn: RunFn | None,
+    record: Callable[[RunOutcome], None],
+) -> None:
+    from distributed import as_completed
+
     tag = uuid.uuid4().hex[:8]
     by_key = {f"erpf-run-{s.key}-{tag}": s for s in pending}
+    futures = client.map(
+        execute_run, list(by_key.values()), run_fn=run_fn, key=list(by_key), pure=False
+    )
     try:
-        futures = client.map(
-            execute_run, list(by_key.values()), run_fn=run_fn, key=list(by_key), pure=False
-        )
         for fut in as_completed(futures):
             spec = by_key[fut.key]
             try:
@@ -325,9 +334,9 @@ def _run_dask(
                 outcome = failed_outcome(spec, exc, message="the Dask task failed")
             record(outcome)
             fut.release()
-    finally:
-        if own:
-            client.close()
+    except BaseException:
+        client.cancel(futures)
+        raise
 
 
 # ---------------------------------------------------------------------- helpers

@@ -13,6 +13,7 @@ The run function is injectable: any picklable callable ``run_fn(spec) -> result`
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import math
@@ -23,6 +24,8 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 from erpf_sumo.sweep.spec import RunSpec
@@ -49,7 +52,7 @@ class RunOutcome:
         One row of the runs table: the run's summary fields plus the key columns
         (``run_key, scenario, controller, seed, param_hash, overrides``) and
         ``run_status`` ("ok" or "failed"), ``error``, ``traceback``, ``elapsed_s`` [s],
-        ``host``.
+        ``host``, ``code`` (:func:`code_fingerprint`).
     steps : bytes or None
         Parquet-encoded per-step log (None when the run produced none).
     neighbours : bytes or None
@@ -84,6 +87,26 @@ def run_real(spec: RunSpec) -> Any:
         sumo_args=tuple(spec.sumo_args),
     )
     return run_scenario(cfg)
+
+
+@lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """12 hex digits of SHA-256 over the package's Python sources and the bundled scenario
+    files: which code made a run. Not part of the run key (resuming across an edit keeps
+    the old runs); the CLI and the report warn when a store mixes fingerprints."""
+    import erpf_sumo
+
+    pkg = Path(erpf_sumo.__file__).resolve().parent
+    files = sorted(pkg.rglob("*.py"))
+    for sub in ("sumo_nets", "routes"):
+        d = pkg.parent / sub
+        if d.is_dir():
+            files += sorted(p for p in d.rglob("*") if p.is_file())
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(pkg.parent)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def key_columns(spec: RunSpec) -> dict[str, Any]:
@@ -134,6 +157,7 @@ def execute_run(spec: RunSpec, run_fn: RunFn | None = None) -> RunOutcome:
             "traceback": tb,
             "elapsed_s": float(elapsed),
             "host": socket.gethostname(),
+            "code": code_fingerprint(),
         }
     )
     steps = neighbours = None

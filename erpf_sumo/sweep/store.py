@@ -38,7 +38,7 @@ SUBDIRS = ("runs", "steps", "neighbours")
 # Columns first in every runs file, in this order; the run summary fields follow, then TAIL.
 HEAD = ("run_key", "scenario", "controller", "seed", "param_hash", "overrides", "run_status",
         "error")
-TAIL = ("traceback", "elapsed_s", "host")
+TAIL = ("traceback", "elapsed_s", "host", "code")
 
 # Columns that measure wall time, hence differ between two runs of one seed.
 TIMING_MARKERS = ("solve_time", "elapsed", "wall", "host")

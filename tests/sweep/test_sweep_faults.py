@@ -122,3 +122,30 @@ def test_store_reads_back_what_the_sweep_wrote(tmp_path) -> None:
     assert len(nb) == 8 * 80 and set(nb["id"]) == {"hdv1", "hdv2"}
     steps = store.load_log("steps", [specs[0].key])
     assert len(steps) == 40 and (steps["run_key"] == specs[0].key).all()
+
+
+def test_runs_made_by_other_code_are_kept_and_reported(tmp_path, capsys) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from erpf_sumo.cli import main as cli_main
+    from erpf_sumo.report.build import build_report
+    from erpf_sumo.sweep.execute import code_fingerprint
+
+    argv = ["sweep", "--scenarios", "lane_change", "--controllers", "mpc", "--seeds", "2",
+            "--out", str(tmp_path), "--runner", "sweep_fakes:fake_run", "--no-progress"]
+    assert cli_main(argv) == 0
+    assert "warning" not in capsys.readouterr().err
+    runs = pd.read_parquet(tmp_path / "runs")
+    assert (runs["code"] == code_fingerprint()).all() and len(code_fingerprint()) == 12
+    # pretend one run was made by an older version of the code
+    path = tmp_path / "runs" / f"{runs['run_key'].iloc[0]}.parquet"
+    t = pq.read_table(path)
+    t = t.set_column(t.schema.get_field_index("code"), "code", pa.array(["0123456789ab"]))
+    pq.write_table(t, path)
+    assert cli_main(argv) == 0
+    cap = capsys.readouterr()
+    assert "2 already stored, 0 done" in cap.out
+    assert "warning: 1 of the 2 stored runs of this matrix were made by other code" in cap.err
+    text = build_report(tmp_path).path.read_text()
+    assert "made by 2 different versions of the code" in text

@@ -35,7 +35,8 @@ def pool_store(tmp_path_factory):
 
 
 def _comparable(df: pd.DataFrame) -> pd.DataFrame:
-    cols = [c for c in df.columns if not is_timing_column(c)]
+    # `code` says which source made a run: other helpers' commits during a test change it
+    cols = [c for c in df.columns if not is_timing_column(c) and c != "code"]
     return df[cols].sort_values("run_key").reset_index(drop=True)
 
 
