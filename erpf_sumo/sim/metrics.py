@@ -36,6 +36,8 @@ Definitions (``summary.json`` keys; units in the names):
 Added by the runner: ``off_road_time_s`` (control steps with the ego's footprint, taken
 lane-aligned, beyond a road edge, times the control period), ``ego_position_error_max_m``
 (largest distance between where the ego was commanded and where SUMO put it),
+``lane_changes`` (changes of the lane containing the ego's centre), ``target_lane_changes``
+(changes of the lane policy's target),
 ``hdv_accel_episodes``, ``sim_time_s``, ``wall_time_s``, ``control_period_s``,
 ``step_length_s``, ``lane_policy``, ``home_lane``.
 """

@@ -656,6 +656,8 @@ class _Run:
                        (logs.y[:k] - 0.5 * self.ego_w < self.road.y_min - 1e-6)
                        | (logs.y[:k] + 0.5 * self.ego_w > self.road.y_max + 1e-6))
                        * p.control_period),
+                   "lane_changes": int(np.count_nonzero(np.diff(logs.lane[:k]))),
+                   "target_lane_changes": int(np.count_nonzero(np.diff(logs.target_lane[:k]))),
                    "hdv_accel_episodes": int(self.hdv.episodes),
                    "lane_policy": p.lane_policy, "home_lane": p.home_lane}
         steps = pd.DataFrame({

@@ -70,6 +70,7 @@ def test_ego_is_where_it_was_commanded_on_a_rotated_net(tmp_path: Path) -> None:
     res = run_scenario(RunConfig(cfg, controller="sim-test"), hooks=[probe])
     steps = res.steps
     # The ego changed lanes and sped up, so the check covers lateral and heading motion.
+    assert res.summary["lane_changes"] == 2 and res.summary["target_lane_changes"] == 0
     assert steps["y"].iloc[-1] == pytest.approx(probe.road.lane_centres[2], abs=0.3)
     assert steps["v"].iloc[-1] > 29.0
     assert probe.road.lane_width == pytest.approx(3.3)
