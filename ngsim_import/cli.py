@@ -77,6 +77,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "at the window start)",
     )
     rp.add_argument(
+        "--replace",
+        type=int,
+        default=None,
+        metavar="VEHICLE_ID",
+        help="the ego takes this recorded vehicle's place instead of starting behind the "
+        "leader (its position, lane and speed; it is not replayed)",
+    )
+    rp.add_argument(
         "--controller",
         default="erpf",
         metavar="NAME",

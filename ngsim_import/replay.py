@@ -185,6 +185,8 @@ class RecordedTraffic:
     log_positions : bool
         Keep, for every replayed vehicle and step, the requested and the actual SUMO
         position (:attr:`trace`).
+    exclude : set of int
+        Vehicle ids not to replay (the one the ego replaces).
 
     Notes
     -----
@@ -194,7 +196,11 @@ class RecordedTraffic:
     """
 
     def __init__(
-        self, rec: Recorded, driven: set[int] | None = None, log_positions: bool = True
+        self,
+        rec: Recorded,
+        driven: set[int] | None = None,
+        log_positions: bool = True,
+        exclude: set[int] | None = None,
     ) -> None:
         self.rec = rec
         self.driven = set(driven or ())
@@ -204,7 +210,8 @@ class RecordedTraffic:
         # One sorted key over all vehicles' samples: (vehicle index) * _KEY + t.
         self._key = np.repeat(np.arange(rec.ids.size), np.diff(rec.starts)) * _KEY + rec.t
         self.present: dict[int, str] = {}  # vehicle index -> "replayed" | "driven"
-        self.done: set[int] = set()
+        # Vehicles never (or no longer) in the simulation: excluded ones from the start.
+        self.done: set[int] = {i for i, v in enumerate(rec.ids) if int(v) in (exclude or ())}
         self._requested: dict[int, tuple[float, float, float]] = {}
         self._trace: list[tuple[float, int, float, float, float, float]] = []
         self.skipped: list[int] = []
@@ -340,6 +347,11 @@ class ReplayConfig:
         Recorded Vehicle_ID the ego starts behind; None: the only vehicle, or the one present
         at the window start with the longest record in the window.
     controller : str
+    replace : int | None
+        Recorded Vehicle_ID the ego replaces: it starts at that vehicle's recorded front
+        position, lane and speed, and the vehicle is not replayed; ``leader`` (default: the
+        vehicle directly ahead in its lane) is then only the one the distance is logged to.
+        ``v_ref`` defaults to the replaced vehicle's mean speed.
     side : {"left", "right", "auto"}
         Overtaking side: "left"/"right" send the ego to that adjacent lane (lane policy
         "fixed"); "auto" lets the behaviour layer choose (policy "overtake": left first,
@@ -366,6 +378,7 @@ class ReplayConfig:
     window: tuple[float, float] | None = None
     leader: int | None = None
     controller: str = "erpf"
+    replace: int | None = None
     side: str = "auto"
     gap: float = 15.0
     v_ref: float | None = None
@@ -413,10 +426,25 @@ class ReplayResult:
     """A replay's outcome: the runner's result plus the replay's own records."""
 
     run: Any
-    leader_id: int
+    leader_id: int | None
     trace: pd.DataFrame
     leader_distance: pd.DataFrame
     info: dict[str, Any]
+
+
+def _leader_ahead(rec: Recorded, ai: int, tau: float, lane: int) -> int | None:
+    """Recorded vehicle nearest ahead of vehicle index ``ai`` in its lane at ``tau``."""
+    x0 = rec.state_at(ai, tau)[0]
+    best, best_x = None, math.inf
+    for i in range(rec.ids.size):
+        a, b = rec.starts[i], rec.starts[i + 1]
+        if i == ai or not (rec.t[a] <= tau <= rec.t[b - 1]):
+            continue
+        xi = rec.state_at(i, tau)[0]
+        li = int(rec.lane_id[a + min(np.searchsorted(rec.t[a:b], tau), b - a - 1)])
+        if li == lane and x0 < xi < best_x:
+            best, best_x = int(rec.ids[i]), xi
+    return best
 
 
 def _pick_leader(rec: Recorded) -> int:
@@ -477,42 +505,51 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
     if not i80_net().is_file():
         raise UserError(f"{i80_net()} is missing; build it with `make nets`")
     rec = load_recorded(cfg.data, cfg.period, cfg.window, cfg.raw_positions)
-    leader = cfg.leader if cfg.leader is not None else _pick_leader(rec)
-    li = rec.index(leader)
-    t_first, t_last = rec.span(li)
-    if t_last - t_first < 1.0:
-        raise UserError(f"vehicle {leader} is in the window for {t_last - t_first:.1f} s only")
     tau0 = 0.1  # the ego is in the simulation after the first SUMO step
+    # The anchor is the vehicle the ego starts from: behind the leader, or in the place of
+    # the replaced vehicle.
+    anchor = (
+        cfg.replace
+        if cfg.replace is not None
+        else (cfg.leader if cfg.leader is not None else _pick_leader(rec))
+    )
+    ai = rec.index(anchor)
+    t_first, t_last = rec.span(ai)
+    if t_last - t_first < 1.0:
+        raise UserError(f"vehicle {anchor} is in the window for {t_last - t_first:.1f} s only")
     if t_first > tau0 + 1e-6:
         w0 = (cfg.window[0] if cfg.window else 0.0) + t_first
         raise UserError(
-            f"vehicle {leader} enters the window {t_first:.1f} s after its start; start the "
+            f"vehicle {anchor} enters the window {t_first:.1f} s after its start; start the "
             f"window when it is there (--window {w0:.1f}:...)"
         )
-    x, y, vx, vy = rec.state_at(li, tau0)
-    lane = int(
-        np.interp(
-            tau0,
-            rec.t[rec.starts[li] : rec.starts[li + 1]],
-            rec.lane_id[rec.starts[li] : rec.starts[li + 1]],
-        )
-    )
+    x, y, vx, vy = rec.state_at(ai, tau0)
+    sl = slice(rec.starts[ai], rec.starts[ai + 1])
+    lane = int(rec.lane_id[sl][min(np.searchsorted(rec.t[sl], tau0), sl.stop - sl.start - 1)])
     if lane > N_MAIN or y < 0:
         raise UserError(
-            f"vehicle {leader} is on the on-ramp at the window start; pick a later window"
+            f"vehicle {anchor} is on the on-ramp at the window start; pick a later window"
         )
     home = N_MAIN - lane  # SUMO lane index (0 = rightmost = NGSIM lane 6)
     v0 = float(max(np.hypot(vx, vy), 0.0))
-    seg = slice(rec.starts[li], rec.starts[li + 1])
-    v_mean = float(np.mean(np.hypot(rec.vx[seg], rec.vy[seg])))
-    v_ref = cfg.v_ref if cfg.v_ref is not None else max(1.5 * v_mean, v_mean + 3.0)
-    ego_front = x - float(rec.length[li]) - cfg.gap
+    v_mean = float(np.mean(np.hypot(rec.vx[sl], rec.vy[sl])))
+    if cfg.replace is not None:
+        ego_front = x
+        leader = cfg.leader if cfg.leader is not None else _leader_ahead(rec, ai, tau0, lane)
+        if leader is not None:
+            rec.index(leader)
+        v_ref = cfg.v_ref if cfg.v_ref is not None else max(v_mean, 1.0)
+    else:
+        leader = anchor
+        ego_front = x - float(rec.length[ai]) - cfg.gap
+        v_ref = cfg.v_ref if cfg.v_ref is not None else max(1.5 * v_mean, v_mean + 3.0)
     if ego_front < EGO_LENGTH:
         raise UserError(
-            f"the ego does not fit behind vehicle {leader} at the window start (its rear is "
-            f"at {x - rec.length[li]:.1f} m of the section); start the window later or "
+            f"the ego does not fit behind vehicle {anchor} at the window start (its rear is "
+            f"at {x - rec.length[ai]:.1f} m of the section); start the window later or "
             "reduce --gap"
         )
+    seg = sl
     params: dict[str, str] = {
         "v_ref": f"{v_ref:.4f}",
         "home_lane": str(home),
@@ -527,7 +564,7 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
         target = home + 1 if cfg.side == "left" else home - 1
         if not 0 <= target < N_MAIN:
             raise UserError(
-                f"--side {cfg.side}: vehicle {leader} is in NGSIM lane {lane}, which has no "
+                f"--side {cfg.side}: vehicle {anchor} is in NGSIM lane {lane}, which has no "
                 f"lane to its {cfg.side}"
             )
         params["lane_policy"] = "fixed"
@@ -545,8 +582,14 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
         "departSpeed": f"{v0:.4f}",
     }
     scen_cfg = _write_scenario(cfg.out / "tmp", end, ego_attrs, params)
-    driven = set(int(v) for v in rec.ids if int(v) != leader) if cfg.sumo_traffic else set()
-    hook = RecordedTraffic(rec, driven=driven)
+    driven = (
+        {int(v) for v in rec.ids if int(v) not in (leader, cfg.replace)}
+        if cfg.sumo_traffic
+        else set()
+    )
+    hook = RecordedTraffic(
+        rec, driven=driven, exclude={cfg.replace} if cfg.replace is not None else None
+    )
     run_cfg = RunConfig(
         config=scen_cfg,
         controller=cfg.controller,
@@ -556,11 +599,11 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
         sumo_args=cfg.sumo_args,
     )
     result = run_scenario(run_cfg, hooks=[hook], progress=progress)
-    lid = sumo_id(leader)
+    lid = sumo_id(leader) if leader is not None else ""
     nb = result.neighbours
     dist = (
         nb[nb["id"] == lid][["t", "distance_m", "clearance_m", "x", "y"]].reset_index(drop=True)
-        if len(nb)
+        if len(nb) and leader is not None
         else pd.DataFrame(columns=["t", "distance_m", "clearance_m", "x", "y"])
     )
     trace = hook.trace
@@ -570,6 +613,7 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
         "window": list(cfg.window) if cfg.window else None,
         "leader_id": leader,
         "leader_sumo_id": lid,
+        "replaced_id": cfg.replace,
         "leader_lane_id": lane,
         "side": cfg.side,
         "v_ref_mps": v_ref,
@@ -627,6 +671,7 @@ def replay_cli(args: Any) -> int:
         period=args.period,
         window=parse_window(args.window),
         leader=args.leader,
+        replace=args.replace,
         controller=args.controller,
         side=args.side,
         gap=args.gap,

@@ -203,3 +203,24 @@ def test_same_seed_same_result(derived_dataset: Path, tmp_path: Path) -> None:
         a.run.steps.drop(columns=["solve_time_s"]), b.run.steps.drop(columns=["solve_time_s"])
     )
     pd.testing.assert_frame_equal(a.trace, b.trace)
+
+
+def test_ego_replaces_a_recorded_vehicle(derived_dataset: Path, tmp_path: Path) -> None:
+    # At 10 s vehicle 11 drives in NGSIM lane 2 with vehicle 1 ahead of it in that lane.
+    res = run_replay(
+        ReplayConfig(
+            derived_dataset, tmp_path / "r", window=(10.0, 30.0), replace=11, controller="mpc"
+        )
+    )
+    assert res.run.summary["status"] == "completed"
+    assert res.info["replaced_id"] == 11 and res.leader_id == 1
+    assert 11 not in set(res.trace.vehicle_id) and 1 in set(res.trace.vehicle_id)
+    rec = load_window(derived_dataset, start=10.0, end=10.5).to_pandas()
+    r11 = rec[rec.vehicle_id == 11].sort_values("t")
+    x_front = float(np.interp(r11.t.iloc[0] + 0.1, r11.t, r11.x))
+    v_rec = float(np.interp(r11.t.iloc[0] + 0.1, r11.t, np.hypot(r11.vx, r11.vy)))
+    st = res.run.steps
+    assert st.x.iloc[0] == pytest.approx(x_front - 2.5, abs=0.05)  # ego centre, 5 m long
+    assert st.y.iloc[0] == pytest.approx(6 * 3.6576 - 1.5 * 3.6576, abs=0.01)  # lane 2
+    assert st.v.iloc[0] == pytest.approx(v_rec, abs=0.05)
+    assert len(res.leader_distance) > 150
