@@ -22,8 +22,13 @@ Definitions (``summary.json`` keys; units in the names):
 ``progress_m``
     Distance the ego travelled along the road.
 ``lane_change_time_s``
-    From the first step whose target lane is not the home lane to the first time the ego's centre is
-    within ``lane_tolerance`` of the new target lane centre; null if no change or never.
+    Time from the start of the run until the ego's centre is first within
+    ``lane_tolerance`` of the first target lane other than the home lane (the paper's
+    "reaches the target lane at t = 3.5 s"); null if the target never changes or is never
+    reached.
+``lane_change_duration_s``
+    Duration of that manoeuvre: from the last time the ego was within ``lane_tolerance``
+    of the home-lane centre (before arriving) to its arrival.
 ``rms_jerk_mps3``
     RMS of the longitudinal jerk, finite differences of the commanded acceleration.
 ``peak_lat_accel_mps2``
@@ -119,6 +124,7 @@ def summarise(
         "speed_ratio": _f(np.mean(v) / v_ref) if k and v_ref > 0 else None,
         "progress_m": float(x_final - x_start),
         "lane_change_time_s": None,
+        "lane_change_duration_s": None,
         "rms_jerk_mps3": None,
         "peak_lat_accel_mps2": None,
         "solve_time_median_ms": None,
@@ -142,5 +148,9 @@ def summarise(
             k0 = int(changed[0])
             done = np.flatnonzero(np.abs(y[k0:] - y_ref[k0]) <= lane_tolerance)
             if done.size:
-                out["lane_change_time_s"] = float(t[k0 + int(done[0])] - t[k0])
+                kd = k0 + int(done[0])
+                home = np.flatnonzero(np.abs(y[: kd + 1] - base) <= lane_tolerance)
+                kl = int(home[-1]) if home.size else 0
+                out["lane_change_time_s"] = float(t[kd] - t[0])
+                out["lane_change_duration_s"] = float(t[kd] - t[kl])
     return out

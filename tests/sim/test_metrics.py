@@ -33,7 +33,9 @@ def test_metrics_closed_form() -> None:
     assert s["mean_speed_mps"] == 25.0
     assert abs(s["speed_ratio"] - 25.0 / 30.0) < 1e-12
     assert s["progress_m"] == 500.0
-    assert abs(s["lane_change_time_s"] - 2.0) < 1e-9  # step 10 -> step 30
+    # Target changes at step 10; the ego jumps from 1.75 to 5.20 m between steps 29 and 30.
+    assert abs(s["lane_change_time_s"] - 3.0) < 1e-9  # t[30] - t[0]
+    assert abs(s["lane_change_duration_s"] - 0.1) < 1e-9  # t[30] - t[29]
     assert abs(s["rms_jerk_mps3"] - 20.0) < 1e-9
     assert abs(s["peak_lat_accel_mps2"] - 5.0) < 1e-9
     assert abs(s["solve_time_median_ms"] - 1.5) < 1e-9
@@ -53,5 +55,6 @@ def test_no_neighbours_and_fixed_lane_change_from_the_start() -> None:
         ttc_threshold=1.5, lane_tolerance=0.25, y_home=1.75,
     )
     assert s["min_clearance_m"] is None and s["min_ttc_s"] is None
-    first = int(np.flatnonzero(np.abs(y - 5.25) <= 0.25)[0])
-    assert abs(s["lane_change_time_s"] - 0.1 * first) < 1e-9
+    # y climbs 3.5/19 m per step: within 0.25 m of 1.75 up to step 1, of 5.25 from step 18.
+    assert abs(s["lane_change_time_s"] - 1.8) < 1e-9
+    assert abs(s["lane_change_duration_s"] - 1.7) < 1e-9
