@@ -1,8 +1,10 @@
 """Stream NGSIM trajectory files (either published layout) into SI-unit Arrow tables.
 
 Memory stays bounded whatever the file size: the file is read block by block
-(``block_size`` bytes at a time) with pyarrow's streaming CSV reader, each block is filtered
-(location, period) and converted to SI units, and only the converted block is handed on.
+(``block_size`` bytes at a time, each cut at its last newline), each block is parsed by
+pyarrow's multi-threaded CSV parser (the text layout's runs of whitespace collapsed to
+commas first), filtered (location, period) and converted to SI units, and only the
+converted block is handed on.
 
 Layouts (see :mod:`ngsim_import.schema`) are told apart by the first line: a line holding
 NGSIM column names is the data portal's CSV header; a line of 18 numbers (separated by runs
@@ -345,14 +347,6 @@ def iter_ngsim(
     yield from _iter_blocks(info, location, period, block_size)
 
 
-class _WidthError(Exception):
-    pass
-
-
-def _raise_width(row: pcsv.InvalidRow) -> str:
-    return "error"
-
-
 def _iter_blocks(
     info: SourceInfo, location: str | None, period: str | None, block_size: int
 ) -> Iterator[pa.Table]:
@@ -365,7 +359,6 @@ def _iter_blocks(
     ropts = pcsv.ReadOptions(column_names=names, use_threads=True, block_size=1 << 22)
     popts = pcsv.ParseOptions(
         delimiter=info.delimiter if info.layout == "csv-header" else ",",
-        invalid_row_handler=_raise_width,
     )
     copts = pcsv.ConvertOptions(
         column_types=types, include_columns=wanted, strings_can_be_null=False
