@@ -56,7 +56,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     for key, val in summary.items():
         if isinstance(val, float):
             text = f"{val:.4g}" if abs(val) < 1e4 else f"{val:.1f}"
-        elif val is None:
+        elif val is None or val == "":
             text = "-"
         else:
             text = str(val)
