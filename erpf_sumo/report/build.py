@@ -77,7 +77,9 @@ def build_report(
     ctrl_order = _order(runs["controller"].unique(), CONTROLLER_ORDER, controllers, "controller")
     runs = runs[runs["scenario"].isin(scen_order) & runs["controller"].isin(ctrl_order)]
     ok = runs[runs["run_status"] == "ok"]
-    stats = summarise_runs(runs)
+    rep = representative_runs(ok)
+    rep_keys = set(zip(rep["scenario"], rep["controller"], rep["overrides"], strict=True))
+    stats = summarise_runs(runs, paper_rows=rep_keys)
 
     fig_dir = root / "figures"
     fig_dir.mkdir(exist_ok=True)
@@ -98,7 +100,6 @@ def build_report(
             result.missing[name] = f"could not be drawn: {type(exc).__name__}: {exc}"
             print(f"erpf-sumo report: figure {name}: {result.missing[name]}", file=sys.stderr)
 
-    rep = representative_runs(ok)
     draw("comparison", lambda: F.comparison_bars(summarise_runs(rep), scen_order, ctrl_order))
     for scen in scen_order:
         ex = example[example["scenario"] == scen]

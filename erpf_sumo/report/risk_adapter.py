@@ -42,15 +42,28 @@ def risk_params_of(controller: str, overrides: dict[str, str]):
         return RiskParams()
 
 
+# The heatmap window around the ego (as drawn by risk_figures.field_heatmap_figure).
+WINDOW_BEHIND, WINDOW_AHEAD = 10.0, 110.0  # [m]
+WINDOW_Y = (0.0, 7.0)  # [m]
+
+
 def pick_instants(steps: pd.DataFrame, neighbours: pd.DataFrame,
                   wanted: Sequence[float] = PAPER_INSTANTS) -> list[float]:
-    """Control instants [s] nearest to ``wanted`` at which some neighbour is sensed.
+    """Control instants [s] nearest to ``wanted`` with a neighbour inside the heatmap window.
 
-    Instants past the end of the run are replaced by 1/3 and 2/3 of its duration.
+    Instants past the end of the run are replaced by 1/3 and 2/3 of its duration. A window
+    without any neighbour would show an empty field.
     """
-    times = np.sort(neighbours["t"].unique())
+    ego = steps[["t", "x"]].rename(columns={"x": "ego_x"})
+    ego = ego.assign(_t=ego["t"].round(6)).drop(columns="t")
+    nb = neighbours.assign(_t=neighbours["t"].round(6)).merge(ego, on="_t", how="inner")
+    ahead = nb["x"] - nb["ego_x"]
+    inside = ((ahead > -WINDOW_BEHIND) & (ahead < WINDOW_AHEAD)
+              & (nb["y"] > WINDOW_Y[0]) & (nb["y"] < WINDOW_Y[1]))
+    times = np.sort(nb.loc[inside, "t"].unique())
     if times.size == 0:
-        raise MissingData("no neighbour was sensed during the run")
+        raise MissingData("no neighbour came within the heatmap window (10 m behind to 110 m "
+                          "ahead of the ego, on the first two lanes) during the run")
     t_end = float(steps["t"].max())
     goals = list(wanted) if max(wanted) <= t_end else [t_end / 3, 2 * t_end / 3]
     return [float(times[np.argmin(np.abs(times - g))]) for g in goals]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import numpy as np
 import pandas as pd
@@ -39,13 +39,17 @@ def _col(df: pd.DataFrame, name: str) -> pd.Series:
     return pd.Series(np.nan, index=df.index, dtype=float)
 
 
-def summarise_runs(runs: pd.DataFrame) -> pd.DataFrame:
+def summarise_runs(
+    runs: pd.DataFrame, paper_rows: Collection[tuple[str, str, str]] | None = None
+) -> pd.DataFrame:
     """One row per (scenario, controller, overrides) with the report's statistics.
 
     Parameters
     ----------
     runs : DataFrame
         The runs table (``ResultStore.load_runs()``): one row per run.
+    paper_rows : collection of (scenario, controller, overrides), optional
+        The rows that get the paper's numbers (default: the rows without overrides).
 
     Returns
     -------
@@ -76,7 +80,8 @@ def summarise_runs(runs: pd.DataFrame) -> pd.DataFrame:
             "RMS jerk [m/s³]": _col(ok, "rms_jerk_mps3").mean(),
             "solve p50 [ms]": _col(ok, "solve_time_median_ms").median(),
             "solve p95 [ms]": _col(ok, "solve_time_p95_ms").median(),
-            "paper": paper_text(key[0], key[1]) if key[2] == "" else "",
+            "paper": paper_text(key[0], key[1])
+            if (key in paper_rows if paper_rows is not None else key[2] == "") else "",
         }
         rows.append((key, row))
     if not rows:
