@@ -47,7 +47,8 @@ def build_report(
     scenarios: Sequence[str] | None = None,
     controllers: Sequence[str] | None = None,
 ) -> ReportResult:
-    """Write ``DIR/report.md`` and ``DIR/figures/*.png`` from the store at ``DIR``.
+    """Write ``DIR/report.md``, ``DIR/figures/*.png`` and ``DIR/stats.csv`` (the tables'
+    numbers, one row per scenario, controller and parameter set) from the store at ``DIR``.
 
     Parameters
     ----------
@@ -119,6 +120,10 @@ def build_report(
     heat_label = heat_scen or "no scene"
     if heat.instants:
         heat_label = f"{heat_scen}, {heat.ctrl} run, seed {ex_seed}"
+    csv = root / "stats.csv"
+    tmp_csv = csv.with_name(f".{csv.name}.{os.getpid()}.tmp")
+    stats.to_csv(tmp_csv)
+    tmp_csv.replace(csv)
     text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed,
                      (heat_label, heat.instants), result,
                      studies)

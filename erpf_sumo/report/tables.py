@@ -20,6 +20,7 @@ _COLUMNS: tuple[tuple[str, str], ...] = (
     ("collisions total", "sum over runs"),
     ("runs with any", "share of runs with at least one collision"),
     ("mean speed [m/s]", "mean over runs of the run's mean ego speed"),
+    ("speed / v_ref", "mean over runs of the run's mean speed over its reference speed"),
     ("min clearance [m]", "smallest footprint clearance over all runs"),
     ("min TTC [s]", "smallest time to collision over all runs (— if never closing)"),
     ("RMS jerk [m/s³]", "mean over runs of the run's RMS longitudinal jerk"),
@@ -55,8 +56,8 @@ def summarise_runs(
     -------
     DataFrame indexed by (scenario, controller, overrides), columns ``runs, failed,
     collisions mean, collisions min, collisions max, collisions total, runs with any,
-    mean speed [m/s], min clearance [m], min TTC [s], RMS jerk [m/s³], solve p50 [ms],
-    solve p95 [ms]`` and ``paper`` (the paper's numbers as text, "" if none).
+    mean speed [m/s], speed / v_ref, min clearance [m], min TTC [s], RMS jerk [m/s³],
+    solve p50 [ms], solve p95 [ms]`` and ``paper`` (the paper's numbers as text, "" if none).
     """
     runs = runs.copy()
     if "overrides" not in runs.columns:
@@ -75,6 +76,7 @@ def summarise_runs(
             "collisions total": coll.sum(min_count=1),
             "runs with any": (coll > 0).mean() if coll.notna().any() else math.nan,
             "mean speed [m/s]": _col(ok, "mean_speed_mps").mean(),
+            "speed / v_ref": _col(ok, "speed_ratio").mean(),
             "min clearance [m]": _col(ok, "min_clearance_m").min(),
             "min TTC [s]": _col(ok, "min_ttc_s").min(),
             "RMS jerk [m/s³]": _col(ok, "rms_jerk_mps3").mean(),
@@ -97,7 +99,7 @@ def _fmt(v: object, header: str) -> str:
         return v or "—"
     if header in ("runs", "failed"):
         return str(int(v))
-    if header == "runs with any":
+    if header in ("runs with any", "speed / v_ref"):
         return f"{100 * float(v):.0f} %"
     if header == "collisions total":
         return f"{float(v):g}"

@@ -202,11 +202,14 @@ class ResultStore:
         files = self.run_files()
         if not files:
             return pd.DataFrame(columns=list(HEAD + TAIL))
-        tables = [pq.read_table(p) for p in files]
-        target = _order(_unify([t.schema for t in tables]))
+        target = _order(_unify([pq.read_schema(p) for p in files]))
         import pyarrow as pa
+        import pyarrow.dataset as ds
 
-        table = pa.concat_tables([_conform(t, target) for t in tables])
+        try:  # one scan with the unified schema: missing columns come back as nulls
+            table = ds.dataset([str(p) for p in files], schema=target, format="parquet").to_table()
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError):
+            table = pa.concat_tables([_conform(pq.read_table(p), target) for p in files])
         return table.to_pandas()
 
     def load_log(self, kind: str, keys: Iterable[str] | None = None) -> pd.DataFrame:

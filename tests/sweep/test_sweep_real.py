@@ -161,6 +161,13 @@ def test_report_builds_every_figure(pool_store) -> None:
         assert f"(figures/{name}.png)" in text
     assert "### uncertain_hdvs" in text and "collisions 0/run (0–0) over 20 runs" in text
     assert "Figure not drawn" not in text
+    stats = pd.read_csv(pool_store / "stats.csv")
+    assert len(stats) == 4 and stats["runs"].tolist() == [2, 2, 2, 2]
+    runs = pd.read_parquet(pool_store / "runs")
+    want = runs[(runs["scenario"] == "uncertain_hdvs") & (runs["controller"] == "erpf")]
+    got = stats[(stats["scenario"] == "uncertain_hdvs") & (stats["controller"] == "erpf")]
+    assert got["mean speed [m/s]"].iloc[0] == pytest.approx(want["mean_speed_mps"].mean())
+    assert got["min clearance [m]"].iloc[0] == pytest.approx(want["min_clearance_m"].min())
     assert "ERPF vs RPF risk field at t = 3.0 s (uncertain_hdvs, erpf run, seed 0)" in text
 
 

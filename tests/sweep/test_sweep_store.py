@@ -88,6 +88,8 @@ def test_store_roundtrip_temporaries_and_schema_unification(tmp_path) -> None:
     store.write(execute_run(good, fake_run))
     # ... and a killed write leaves a hidden temporary, which readers ignore.
     (store.runs_dir / ".x.parquet.123.tmp").write_bytes(b"half a file")
+    before = store.load_runs()  # reads a mixed-schema store right, before consolidation
+    assert len(before) == 2 and before["mean_speed_mps"].notna().sum() == 1
     assert store.consolidate() == 1  # the failed run's file is rewritten with all columns
     df = pd.read_parquet(tmp_path / "runs")
     assert sorted(df["seed"]) == [1, 3]
