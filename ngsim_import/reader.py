@@ -1,10 +1,11 @@
 """Stream NGSIM trajectory files (either published layout) into SI-unit Arrow tables.
 
 Memory stays bounded whatever the file size: the file is read block by block
-(``block_size`` bytes at a time, each cut at its last newline), each block is parsed by
-pyarrow's multi-threaded CSV parser (the text layout's runs of whitespace collapsed to
-commas first), filtered (location, period) and converted to SI units, and only the
-converted block is handed on.
+(``block_size`` bytes at a time): the data-portal CSV with pyarrow's streaming reader
+(``pyarrow.csv.open_csv``), the text layout in byte blocks cut at their last newline whose
+runs of whitespace are collapsed to commas before pyarrow parses them. Each block is
+filtered (location, period) and converted to SI units, and only the converted block is
+handed on.
 
 Layouts (see :mod:`ngsim_import.schema`) are told apart by the first line: a line holding
 NGSIM column names is the data portal's CSV header; a line of 18 numbers (separated by runs
@@ -35,7 +36,7 @@ from ngsim_import.schema import (
 
 Layout = Literal["csv-header", "text-18"]
 
-DEFAULT_BLOCK_SIZE: int = 16 << 20
+DEFAULT_BLOCK_SIZE: int = 4 << 20
 """Bytes read per block [B]; peak memory is a small multiple of this."""
 
 #: Offset between a period's nominal start and its first Global_Time [s]. The 4:00 pm I-80
@@ -344,15 +345,52 @@ def iter_ngsim(
         Naming the file, line and column of the first bad row.
     """
     info = detect_layout(path)
-    yield from _iter_blocks(info, location, period, block_size)
+    if info.layout == "csv-header":
+        yield from _iter_csv(info, location, period, block_size)
+    else:
+        yield from _iter_blocks(info, location, period, block_size)
+
+
+def _iter_csv(
+    info: SourceInfo, location: str | None, period: str | None, block_size: int
+) -> Iterator[pa.Table]:
+    """The data-portal CSV: pyarrow's streaming reader (``open_csv``), only the needed
+    columns converted, with their types given (no inference)."""
+    names = list(info.columns)
+    wanted = [c for c in names if c in RENAME or c == "Location"]
+    skip = 0  # lines up to and including the header
+    with info.path.open("rb") as fh:
+        for raw in fh:
+            skip += 1
+            if raw.strip():
+                break
+    ropts = pcsv.ReadOptions(
+        column_names=names, skip_rows=skip, block_size=block_size, use_threads=True
+    )
+    popts = pcsv.ParseOptions(delimiter=info.delimiter)
+    copts = pcsv.ConvertOptions(
+        column_types={c: _arrow_type(c) for c in wanted},
+        include_columns=wanted,
+        strings_can_be_null=False,
+    )
+    try:
+        reader = pcsv.open_csv(
+            info.path, read_options=ropts, parse_options=popts, convert_options=copts
+        )
+        for batch in reader:
+            yield _convert_block(info, batch, location, period)
+    except pa.ArrowInvalid as exc:
+        if "Expected" in str(exc) and "columns" in str(exc):
+            raise _find_width_error(info, start_line=skip + 1) from None
+        raise _bad_value_error(info, exc, info.path, skip, 0) from None
 
 
 def _iter_blocks(
     info: SourceInfo, location: str | None, period: str | None, block_size: int
 ) -> Iterator[pa.Table]:
-    """Both layouts: read ``block_size`` bytes at a time, cut at the last newline, parse the
-    block with pyarrow's multi-threaded CSV parser (whitespace runs of the text layout
-    collapsed to commas first), convert, yield."""
+    """The text layout: read ``block_size`` bytes at a time, cut at the last newline,
+    collapse runs of whitespace to commas (numpy), parse the block with pyarrow's
+    multi-threaded CSV parser, convert, yield. (Also works for a headered CSV.)"""
     names = list(info.columns)
     wanted = [c for c in names if c in RENAME or c == "Location"]
     types = {c: _arrow_type(c) for c in wanted}
