@@ -132,7 +132,10 @@ class RiskMPC:
     def _initial_guess(self) -> FloatArray:
         if self._U_prev is None:
             return np.zeros((self.params.N, NU))
-        return np.vstack([self._U_prev[1:], self._U_prev[-1:]])
+        U = np.empty_like(self._U_prev)
+        U[:-1] = self._U_prev[1:]
+        U[-1] = self._U_prev[-1]
+        return U
 
     def candidates(self, prob: StepProblem, lane_centres: FloatArray) -> FloatArray:
         """Candidate input sequences (C, N, 2) for the multi-start; row 0 is ``prob.U_init``.
@@ -186,8 +189,7 @@ class RiskMPC:
         return cand[i], i
 
     def _clip(self, U: FloatArray) -> FloatArray:
-        p = self.params
-        return np.clip(U, [p.a_min, -p.vy_max], [p.a_max, p.vy_max])
+        return np.minimum(np.maximum(U, self._u_lo), self._u_hi)
 
     def _precompute(self) -> None:
         p = self.params

@@ -107,8 +107,8 @@ class MPCParams:
     multi_start: bool = True
     """Start the SQP from the best (by the true objective) of a few candidate manoeuvres: the
     shifted previous plan and its combinations with moderate (a_min / 2) and hard (a_min)
-    braking and with a lane change to every other lane. The risk term is nonconvex; this picks the homotopy class
-    (stay / brake / change lane) before the local SQP refines it."""
+    braking and with a lane change to every other lane. The risk term is nonconvex; this
+    picks the homotopy class (stay / brake / change lane) before the local SQP refines it."""
     multi_start_stride: int = 3
     """The multi-start ranks candidates with the risk sampled on every stride-th step
     (times the stride): a ranking, not the objective the SQP then minimises. The RPF is

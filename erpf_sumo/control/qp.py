@@ -123,12 +123,30 @@ class _Base:
             P = self._P_pattern.copy()
             P.data = P_data
             self.solver.setup(P, q, self._A, lo, hi, **_settings(self.p))
+            # The wrapper's update()/solve() copy data for OSQP's derivative support and
+            # rebuild an info namespace each call (~30 us per QP here); use the extension
+            # object they wrap when this osqp version exposes it. Bounds are finite-clipped
+            # (+-1e30) by us, as update() would.
+            core = getattr(self.solver, "_solver", None)
+            self._core = core if all(
+                hasattr(core, a) for a in ("update_data_vec", "update_data_mat", "solve",
+                                           "info", "solution")) else None
+            self._first = True
+        if self._core is None:
+            if not self._first:
+                self.solver.update(q=q, l=lo, u=hi, Px=P_data)
+            res = self.solver.solve(raise_error=False)
+            info, x = res.info, res.x
         else:
-            self.solver.update(q=q, l=lo, u=hi, Px=P_data)
-        res = self.solver.solve(raise_error=False)
-        info = res.info
+            core = self._core
+            if not self._first:
+                core.update_data_vec(q=q, l=lo, u=hi)
+                core.update_data_mat(P_x=P_data, P_i=None, A_x=None, A_i=None)
+            core.solve()
+            info, x = core.info, core.solution.x
+        self._first = False
         ok = int(info.status_val) == _SOLVED
-        return res.x, ok, str(info.status), int(info.iter)
+        return np.array(x), ok, str(info.status), int(info.iter)
 
 
 def _relative(d: QPInputs) -> QPInputs:
