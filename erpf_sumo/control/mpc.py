@@ -170,22 +170,41 @@ class RiskMPC:
         return out
 
     def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> tuple[FloatArray, int]:
-        """The candidate of :meth:`candidates` with the lowest true objective, and its index."""
+        """The candidate of :meth:`candidates` with the lowest true objective, and its index.
+
+        Candidate 0 (the initial guess) is evaluated on the whole horizon in the same call as
+        the others' strided samples; when it wins, that evaluation is kept in
+        ``prob.extra["start_eval"]`` so the SQP does not evaluate its start again.
+        """
         p = self.params
         cand = self.candidates(prob, lane_centres)
         C = cand.shape[0]
-        if C == 1:
-            return cand[0], 0
         S = rollout_batch(prob.s0, cand, p.dt)
-        J = tracking_cost_batch(p, S, cand, prob.s_ref, prob.u_prev)
+        Jt = tracking_cost_batch(p, S, cand, prob.s_ref, prob.u_prev)
         m = prob.pred.shape[1]
-        # risk on every stride-th step (k = stride, 2 stride, ..), weighted by the stride
-        ks = np.arange(p.multi_start_stride, p.N + 1, p.multi_start_stride)
+        N = p.N
+        # risk on every stride-th step (k = stride, 2 stride, ..), weighted by the stride;
+        # candidate 0 on every step (rows 0..N-1), the others strided (rows N..)
+        st = p.multi_start_stride
+        ks = np.arange(st, N + 1, st)
         nk = ks.size
-        obs = np.broadcast_to(prob.pred[None, ks], (C, nk, m, 2)).reshape(C * nk, m, 2)
-        ev = self.risk.evaluate(prob.snap, S[:, ks, :2].reshape(C * nk, 2), obs)
-        J = J + p.gamma * p.multi_start_stride * np.asarray(ev.per_step).reshape(C, nk).sum(1)
-        i = int(np.argmin(J))
+        ego = np.concatenate([S[0, 1:, :2], S[1:, ks, :2].reshape(-1, 2)])
+        obs = np.concatenate([
+            prob.pred[1:],
+            np.broadcast_to(prob.pred[None, ks], (C - 1, nk, m, 2)).reshape(-1, m, 2),
+        ])
+        ev = self.risk.evaluate(prob.snap, ego, obs)
+        per = np.asarray(ev.per_step)
+        score = Jt.copy()
+        score[0] += p.gamma * st * per[ks - 1].sum()
+        score[1:] += p.gamma * st * per[N:].reshape(C - 1, nk).sum(axis=1)
+        i = int(np.argmin(score))
+        if i == 0:
+            from erpf_sumo.risk.model import RiskEval
+
+            ev0 = RiskEval(float(per[:N].sum()), ev.grad[:N], ev.curv[:N], per[:N],
+                           ev.per_obstacle)
+            prob.extra["start_eval"] = (float(Jt[0] + p.gamma * ev0.value), ev0, S[0])
         return cand[i], i
 
     def _clip(self, U: FloatArray) -> FloatArray:
@@ -277,6 +296,7 @@ class RiskMPC:
         prob.extra["U_shift"] = prob.U_init
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
             prob.U_init, prob.extra["start"] = self.pick_start(prob, obs.road.lane_centres)
+            prob.extra["start_U"] = prob.U_init
         return prob
 
     def solve(self, prob: StepProblem) -> dict[str, Any]:
@@ -297,7 +317,10 @@ class RiskMPC:
                 out["J"] = self.objective(r.U, prob)[0]
             return out
 
-        J, ev, S = self.objective(U, prob)
+        if "start_eval" in prob.extra and prob.U_init is prob.extra.get("start_U"):
+            J, ev, S = prob.extra["start_eval"]
+        else:
+            J, ev, S = self.objective(U, prob)
         feas = self.feasible(U, S, prob)
         ok = False
         iters = 0
