@@ -549,7 +549,6 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
             f"at {x - rec.length[ai]:.1f} m of the section); start the window later or "
             "reduce --gap"
         )
-    seg = sl
     params: dict[str, str] = {
         "v_ref": f"{v_ref:.4f}",
         "home_lane": str(home),
@@ -569,7 +568,7 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
             )
         params["lane_policy"] = "fixed"
         params["target_lane"] = str(target)
-    window_len = float(rec.t[seg][-1]) if cfg.end is None else cfg.end
+    window_len = float(rec.t[sl][-1])  # the anchor's record ends (it leaves the section)
     # Risk-aware controllers may pass the leader above v_ref: allow 30 % over it.
     cap = (SECTION_LENGTH - _END_MARGIN - ego_front) / max(1.3 * v_ref, v0, 1e-3)
     end = min(window_len, cap) if cfg.end is None else cfg.end
