@@ -47,14 +47,16 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
     ctrl = make_controller(name)
     w = world(m)
     ctrl.reset()
-    times, iters, passes = [], [], []
+    times, iters, passes, cpu = [], [], [], []
     snaps = []
     collided = False
     for i in range(STEPS):
         obs = w.observe()
         if name == "erpf" and i in SNAPSHOTS:
             snaps.append(_slsqp_compare(ctrl, obs))
+        c0 = time.thread_time()
         cmd = ctrl.step(obs)
+        cpu.append(time.thread_time() - c0)
         times.append(cmd.solve_time_s)
         iters.append(cmd.iterations)
         passes.append(cmd.diagnostics["sqp_passes"])
@@ -64,6 +66,7 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
     out: dict[str, object] = {
         "median_ms": float(np.median(t)),
         "p95_ms": float(np.percentile(t, 95)),
+        "cpu_median_ms": float(np.median(cpu[1:]) * 1e3),
         "iterations_median": float(np.median(iters[1:])),
         "iterations_p95": float(np.percentile(iters[1:], 95)),
         "sqp_passes_mean": float(np.mean(passes[1:])),
@@ -91,10 +94,12 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
 def _slsqp_compare(ctrl, obs) -> dict[str, float]:
     """This step's nonconvex problem solved by our SQP and by SLSQP from the same start.
 
-    Two starts: "warm" is the controller's own start (multi-start pick around the shifted
-    previous plan, what the closed loop really solves); "cold" is U = 0 (hold speed and
-    lane) for both solvers, i.e. the problem solved from scratch. The comparison runs on a
-    copy of the controller, because ``prepare`` advances the risk history.
+    Two variants: "warm" is the problem the closed loop really solves, from the controller's
+    own start (the multi-start pick around the shifted previous plan); "cold" is the same
+    instant solved from scratch as a first step of a run (no previous command, so no
+    step-change bound on u_0) from U = 0 (hold speed and lane), which is feasible. The
+    comparison runs on a copy of the controller, because ``prepare`` advances the risk
+    history.
     """
     import copy
 
@@ -105,8 +110,10 @@ def _slsqp_compare(ctrl, obs) -> dict[str, float]:
         ctrl.qp.solver = solver
     prob = twin.prepare(obs)
     out: dict[str, float] = {}
+    u_prev = prob.u_prev
     for label, U0 in (("warm", prob.U_init.copy()), ("cold", np.zeros_like(prob.U_init))):
         prob.U_init = U0
+        prob.u_prev = u_prev if label == "warm" else None
         twin.solve(prob)  # OSQP set up / warmed as in the running controller
         reps = []
         for _ in range(5):
@@ -206,19 +213,27 @@ def run() -> dict[str, object]:
 
 def _table(doc: dict[str, object]) -> str:
     lines = []
-    hdr = (f"{'controller':<11} {'nb':>3} {'median ms':>10} {'p95 ms':>8} {'OSQP it':>8} "
-           f"{'passes':>6} {'fallb':>5} {'coll':>4} {'SLSQP x':>8} {'J gap':>9}")
+    hdr = (f"{'controller':<11} {'nb':>3} {'median ms':>10} {'p95 ms':>8} {'cpu ms':>7} "
+           f"{'OSQP it':>8} "
+           f"{'passes':>6} {'fallb':>5} {'coll':>4} {'SLSQP x':>8} {'J gap':>9} "
+           f"{'warm x':>7} {'warm gap':>9}")
     lines.append(hdr)
     lines.append("-" * len(hdr))
     for name, per in doc["controllers"].items():
         for m, r in per.items():
             ratio = f"{r['slsqp_ratio']:.0f}" if "slsqp_ratio" in r else ""
             gap = f"{r['objective_gap']:+.2e}" if "objective_gap" in r else ""
+            wr = f"{r['slsqp_ratio_warm']:.0f}" if "slsqp_ratio_warm" in r else ""
+            wg = f"{r['objective_gap_warm']:+.1e}" if "objective_gap_warm" in r else ""
             lines.append(
                 f"{name:<11} {m:>3} {r['median_ms']:>10.3f} {r['p95_ms']:>8.3f} "
-                f"{r['iterations_median']:>8.0f} {r['sqp_passes_mean']:>6.2f} "
-                f"{r['fallbacks']:>5d} {int(r['collided']):>4d} {ratio:>8} {gap:>9}"
+                f"{r['cpu_median_ms']:>7.3f} {r['iterations_median']:>8.0f} "
+                f"{r['sqp_passes_mean']:>6.2f} "
+                f"{r['fallbacks']:>5d} {int(r['collided']):>4d} {ratio:>8} {gap:>9} "
+                f"{wr:>7} {wg:>9}"
             )
+    lines.append("SLSQP x / J gap: SLSQP time / our SQP time and (J_ours - J_slsqp)/|J_slsqp| "
+                 "(worst snapshot), cold start U = 0; warm: the closed loop's own start")
     f = doc["flops"]
     lines.append("")
     lines.append(f"{'FLOPs':<16} {'ours (erpf, 6 nb)':>18} {'paper':>8}")
