@@ -103,11 +103,7 @@ def _slsqp_compare(ctrl, obs) -> dict[str, float]:
     """
     import copy
 
-    solver, ctrl.qp.solver = ctrl.qp.solver, None  # OSQP objects do not deep-copy
-    try:
-        twin = copy.deepcopy(ctrl)
-    finally:
-        ctrl.qp.solver = solver
+    twin = copy.deepcopy(ctrl)  # the copy sets up its own OSQP object
     prob = twin.prepare(obs)
     out: dict[str, float] = {}
     u_prev = prob.u_prev

@@ -110,6 +110,11 @@ class CBFController:
         self._solver: osqp.OSQP | None = None
         self.filter_active_steps = 0
 
+    def __getstate__(self) -> dict[str, object]:
+        state = dict(self.__dict__)
+        state["_solver"] = None  # OSQP objects do not copy; set up again on first use
+        return state
+
     @property
     def fallbacks(self) -> int:
         return self.mpc.fallbacks

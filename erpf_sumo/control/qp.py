@@ -111,11 +111,20 @@ class _Base:
     def __init__(self, p: MPCParams) -> None:
         self.p = p
         self.solver: osqp.OSQP | None = None
+        self._core = None
         self.Q, self.QN, self.R, self.Rd = weights(p)
 
     def reset(self) -> None:
         """Drop the OSQP object (a new run sets it up again on its first solve)."""
         self.solver = None
+        self._core = None
+
+    def __getstate__(self) -> dict[str, object]:
+        # OSQP objects cannot be copied or pickled: a copy sets up its own on first solve.
+        state = dict(self.__dict__)
+        state["solver"] = None
+        state["_core"] = None
+        return state
 
     def _solve(self, P_data, q, lo, hi) -> tuple[FloatArray, bool, str, int]:
         if self.solver is None:

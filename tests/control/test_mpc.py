@@ -239,3 +239,28 @@ def test_cbf_keeps_the_barrier_behind_a_slow_leader() -> None:
     ok = slack[:-1] < 1e-6
     # discrete-time barrier condition along the closed loop: h_{k+1} >= (1 - kappa) h_k
     assert np.all(hs[1:][ok] >= (1 - kappa) * hs[:-1][ok] - 1e-3)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_controller_copies_and_pickles_mid_run(name) -> None:
+    """A copy (or a pickled controller in another process) continues with the same plan up to
+    the solver tolerances: the OSQP object (and so its internal warm start) is not copied
+    but set up again, so the inexact QP and with it the SQP's stopping point may differ
+    slightly; histories, previous plan and counters are copied."""
+    import copy
+    import pickle
+
+    ctrl = make_controller(name)
+    w = slow_leader()
+    for _ in range(5):
+        w.advance(ctrl.step(w.observe()), 0.1)
+    obs = w.observe()
+    twin = copy.deepcopy(ctrl)
+    other = pickle.loads(pickle.dumps(ctrl))
+    a, b, c = ctrl.step(obs), twin.step(obs), other.step(obs)
+    for x in (b, c):
+        np.testing.assert_array_equal(x.diagnostics["eta"], a.diagnostics["eta"])  # history
+        assert abs(x.accel - a.accel) < 0.25 and abs(x.v_lat - a.v_lat) < 0.25
+        np.testing.assert_allclose(x.plan, a.plan, atol=1.0)
+    np.testing.assert_array_equal(b.plan, c.plan)  # both cold OSQP: identical
+    assert b.diagnostics["fallbacks"] == a.diagnostics["fallbacks"]
