@@ -106,10 +106,17 @@ def handle(args: argparse.Namespace) -> int:
               f"{' x parameter sets' if vary else ''}): {ok} stored, {bad} stored as failed, "
               f"{todo} to run -> {args.out}")
         return 0
-    summary = run_sweep(
-        specs, args.out, workers=args.workers, scheduler=args.scheduler, run_fn=run_fn,
-        retry_failed=args.retry_failed, progress=not args.no_progress,
-    )
+    try:
+        summary = run_sweep(
+            specs, args.out, workers=args.workers, scheduler=args.scheduler, run_fn=run_fn,
+            retry_failed=args.retry_failed, progress=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        import sys
+
+        print(f"sweep: stopped; every finished run is stored in {args.out}; run the same "
+              "command again to resume", file=sys.stderr)
+        raise
     _warn_mixed_code(args.out, specs)
     where = summary.scheduler or f"{summary.workers} local worker(s)"
     print(

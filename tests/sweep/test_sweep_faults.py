@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import pytest
 from sweep_fakes import expected_summary, fake_run
 
 from erpf_sumo.sweep.engine import run_sweep
@@ -77,7 +78,8 @@ def test_crashing_worker_process_fails_only_its_run(tmp_path) -> None:
     _assert_matches_direct_calls(runs[runs["run_status"] == "ok"], specs)
 
 
-def test_killed_cli_sweep_resumes_without_duplicates(tmp_path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["kill-9", "ctrl-c"])
+def test_killed_cli_sweep_resumes_without_duplicates(tmp_path, sig) -> None:
     out = tmp_path / "store"
     cmd = [sys.executable, "-m", "erpf_sumo.cli", "sweep", "--scenarios", *SCENARIOS,
            "--controllers", *CONTROLLERS, "--seeds", "2", "--workers", "1", "--out", str(out),
@@ -91,8 +93,11 @@ def test_killed_cli_sweep_resumes_without_duplicates(tmp_path) -> None:
     while time.monotonic() < deadline and len(list(runs_dir.glob("*.parquet"))) < 3:
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its worker processes, mid-run
-    proc.wait(timeout=30)
+    os.killpg(proc.pid, sig)  # the CLI and its worker processes, mid-run
+    _, err = proc.communicate(timeout=30)
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130
+        assert b"run the same command again to resume" in err
     landed = {p.name for p in runs_dir.glob("*.parquet")}
     assert 3 <= len(landed) < 8
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
