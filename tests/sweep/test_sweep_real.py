@@ -7,6 +7,7 @@ or results between runs would show as a mismatch.
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -44,7 +45,7 @@ def test_pool_and_dask_cluster_give_the_same_runs(pool_store, tmp_path) -> None:
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster:
         res = run_sweep(SPECS, tmp_path, scheduler=cluster.scheduler_address, progress=False)
     assert (res.total, res.done, res.failed, res.workers) == (8, 8, 0, None)
     assert res.scheduler.startswith("tcp://")
