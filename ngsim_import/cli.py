@@ -32,9 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cv.add_argument("--location", default="i-80", help="Location to keep (default: i-80)")
     cv.add_argument("--period", default=None, help="keep only this period, e.g. 0400-0415")
     cv.add_argument("--overwrite", action="store_true", help="replace an existing DATASET")
-    cv.add_argument(
-        "--block-mb", type=float, default=4.0, help="read block size [MiB] (default 4)"
-    )
+    cv.add_argument("--block-mb", type=float, default=4.0, help="read block size [MiB] (default 4)")
     cv.set_defaults(func=_convert)
 
     sg = ngsub.add_parser(

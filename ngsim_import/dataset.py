@@ -50,7 +50,7 @@ from ngsim_import.schema import DATASET_UNITS
 BUCKET_S: float = 60.0
 """Width of a time-bucket partition [s]."""
 
-SHARD_BYTES: int = 96 << 20
+SHARD_BYTES: int = 32 << 20
 """Source bytes per cleaning shard [B]: bounds the memory of pass 2."""
 
 META_NAME = "_ngsim.json"
@@ -123,9 +123,11 @@ class ConvertReport:
 
 
 def _stage_table(tab: pa.Table) -> pa.Table:
+    """Add the SUMO-frame positions and drop the columns the dataset does not keep."""
     lx = tab.column("local_x").to_numpy(zero_copy_only=False)
     ly = tab.column("local_y").to_numpy(zero_copy_only=False)
     x, y = local_to_sumo(lx, ly)
+    tab = tab.drop_columns([c for c in tab.schema.names if c in _UNUSED])
     return tab.append_column("x_raw", pa.array(x)).append_column("y_raw", pa.array(y))
 
 
@@ -351,26 +353,30 @@ def _pass_grouped(blocks: Iterator[pa.Table], sink: _Sink) -> None:
 
 
 def _pass_sharded(blocks: Iterator[pa.Table], sink: _Sink, stage: Path, n_shards: int) -> None:
-    """Two passes for any row order: stage rows into ``n_shards`` files by vehicle id, then
-    clean one shard (holding whole vehicles) at a time."""
+    """Two passes for any row order: stage rows into ``n_shards`` Arrow IPC files by
+    vehicle id, then clean one shard (holding whole vehicles) at a time."""
     stage.mkdir()
-    writers: dict[int, pq.ParquetWriter] = {}
+    sinks: dict[int, pa.OSFile] = {}
+    writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
     try:
         for tab in blocks:
             shard_np = tab.column("vehicle_id").to_numpy(zero_copy_only=False) % n_shards
             for k in np.unique(shard_np):
                 part = tab.filter(pa.array(shard_np == k))
-                if int(k) not in writers:
-                    writers[int(k)] = pq.ParquetWriter(
-                        stage / f"{int(k)}.parquet", part.schema, compression="none"
-                    )
-                writers[int(k)].write_table(part)
+                k = int(k)
+                if k not in writers:
+                    sinks[k] = pa.OSFile(str(stage / f"{k}.arrow"), "wb")
+                    writers[k] = pa.ipc.new_stream(sinks[k], part.schema)
+                writers[k].write_table(part)
     finally:
-        for w in writers.values():
+        for k, w in writers.items():
             w.close()
-    for f in sorted(stage.glob("*.parquet")):
-        sink.put(pq.read_table(f))
+            sinks[k].close()
+    for f in sorted(stage.glob("*.arrow"), key=lambda p: int(p.stem)):
+        with pa.memory_map(str(f)) as src:
+            sink.put(pa.ipc.open_stream(src).read_all())
         sink.flush()
+        f.unlink()
     shutil.rmtree(stage)
 
 
