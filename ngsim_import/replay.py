@@ -215,6 +215,9 @@ class RecordedTraffic:
         self._requested: dict[int, tuple[float, float, float]] = {}
         self._trace: list[tuple[float, int, float, float, float, float]] = []
         self.skipped: list[int] = []
+        """Vehicle ids SUMO refused to add."""
+        self.lost: list[int] = []
+        """Replayed vehicle ids SUMO removed before their record ended."""
 
     # -- StepHook
     def on_start(self, ctx: Any) -> None:
@@ -238,6 +241,15 @@ class RecordedTraffic:
         tc = ctx.traci
         now = float(ctx.time)
         tau = now + float(ctx.step_length)
+        live = set(tc.vehicle.getIDList()) | set(tc.simulation.getPendingVehicles())
+        # A replayed vehicle SUMO removed on its own (it should not happen; e.g. a --set
+        # collision action) is counted and no longer moved.
+        for i in [i for i, kind in self.present.items() if kind == "replayed"]:
+            if sumo_id(self.rec.ids[i]) not in live:
+                del self.present[i]
+                self._requested.pop(i, None)
+                self.done.add(i)
+                self.lost.append(int(self.rec.ids[i]))
         if self.log_positions and self._requested:
             for i, (tq, xq, yq) in self._requested.items():
                 x, y = tc.vehicle.getPosition(sumo_id(self.rec.ids[i]))
@@ -246,17 +258,12 @@ class RecordedTraffic:
         eps = 1e-6
         active = np.flatnonzero((self.first <= tau + eps) & (self.last >= tau - eps))
         # Remove replayed vehicles whose record has ended.
-        ended = [
+        for i in [
             i for i, kind in self.present.items() if kind == "replayed" and self.last[i] < tau - eps
-        ]
-        if ended:
-            live = set(tc.vehicle.getIDList()) | set(tc.simulation.getPendingVehicles())
-            for i in ended:
-                sid = sumo_id(self.rec.ids[i])
-                if sid in live:
-                    tc.vehicle.remove(sid)
-                del self.present[i]
-                self.done.add(i)
+        ]:
+            tc.vehicle.remove(sumo_id(self.rec.ids[i]))
+            del self.present[i]
+            self.done.add(i)
         if active.size == 0:
             return
         # Interpolate every active vehicle's state at tau (vectorised over vehicles).
@@ -620,6 +627,7 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
         "recorded_vehicles": int(rec.ids.size),
         "sumo_driven": sorted(driven),
         "skipped_vehicles": hook.skipped,
+        "lost_vehicles": hook.lost,
         "replay_position_error_max_m": float(trace.error_m.max()) if len(trace) else 0.0,
         "leader_min_distance_m": float(dist.distance_m.min()) if len(dist) else None,
         "leader_min_clearance_m": float(dist.clearance_m.min()) if len(dist) else None,

@@ -45,6 +45,7 @@ def test_raw_truck_positions_reproduced_within_5cm(truck_dataset: Path, tmp_path
     assert err.max() < 0.05
     # SUMO's speed of the truck follows the record too (setPreviousSpeed each step).
     assert res.info["replay_position_error_max_m"] < 0.05
+    assert res.info["lost_vehicles"] == [] and res.info["skipped_vehicles"] == []
 
 
 @pytest.mark.parametrize("controller", available())
