@@ -339,7 +339,8 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
     lines.append(to_markdown(stats, ctrl_order, scen_order))
     notes = [(s, paper_note(s)) for s in scen_order if paper_note(s)]
     if notes:
-        lines.append("Paper notes: " + " ".join(f"*{s}*: {n}" for s, n in notes))
+        lines += ["What the paper reports, per scenario:", ""]
+        lines += [f"- *{s}*: {n}" for s, n in notes]
         lines.append("")
     lines += ["## Figures", ""]
     lines += _figure_md("comparison", "Comparison", result)
@@ -347,9 +348,9 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
         lines += _figure_md(f"trajectories_{scen}",
                             f"Trajectories, {scen} (seed {ex_seed})", result,
                             "Ego path y over x and speed over time, one line per controller.")
-        lines += _figure_md(f"ef_distance_{scen}", f"EF and distance, {scen} (seed {ex_seed})",
-                            result, "EF per neighbour with the critical threshold, and distance "
-                            "to each neighbour with the safety distance.")
+        lines += _figure_md(f"ef_distance_{scen}", f"EF and clearance, {scen} (seed {ex_seed})",
+                            result, "EF per neighbour with the critical threshold, and clearance "
+                            "(footprint gap) to each neighbour with the clearance threshold.")
     label, instants = heat
     for i in (1, 2):
         when = f"at t = {instants[i - 1]:.1f} s " if len(instants) >= i else f"{i}/2 "

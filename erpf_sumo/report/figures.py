@@ -176,7 +176,7 @@ def ef_distance(
     ef_threshold : float [-]
         The critical EF (the paper's 2.2).
     safety_distance : float [m]
-        The clearance threshold drawn on the distance panel.
+        The clearance threshold drawn on the distance panel (whose axis stops at 50 m).
     """
     if neighbours is None or neighbours.empty:
         raise MissingData("no neighbour log for this run")
@@ -198,14 +198,16 @@ def ef_distance(
     ax_ef.axhline(ef_threshold, color="#c00000", ls="--", lw=1.2,
                   label=f"EF threshold {ef_threshold:g}")
     ax_d.axhline(safety_distance, color="#c00000", ls="--", lw=1.2,
-                 label=f"safety distance {safety_distance:g} m")
+                 label=f"clearance threshold {safety_distance:g} m")
     ax_ef.set_ylabel("EF [-]")
     ax_ef.set_title(f"{title}: adaptive evolution factor per neighbour")
     what = "clearance (footprint gap)" if dcol == "clearance_m" else "distance"
     ax_d.set_ylabel(f"{what} [m]")
     ax_d.set_xlabel("t [s]")
     ax_d.set_title(f"{what} to each neighbour")
-    ax_d.set_ylim(bottom=0)
+    # what matters is near the threshold: far-away neighbours are cut off at 50 m
+    top = float(np.nanmax(neighbours[dcol].to_numpy(float))) if len(neighbours) else 1.0
+    ax_d.set_ylim(0.0, max(min(top * 1.05, 50.0), 3.0 * safety_distance))
     for ax in (ax_ef, ax_d):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, ncols=min(len(ids) + 1, 4), loc="upper right")
