@@ -153,6 +153,10 @@ def run_sweep(
         failed_keys: list[str] = []
         client, own_client = (_connect(scheduler) if scheduler is not None and pending
                               else (None, False))
+        sched_name = None
+        if scheduler is not None:
+            sched_name = str(getattr(getattr(client, "scheduler", None), "address", None)
+                             or getattr(scheduler, "scheduler_address", scheduler))
         bar = _progress_bar(len(pending), progress)
 
         def record(outcome: RunOutcome) -> None:
@@ -181,7 +185,6 @@ def run_sweep(
             if own_client:
                 client.close()
             store.consolidate()
-    sched_name = None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler))
     return SweepSummary(
         out=store.root,
         total=len(unique),
