@@ -31,9 +31,7 @@ from erpf_sumo.control.model import (
     NU,
     reference,
     rollout,
-    rollout_batch,
     stacked,
-    tracking_cost_batch,
     weights,
 )
 from erpf_sumo.control.params import MPCParams
@@ -148,25 +146,33 @@ class RiskMPC:
         N, dt = p.N, p.dt
         base = prob.U_init
         a0 = base[0, 0] if prob.u_prev is None else prob.u_prev[0]
-        k = np.arange(1, N + 1, dtype=float)
-        targets = np.array([0.5 * p.a_min, p.a_min])[:, None]
-        a_ramp = np.maximum(targets, min(a0, 0.0) - p.da_max * k[None, :])  # (2, N)
-        v = np.maximum(prob.s0[2] + dt * np.cumsum(a_ramp, axis=1), 0.0)
-        a_brake = np.diff(v, axis=1, prepend=prob.s0[2]) / dt
-        longs = np.vstack([base[None, :, 0], a_brake])  # (3, N)
+        # braking ramps: v_k = max(v0 + dt cumsum(a), 0), a = diff(v) / dt
+        a_ramp = np.maximum(self._brake_targets, min(a0, 0.0) - self._da_k)  # (2, N)
+        v = np.empty((2, N + 1))
+        v[:, 0] = prob.s0[2]
+        np.cumsum(a_ramp, axis=1, out=v[:, 1:])
+        v[:, 1:] *= dt
+        v[:, 1:] += prob.s0[2]
+        np.maximum(v, 0.0, out=v)
         y0 = prob.s0[1]
-        c = np.asarray(lane_centres, dtype=float)
+        c = self._lanes_cache(lane_centres)
         c = c[(np.abs(c - y0) >= 0.5) & (c >= prob.y_lo) & (c <= prob.y_hi)]
-        dy = (c - y0)[:, None]  # (L, 1)
-        T = np.maximum(np.maximum(1.5 * np.abs(dy) / p.vy_max,
-                                  np.sqrt(6.0 * np.abs(dy) * dt / p.dvy_max)), 2 * dt)
-        tau = np.minimum(np.arange(N + 1)[None, :] * dt / T, 1.0)
-        y = dy * tau * tau * (3.0 - 2.0 * tau)  # (L, N+1), relative to y0
-        lats = np.vstack([base[None, :, 1], np.diff(y, axis=1) / dt])  # (1 + L, N)
-        nl, nv = longs.shape[0], lats.shape[0]
-        out = np.empty((nl * nv, N, NU))
-        out[:, :, 0] = np.repeat(longs, nv, axis=0)
-        out[:, :, 1] = np.tile(lats, (nl, 1))
+        L = c.size
+        nv = 1 + L
+        out = np.empty((3 * nv, N, NU))
+        out[:nv, :, 0] = base[:, 0]
+        out[nv:, :, 0] = np.repeat((v[:, 1:] - v[:, :-1]) * (1.0 / dt), nv, axis=0)
+        out[::nv, :, 1] = base[:, 1]
+        if L:
+            dy = (c - y0)[:, None]  # (L, 1)
+            ady = np.abs(dy)
+            T = np.maximum(np.maximum(1.5 / p.vy_max * ady, np.sqrt(6.0 * dt / p.dvy_max * ady)),
+                           2 * dt)
+            tau = np.minimum(self._t_k / T, 1.0)
+            y = dy * tau * tau * (3.0 - 2.0 * tau)  # (L, N+1), relative to y0
+            vy = (y[:, 1:] - y[:, :-1]) * (1.0 / dt)
+            for j in range(3):  # the 3 longitudinal variants share the lateral ones
+                out[j * nv + 1 : (j + 1) * nv, :, 1] = vy
         return out
 
     def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> tuple[FloatArray, int]:
@@ -179,8 +185,8 @@ class RiskMPC:
         p = self.params
         cand = self.candidates(prob, lane_centres)
         C = cand.shape[0]
-        S = rollout_batch(prob.s0, cand, p.dt)
-        Jt = tracking_cost_batch(p, S, cand, prob.s_ref, prob.u_prev)
+        S = self.rollout_many(prob.s0, cand)
+        Jt = self.tracking_many(S, cand, prob)
         m = prob.pred.shape[1]
         N = p.N
         # risk on every stride-th step (k = stride, 2 stride, ..), weighted by the stride;
@@ -224,10 +230,37 @@ class RiskMPC:
         self._u_lo = np.tile([p.a_min, -p.vy_max], (N, 1))
         self._u_hi = np.tile([p.a_max, p.vy_max], (N, 1))
         self._du_max = np.array([p.da_max, p.dvy_max])
+        self._brake_targets = np.array([[0.5 * p.a_min], [p.a_min]])
+        self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
+        self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
+        self._lanes_key: tuple[float, ...] | None = None
+        self._lanes_arr = np.zeros(0)
+
+    def _lanes_cache(self, lane_centres: FloatArray) -> FloatArray:
+        key = tuple(np.asarray(lane_centres, dtype=float).tolist())
+        if key != self._lanes_key:
+            self._lanes_key, self._lanes_arr = key, np.asarray(key, dtype=float)
+        return self._lanes_arr
 
     def rollout(self, s0: FloatArray, U: FloatArray) -> FloatArray:
         """States (N+1, 3) under inputs U (N, 2): S = calA s0 + calB U."""
         return (self._calA @ s0 + U.reshape(-1) @ self._calBT).reshape(-1, 3)
+
+    def rollout_many(self, s0: FloatArray, U: FloatArray) -> FloatArray:
+        """States (C, N+1, 3) under C input sequences U (C, N, 2)."""
+        C = U.shape[0]
+        return (self._calA @ s0 + U.reshape(C, -1) @ self._calBT).reshape(C, -1, 3)
+
+    def tracking_many(self, S: FloatArray, U: FloatArray, prob: StepProblem) -> FloatArray:
+        """:meth:`tracking` of C plans (C, N+1, 3), (C, N, 2): (C,)."""
+        e = S - prob.s_ref
+        dU = U[:, 1:] - U[:, :-1]
+        j = (np.einsum("cki,ki->c", e * e, self._Ws) + np.einsum("cki,ki->c", U * U, self._Wr)
+             + np.einsum("cki,ki->c", dU * dU, self._Wd[1:]))
+        if prob.u_prev is not None:
+            d0 = U[:, 0] - prob.u_prev
+            j += (d0 * d0) @ self._Wd[0]
+        return j
 
     def tracking(self, S: FloatArray, U: FloatArray, prob: StepProblem) -> float:
         """Tracking part of the objective (same value as :func:`.model.tracking_cost`)."""
@@ -335,7 +368,9 @@ class RiskMPC:
             curv = beta * np.asarray(ev.curv, dtype=float)
             grad = np.asarray(ev.grad, dtype=float)
             risk_H = gamma * curv
-            risk_q = gamma * (grad - np.einsum("kij,kj->ki", curv, P_bar))
+            CP = curv[:, :, 0] * P_bar[:, :1]
+            CP += curv[:, :, 1] * P_bar[:, 1:]
+            risk_q = gamma * (grad - CP)
             r = self.qp.solve(
                 QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo, prob.y_hi, risk_H, risk_q,
                          prox=mu, U_prox=U)
@@ -358,7 +393,9 @@ class RiskMPC:
                 dP = S_qp[1:, :2] - P_bar
                 m_qp = self.tracking(S_qp, r.U, prob) + gamma * (
                     float(ev.value) + float(np.sum(grad * dP))
-                    + 0.5 * float(np.einsum("ki,kij,kj->", dP, curv, dP))
+                    + 0.5 * float(np.vdot(curv[:, 0, 0], dP[:, 0] ** 2)
+                                  + 2.0 * np.vdot(curv[:, 0, 1], dP[:, 0] * dP[:, 1])
+                                  + np.vdot(curv[:, 1, 1], dP[:, 1] ** 2))
                 )
                 pred_dec = J - m_qp
                 if pred_dec <= 1e-12 * max(1.0, abs(J)):

@@ -158,3 +158,25 @@ def test_solution_independent_of_the_road_frame_origin(rng, cls) -> None:
         q_shift = qr - np.einsum("kij,j->ki", Hr, o)
         out.append(cls(p).solve(QPInputs(s0, s_ref, None, 0.9, 6.1, Hr, q_shift)).U)
     np.testing.assert_allclose(out[0], out[1], atol=1e-6)
+
+
+def test_fast_cost_paths_equal_the_reference_formulas(rng) -> None:
+    """The controller's vectorised rollout/tracking equal the plain model functions."""
+    from erpf_sumo.control.model import rollout_batch, tracking_cost, tracking_cost_batch
+    from erpf_sumo.control.mpc import StepProblem
+
+    ctrl = make_controller("erpf")
+    p = ctrl.params
+    s0 = np.array([12.0, 2.0, 27.0])
+    U = rng.normal(size=(5, p.N, 2))
+    s_ref = reference(p, s0, 30.0, 5.25)
+    for u_prev in (None, np.array([0.3, -0.2])):
+        prob = StepProblem(s0, s_ref, u_prev, 0.9, 6.1, np.zeros((p.N + 1, 0, 2)), None,
+                           U[0])
+        S = ctrl.rollout_many(s0, U)
+        np.testing.assert_allclose(S, rollout_batch(s0, U, p.dt), atol=1e-9)
+        np.testing.assert_allclose(ctrl.rollout(s0, U[0]), rollout(s0, U[0], p.dt), atol=1e-9)
+        np.testing.assert_allclose(ctrl.tracking_many(S, U, prob),
+                                   tracking_cost_batch(p, S, U, s_ref, u_prev), rtol=1e-12)
+        assert ctrl.tracking(S[0], U[0], prob) == pytest.approx(
+            tracking_cost(p, S[0], U[0], s_ref, u_prev), rel=1e-12)
