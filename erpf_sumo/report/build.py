@@ -124,7 +124,8 @@ def build_report(
     tmp_csv = csv.with_name(f".{csv.name}.{os.getpid()}.tmp")
     stats.to_csv(tmp_csv)
     tmp_csv.replace(csv)
-    text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed,
+    picked = sorted({(c, o) for _, c, o in rep_keys if o})
+    text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed, picked,
                      (heat_label, heat.instants), result,
                      studies)
     tmp = result.path.with_name(f".{result.path.name}.{os.getpid()}.tmp")
@@ -309,7 +310,7 @@ _CAPTIONS = {
 
 
 def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: list[str],
-              ctrl_order: list[str], ex_seed: int | None,
+              ctrl_order: list[str], ex_seed: int | None, picked: list[tuple[str, str]],
               heat: tuple[str, list[float]],
               result: ReportResult, studies: Sequence[str] = ()) -> str:
     n_ok = int((runs["run_status"] == "ok").sum())
@@ -343,6 +344,10 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
         lines += [f"- *{s}*: {n}" for s, n in notes]
         lines.append("")
     lines += ["## Figures", ""]
+    if picked:
+        lines += ["Figures that compare controllers show one parameter set per controller: "
+                  "the defaults where they were run, else the set with the most runs: "
+                  + "; ".join(f"`{c}`: {o}" for c, o in picked) + ".", ""]
     lines += _figure_md("comparison", "Comparison", result)
     for scen in scen_order:
         lines += _figure_md(f"trajectories_{scen}",

@@ -1,0 +1,71 @@
+"""The report's statistics and paper numbers on hand-made runs (exact values)."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from erpf_sumo.report.figures import parse_label
+from erpf_sumo.report.paper import paper_metrics, paper_results, paper_text
+from erpf_sumo.report.tables import summarise_runs, to_markdown
+
+
+def _runs() -> pd.DataFrame:
+    rows = []
+    for seed, (coll, speed, clear, ttc) in enumerate(
+        [(0, 30.0, 2.5, None), (2, 32.0, 0.0, 0.4), (1, 34.0, 1.5, 1.2)]
+    ):
+        rows.append({"scenario": "uncertain_hdvs", "controller": "cbf", "seed": seed,
+                     "overrides": "", "run_status": "ok", "collisions": coll,
+                     "mean_speed_mps": speed, "speed_ratio": speed / 40.0,
+                     "min_clearance_m": clear, "min_ttc_s": ttc, "rms_jerk_mps3": 1.0 + seed,
+                     "solve_time_median_ms": 1.0 + seed, "solve_time_p95_ms": 10.0 * (1 + seed)})
+    rows.append({"scenario": "uncertain_hdvs", "controller": "cbf", "seed": 3, "overrides": "",
+                 "run_status": "failed", "error": "boom"})
+    rows.append({"scenario": "uncertain_hdvs", "controller": "erpf", "seed": 0,
+                 "overrides": "gamma=2", "run_status": "ok", "collisions": 0,
+                 "mean_speed_mps": 40.0, "min_clearance_m": 3.0})
+    return pd.DataFrame(rows)
+
+
+def test_statistics_per_group() -> None:
+    st = summarise_runs(_runs())
+    cbf = st.loc[("uncertain_hdvs", "cbf", "")]
+    assert (cbf["runs"], cbf["failed"]) == (3, 1)
+    assert cbf["collisions mean"] == pytest.approx(1.0)
+    assert (cbf["collisions min"], cbf["collisions max"], cbf["collisions total"]) == (0, 2, 3)
+    assert cbf["runs with any"] == pytest.approx(2 / 3)
+    assert cbf["mean speed [m/s]"] == pytest.approx(32.0)
+    assert cbf["speed / v_ref"] == pytest.approx(0.8)
+    assert cbf["min clearance [m]"] == 0.0 and cbf["min TTC [s]"] == pytest.approx(0.4)
+    assert cbf["RMS jerk [m/s³]"] == pytest.approx(2.0)
+    assert cbf["solve p50 [ms]"] == pytest.approx(2.0)
+    assert cbf["solve p95 [ms]"] == pytest.approx(20.0)
+    assert cbf["paper"] == "collisions 3/run (0–6) over 20 runs"
+    erpf = st.loc[("uncertain_hdvs", "erpf", "gamma=2")]
+    assert erpf["paper"] == ""  # only the default parameter set gets the paper's numbers
+    assert math.isnan(erpf["min TTC [s]"])
+    md = to_markdown(st, ["cbf", "erpf"])
+    assert "| `cbf` | (defaults) | 3 | 1 | 1.00 (0–2) | 3 | 67 % | 32.00 | 80 % | 0.00 |" in md
+    assert "| `erpf` | gamma=2 | 1 | 0 | 0.00 (0–0) |" in md
+
+
+def test_paper_numbers_match_the_notes() -> None:
+    # NOTES.md: benchmark overtake, 20 runs: speed MPC ~ RPF ~ ERPF ~ 35, CBF ~ 29 m/s;
+    # collisions MPC 9, RPF 7, CBF 0, ERPF 0. Uncertain HDVs: ERPF 0, CBF 3 (0-6),
+    # RPF 8.5 (5-12), MPC 9. Three-lane highway: min clearance 4.3 m, no collision.
+    assert paper_metrics("benchmark_overtake", "cbf") == {"mean_speed_mps": 29.0, "collisions": 0}
+    assert paper_metrics("benchmark_overtake", "mpc")["collisions"] == 9
+    assert paper_metrics("uncertain_hdvs", "rpf") == {
+        "collisions_mean": 8.5, "collisions_min": 5, "collisions_max": 12}
+    assert paper_metrics("highway3", "erpf")["min_clearance_m"] == 4.3
+    assert paper_metrics("overtake", "erpf") == {} and paper_text("overtake", "mpc") == ""
+    assert paper_results()["scenarios"]["benchmark_overtake"]["runs"] == 20
+    assert paper_text("benchmark_overtake", "rpf") == "speed ≈35 m/s; collisions 7 over 20 runs"
+
+
+def test_parse_label_keeps_commas_inside_values() -> None:
+    assert parse_label("") == {}
+    assert parse_label("a=1,b=x,y,c=3") == {"a": "1", "b": "x,y", "c": "3"}
