@@ -45,6 +45,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "combination); KEY may be scoped as CONTROLLER:KEY")
     p.add_argument("--end", type=float, metavar="SECONDS",
                    help="simulation end time of every run (default: the scenario's)")
+    p.add_argument("--timeout", type=float, metavar="SECONDS",
+                   help="per-run wall-time limit on the local pool: a run over it is stored "
+                   "as failed (default: none)")
     p.add_argument("--retry-failed", action="store_true",
                    help="also re-run the runs stored as failed (finished runs are never re-run)")
     p.add_argument("--runner", metavar="MODULE:FUNCTION",
@@ -110,6 +113,7 @@ def handle(args: argparse.Namespace) -> int:
         summary = run_sweep(
             specs, args.out, workers=args.workers, scheduler=args.scheduler, run_fn=run_fn,
             retry_failed=args.retry_failed, progress=not args.no_progress,
+            timeout_s=args.timeout,
         )
     except KeyboardInterrupt:
         import sys

@@ -98,6 +98,7 @@ def run_sweep(
     retry_failed: bool = False,
     progress: bool = True,
     max_tasks_per_child: int | None = None,
+    timeout_s: float | None = None,
     on_outcome: Callable[[RunOutcome], None] | None = None,
 ) -> SweepSummary:
     """Execute the runs of ``specs`` not yet in the store at ``out``.
@@ -121,6 +122,9 @@ def run_sweep(
         Show a tqdm progress bar (runs done, failed, ETA) on stderr.
     max_tasks_per_child : int, optional
         Recycle a local worker process after this many runs (default: never).
+    timeout_s : float, optional [s]
+        Per-run wall-time limit on the local pool: a run over it is stored as failed
+        (``RunTimeout``, with the traceback of where it was). Not applied on Dask.
     on_outcome : callable, optional
         Called with each :class:`RunOutcome` after it is stored.
 
@@ -134,6 +138,8 @@ def run_sweep(
         unique.setdefault(s.key, s)
     if workers is not None and workers < 1:
         raise UserError(f"--workers must be at least 1, got {workers}")
+    if timeout_s is not None and not timeout_s > 0:
+        raise UserError(f"--timeout must be a positive number of seconds, got {timeout_s}")
     if run_fn is not None:
         try:
             pickle.dumps(run_fn)
@@ -178,7 +184,7 @@ def run_sweep(
                     _run_dask(pending, client, run_fn, record)
                 else:
                     n = min(workers or os.cpu_count() or 1, len(pending))
-                    _run_local(pending, n, run_fn, max_tasks_per_child, record)
+                    _run_local(pending, n, run_fn, max_tasks_per_child, record, timeout_s)
         finally:
             if bar is not None:
                 bar.close()
@@ -210,6 +216,7 @@ def _run_local(
     run_fn: RunFn | None,
     max_tasks_per_child: int | None,
     record: Callable[[RunOutcome], None],
+    timeout_s: float | None = None,
 ) -> None:
     main_file = getattr(sys.modules.get("__main__"), "__file__", None)
     if main_file and not os.path.exists(main_file):
@@ -231,7 +238,7 @@ def _run_local(
             while queue or inflight:
                 while queue and len(inflight) < size:
                     spec = queue.popleft()
-                    inflight[pool.submit(execute_run, spec, run_fn)] = spec
+                    inflight[pool.submit(execute_run, spec, run_fn, timeout_s)] = spec
                 done, _ = wait(inflight, return_when=FIRST_COMPLETED)
                 for fut in done:
                     _collect(fut, inflight.pop(fut), record, suspects)
@@ -245,7 +252,7 @@ def _run_local(
             raise
         pool.shutdown(wait=True, cancel_futures=True)
         for spec in suspects:  # alone in a fresh process: only the culprit dies again
-            record(_run_isolated(spec, run_fn, ctx))
+            record(_run_isolated(spec, run_fn, ctx, timeout_s))
 
 
 def _collect(fut: Any, spec: RunSpec, record: Callable[[RunOutcome], None],
@@ -260,9 +267,10 @@ def _collect(fut: Any, spec: RunSpec, record: Callable[[RunOutcome], None],
     record(outcome)
 
 
-def _run_isolated(spec: RunSpec, run_fn: RunFn | None, ctx: mp.context.BaseContext) -> RunOutcome:
+def _run_isolated(spec: RunSpec, run_fn: RunFn | None, ctx: mp.context.BaseContext,
+                  timeout_s: float | None = None) -> RunOutcome:
     with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
-        fut = pool.submit(execute_run, spec, run_fn)
+        fut = pool.submit(execute_run, spec, run_fn, timeout_s)
         try:
             return fut.result()
         except BrokenProcessPool as exc:

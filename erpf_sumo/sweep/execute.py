@@ -17,12 +17,14 @@ import hashlib
 import io
 import json
 import math
+import signal
 import socket
 import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -121,7 +123,37 @@ def key_columns(spec: RunSpec) -> dict[str, Any]:
     }
 
 
-def execute_run(spec: RunSpec, run_fn: RunFn | None = None) -> RunOutcome:
+class RunTimeout(Exception):
+    """A run exceeded the sweep's per-run time limit."""
+
+
+@contextmanager
+def _time_limit(seconds: float | None) -> Iterator[None]:
+    """Raise :class:`RunTimeout` in this thread after ``seconds`` of wall time.
+
+    SIGALRM-based, so only in a process's main thread (pool workers); elsewhere (Dask
+    worker threads) no limit is applied. A run stuck inside one C call is interrupted
+    when that call returns to Python.
+    """
+    if not seconds or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _raise(signum: int, frame: object) -> None:
+        raise RunTimeout(f"the run exceeded the time limit of {seconds:g} s (--timeout)")
+
+    previous = signal.signal(signal.SIGALRM, _raise)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def execute_run(
+    spec: RunSpec, run_fn: RunFn | None = None, timeout_s: float | None = None
+) -> RunOutcome:
     """Run one spec and package the result; never raises for a failing run.
 
     Parameters
@@ -129,12 +161,16 @@ def execute_run(spec: RunSpec, run_fn: RunFn | None = None) -> RunOutcome:
     spec : RunSpec
     run_fn : callable, optional
         ``run_fn(spec) -> result`` (see module docstring); default :func:`run_real`.
+    timeout_s : float, optional [s]
+        Per-run wall-time limit (pool workers only); a run over it is recorded as failed
+        with ``RunTimeout`` and the traceback of where it was.
     """
     fn = run_real if run_fn is None else run_fn
     t0 = time.perf_counter()
     with _PROCESS_LOCK:
         try:
-            result = fn(spec)
+            with _time_limit(timeout_s):
+                result = fn(spec)
             error = tb = None
         except Exception as exc:  # every failure is recorded, none stops a sweep
             result = getattr(exc, "partial", None)  # SimulationError carries the partial log

@@ -7,6 +7,7 @@ are part of the run key like any other parameter:
 - ``fake.sleep_s=S``      sleep S seconds (so a test can kill a sweep part-way)
 - ``fake.fail_seed=K``    raise for seed K while the file ``fake.marker`` exists
 - ``fake.crash_seed=K``   kill the worker process (os._exit) for seed K while the marker exists
+- ``fake.hang_seed=K``    sleep 60 s for seed K (a hung run)
 """
 
 from __future__ import annotations
@@ -83,6 +84,8 @@ def fake_run(spec) -> FakeResult:
     opts = dict(spec.overrides)
     if "fake.sleep_s" in opts:
         time.sleep(float(opts["fake.sleep_s"]))
+    if opts.get("fake.hang_seed") == str(spec.seed):
+        time.sleep(60.0)
     armed = "fake.marker" in opts and Path(opts["fake.marker"]).exists()
     if armed and opts.get("fake.crash_seed") == str(spec.seed):
         os._exit(3)

@@ -115,6 +115,8 @@ def test_cli_rejects_bad_input_in_one_line(tmp_path, capsys) -> None:
         (["--set", "cbf:kappa=1", "--controllers", "erpf"], "controller 'cbf' is not in"),
         (["--seed-range", "5:2"], "--seed-range"),
         (["--workers", "0"], "--workers must be at least 1"),
+        (["--timeout", "0"], "--timeout must be a positive number"),
+        (["--vary", "gamma=1,1"], "--vary gamma: a value is listed twice"),
     ]
     for extra, needle in cases:
         code = cli_main(["sweep", "--out", str(tmp_path / "x"), "--no-progress", *extra])
