@@ -192,3 +192,16 @@ def test_report_degrades_without_logs(pool_store, tmp_path) -> None:
 def test_report_of_an_empty_directory_is_a_user_error(tmp_path, capsys) -> None:
     assert cli_main(["report", str(tmp_path)]) == 2
     assert "holds no runs" in capsys.readouterr().err
+
+
+def test_real_simulation_error_is_stored_with_its_partial_log(tmp_path) -> None:
+    # driving past the end of the lane_change road raises SimulationError in the runner
+    spec = build_matrix(["lane_change"], ["mpc"], [0], end=120.0)[0]
+    res = run_sweep([spec], tmp_path, workers=1, progress=False)
+    assert (res.done, res.failed) == (0, 1)
+    row = pd.read_parquet(tmp_path / "runs").iloc[0]
+    assert row["error"].startswith("SimulationError: ego 'ego' reached the end of road edge")
+    assert "run_scenario" in row["traceback"] and "raise SimulationError" in row["traceback"]
+    steps = pd.read_parquet(tmp_path / "steps" / f"{spec.key}.parquet")
+    t_fail = float(row["error"].split(" at t=")[1].split(" s")[0])
+    assert 50 < len(steps) and steps["t"].max() == pytest.approx(t_fail, abs=0.11)
