@@ -75,7 +75,7 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
         "collided": bool(collided),
     }
     if snaps:
-        for label, suffix in (("cold", ""), ("warm", "_warm")):
+        for label, suffix in (("cold", ""), ("warm", "_warm"), ("cold_conv", "_cold_conv")):
             gaps = np.array([s[f"gap_{label}"] for s in snaps])
             out["slsqp_ratio" + suffix] = float(np.median([s[f"ratio_{label}"] for s in snaps]))
             out["objective_gap" + suffix] = float(gaps.max())
@@ -88,28 +88,44 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
                 np.median([s[f"slsqp_iters_{label}"] for s in snaps]))
             out["sqp_passes_median" + suffix] = float(
                 np.median([s[f"passes_{label}"] for s in snaps]))
+            if f"ratio_fd_{label}" in snaps[0]:
+                out["slsqp_ratio_fd" + suffix] = float(
+                    np.median([s[f"ratio_fd_{label}"] for s in snaps]))
+                out["objective_gap_fd" + suffix] = float(
+                    max(s[f"gap_fd_{label}"] for s in snaps))
     return out
 
 
 def _slsqp_compare(ctrl, obs) -> dict[str, float]:
     """This step's nonconvex problem solved by our SQP and by SLSQP from the same start.
 
-    Two variants: "warm" is the problem the closed loop really solves, from the controller's
-    own start (the multi-start pick around the shifted previous plan); "cold" is the same
-    instant solved from scratch as a first step of a run (no previous command, so no
-    step-change bound on u_0) from U = 0 (hold speed and lane), which is feasible. The
+    Variants: "warm" is the problem the closed loop really solves, from the controller's
+    own start (the multi-start pick around the shifted previous plan), with the default
+    settings. "cold" is the same instant solved from scratch as the first step of a run
+    (no previous command, so no step-change bound on u_0) from U = 0 (hold speed and lane,
+    feasible), with the default settings (at most 4 SQP passes); "cold_conv" the same with
+    the SQP run to convergence (20 passes, sqp_tol 1e-6), to compare solution quality. The
     comparison runs on a copy of the controller, because ``prepare`` advances the risk
     history.
     """
     import copy
+    import dataclasses
 
     twin = copy.deepcopy(ctrl)  # the copy sets up its own OSQP object
     prob = twin.prepare(obs)
+    base_params = twin.params
     out: dict[str, float] = {}
-    u_prev = prob.u_prev
-    for label, U0 in (("warm", prob.U_init.copy()), ("cold", np.zeros_like(prob.U_init))):
-        prob.U_init = U0
-        prob.u_prev = u_prev if label == "warm" else None
+    variants = (
+        ("warm", prob.U_init.copy(), prob.u_prev, base_params),
+        ("cold", np.zeros_like(prob.U_init), None, base_params),
+        ("cold_conv", np.zeros_like(prob.U_init), None,
+         dataclasses.replace(base_params, sqp_max_passes=20, sqp_tol=1e-6)),
+    )
+    for label, U0, u_prev, params in variants:
+        twin.params = params
+        prob.U_init, prob.u_prev = U0, u_prev
+        if label != "warm":
+            prob.extra.pop("start_eval", None)
         twin.solve(prob)  # OSQP set up / warmed as in the running controller
         reps = []
         for _ in range(5):
@@ -126,6 +142,11 @@ def _slsqp_compare(ctrl, obs) -> dict[str, float]:
             f"t_ours_{label}": t_ours, f"t_slsqp_{label}": ref["time_s"],
             f"slsqp_iters_{label}": ref["iterations"], f"passes_{label}": res["passes"],
         })
+        if label != "cold_conv":
+            fd = solve_slsqp(nlp, U0, analytic_gradient=False)
+            out[f"ratio_fd_{label}"] = fd["time_s"] / t_ours
+            out[f"gap_fd_{label}"] = (j_ours - fd["J"]) / abs(fd["J"])
+    twin.params = base_params
     return out
 
 
@@ -212,7 +233,7 @@ def _table(doc: dict[str, object]) -> str:
     hdr = (f"{'controller':<11} {'nb':>3} {'median ms':>10} {'p95 ms':>8} {'cpu ms':>7} "
            f"{'OSQP it':>8} "
            f"{'passes':>6} {'fallb':>5} {'coll':>4} {'SLSQP x':>8} {'J gap':>9} "
-           f"{'warm x':>7} {'warm gap':>9}")
+           f"{'warm x':>7} {'warm gap':>9} {'FD x':>7} {'conv gap':>9}")
     lines.append(hdr)
     lines.append("-" * len(hdr))
     for name, per in doc["controllers"].items():
@@ -221,15 +242,21 @@ def _table(doc: dict[str, object]) -> str:
             gap = f"{r['objective_gap']:+.2e}" if "objective_gap" in r else ""
             wr = f"{r['slsqp_ratio_warm']:.0f}" if "slsqp_ratio_warm" in r else ""
             wg = f"{r['objective_gap_warm']:+.1e}" if "objective_gap_warm" in r else ""
+            cr = f"{r['slsqp_ratio_fd']:.0f}" if "slsqp_ratio_fd" in r else ""
+            cg = (f"{r['objective_gap_cold_conv']:+.1e}" if "objective_gap_cold_conv" in r
+                  else "")
             lines.append(
                 f"{name:<11} {m:>3} {r['median_ms']:>10.3f} {r['p95_ms']:>8.3f} "
                 f"{r['cpu_median_ms']:>7.3f} {r['iterations_median']:>8.0f} "
                 f"{r['sqp_passes_mean']:>6.2f} "
                 f"{r['fallbacks']:>5d} {int(r['collided']):>4d} {ratio:>8} {gap:>9} "
-                f"{wr:>7} {wg:>9}"
+                f"{wr:>7} {wg:>9} {cr:>7} {cg:>9}"
             )
-    lines.append("SLSQP x / J gap: SLSQP time / our SQP time and (J_ours - J_slsqp)/|J_slsqp| "
-                 "(worst snapshot), cold start U = 0; warm: the closed loop's own start")
+    lines.append("SLSQP x / J gap: SLSQP time / our SQP time (median) and (J_ours - J_slsqp)"
+                 "/|J_slsqp| (worst of the snapshots); cold: first step from U = 0 with the "
+                 "default settings; warm: the closed loop's own problem and start; FD x: cold, "
+                 "SLSQP with its default finite-difference gradient; conv gap: cold with our "
+                 "SQP run to convergence")
     f = doc["flops"]
     lines.append("")
     lines.append(f"{'FLOPs':<16} {'ours (erpf, 6 nb)':>18} {'paper':>8}")

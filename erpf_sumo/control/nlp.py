@@ -85,15 +85,17 @@ def build_nlp(ctrl: Any, prob: Any) -> StepNLP:
     return StepNLP(H, g, c, calA, calB, G, h, lb, ub, ctrl, prob)
 
 
-def solve_slsqp(nlp: StepNLP, U0: FloatArray, maxiter: int = 200, ftol: float = 1e-4
-                ) -> dict[str, Any]:
-    """SLSQP from ``U0`` (N, 2) with analytic gradients; returns U, J, time, iterations.
+def solve_slsqp(nlp: StepNLP, U0: FloatArray, maxiter: int = 200, ftol: float = 1e-4,
+                analytic_gradient: bool = True) -> dict[str, Any]:
+    """SLSQP from ``U0`` (N, 2); returns U, J, time, iterations.
 
+    ``analytic_gradient`` False leaves the gradient to SLSQP's default finite differences.
     ``ftol`` is SLSQP's absolute objective-change stopping test (J is O(10^2..10^3) here).
     """
     t0 = time.perf_counter()
+    fun = nlp.fun_grad if analytic_gradient else nlp.fun
     res = minimize(
-        nlp.fun_grad, np.clip(U0.reshape(-1), nlp.lb, nlp.ub), jac=True, method="SLSQP",
+        fun, np.clip(U0.reshape(-1), nlp.lb, nlp.ub), jac=analytic_gradient, method="SLSQP",
         bounds=list(zip(nlp.lb, nlp.ub, strict=True)),
         constraints=[{"type": "ineq", "fun": lambda u: nlp.G @ u - nlp.h,
                       "jac": lambda u: nlp.G}],
