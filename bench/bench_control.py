@@ -10,6 +10,8 @@ objective, the worst of several snapshots). ``python bench/bench_control.py`` pr
 Closed loop in the point-mass :class:`erpf_sumo.control.toyworld.ToyWorld` (3 lanes, ego in
 the middle lane at 28 m/s, v_ref 30 m/s, neighbours at fixed gaps and speeds), 100 control
 steps per controller; the first step (OSQP setup) is reported separately as ``setup_ms``.
+``python bench/bench_control.py --scenarios`` prints the toy versions of the paper's
+scenarios (collisions, clearance, speeds) for every controller instead.
 """
 
 from __future__ import annotations
@@ -274,7 +276,48 @@ def _table(doc: dict[str, object]) -> str:
     return "\n".join(lines)
 
 
+#: Point-mass versions of the paper's scenarios (ego first; neighbours at constant speed).
+TOY_SCENARIOS = {
+    "lead50": dict(ego=[0, 1.75, 30.0], nb_xy=[[50, 1.75]], nb_v=[[12, 0]], y_ref=1.75,
+                   v_ref=30.0),
+    "s1_keep": dict(ego=[0, 1.75, 30.0], nb_xy=[[50, 1.75], [40, 5.25]],
+                    nb_v=[[12, 0], [20, 0]], y_ref=1.75, v_ref=30.0),
+    "s1_lc": dict(ego=[0, 1.75, 30.0], nb_xy=[[50, 1.75], [40, 5.25]],
+                  nb_v=[[12, 0], [20, 0]], y_ref=5.25, v_ref=30.0),
+    "s3": dict(ego=[0, 1.75, 35.0], nb_xy=[[50, 1.75], [80, 1.75], [40, 5.25], [100, 5.25]],
+               nb_v=[[15, 0], [15, 0], [30, 0], [15, 0]], y_ref=1.75, v_ref=35.0),
+    "s4": dict(ego=[5, 1.75, 45.0], nb_xy=[[55, 1.75], [45, 5.25], [85, 1.75]],
+               nb_v=[[15, 0], [30, 0], [15, 0]], y_ref=1.75, v_ref=45.0),
+}
+
+
+def toy_scenarios(steps: int = 120) -> list[dict[str, object]]:
+    """Every controller on every :data:`TOY_SCENARIOS` entry for ``steps`` control steps."""
+    from erpf_sumo.control.toyworld import run_closed_loop
+
+    rows = []
+    for sname, kw in TOY_SCENARIOS.items():
+        for name in CONTROLLERS:
+            r = run_closed_loop(make_controller(name), ToyWorld(**kw), steps)
+            tr = r["traj"]
+            rows.append({
+                "scenario": sname, "controller": name, "collided": bool(r["collided"]),
+                "min_clearance_m": float(r["min_clearance"]), "v_mean": float(tr[:, 2].mean()),
+                "v_min": float(tr[:, 2].min()), "y_max": float(tr[:, 1].max()),
+                "fallbacks": sum(c.is_fallback for c in r["commands"]),
+            })
+    return rows
+
+
 if __name__ == "__main__":
+    if "--scenarios" in sys.argv[1:]:
+        print(f"{'scenario':<9} {'controller':<11} {'collided':>8} {'min clear m':>11} "
+              f"{'v mean':>7} {'v min':>6} {'y max':>6} {'fallb':>5}")
+        for r in toy_scenarios():
+            print(f"{r['scenario']:<9} {r['controller']:<11} {int(r['collided']):>8} "
+                  f"{r['min_clearance_m']:>11.2f} {r['v_mean']:>7.1f} {r['v_min']:>6.1f} "
+                  f"{r['y_max']:>6.2f} {r['fallbacks']:>5d}")
+        sys.exit(0)
     doc = run()
     print(_table(doc))
     sys.exit(0)
