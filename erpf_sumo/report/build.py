@@ -84,6 +84,8 @@ def build_report(
 
     fig_dir = root / "figures"
     fig_dir.mkdir(exist_ok=True)
+    for stale in fig_dir.glob("*.png"):  # the report owns this folder: no stale figures
+        stale.unlink()
     result = ReportResult(path=root / "report.md")
     example = _example_runs(representative_runs(ok), seed)
     ex_seed = None if example.empty else int(example["seed"].iloc[0])
