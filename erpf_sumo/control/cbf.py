@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from erpf_sumo.control.base import Command, Observation
 from erpf_sumo.control.mpc import RiskEvaluator, RiskMPC, StepProblem
 from erpf_sumo.control.params import CBFParams, MPCParams
-from erpf_sumo.control.qp import INF, QPInputs
+from erpf_sumo.control.qp import INF
 
 FloatArray = NDArray[np.float64]
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
@@ -218,8 +218,7 @@ class CBFController:
             elif float(np.max(np.abs(u_f - U_nom[0]))) > 1e-6:
                 info["cbf_active"] = True
                 self.filter_active_steps += 1
-                r = mpc.qp.solve(QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo,
-                                          prob.y_hi, u0_fix=u_f))
+                r = mpc.qp.solve(prob.qp_inputs(u0_fix=u_f))
                 res["iterations"] += r.iterations
                 if r.ok:
                     U = r.U

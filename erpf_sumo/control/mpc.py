@@ -73,6 +73,16 @@ class StepProblem:
     snap: Any
     U_init: FloatArray  # (N, 2)
     extra: dict[str, Any] = field(default_factory=dict)
+    y_lo_k: FloatArray | None = None  # (N,) reachable road bounds (see RiskMPC.reachable)
+    y_hi_k: FloatArray | None = None
+    v_hi_k: FloatArray | None = None
+
+    def qp_inputs(self, **kw: Any) -> QPInputs:
+        """The QP data of this step (bounds per step), plus ``kw`` (risk terms, pins...)."""
+        return QPInputs(self.s0, self.s_ref, self.u_prev,
+                        self.y_lo if self.y_lo_k is None else self.y_lo_k,
+                        self.y_hi if self.y_hi_k is None else self.y_hi_k,
+                        v_hi=self.v_hi_k, **kw)
 
 
 class RiskMPC:
@@ -126,6 +136,23 @@ class RiskMPC:
     def _bounds(self, obs: Observation) -> tuple[float, float]:
         half = 0.5 * obs.ego_width + self.params.y_margin
         return float(obs.road.y_min + half), float(obs.road.y_max - half)
+
+    def reachable(self, s0: FloatArray, y_lo: float, y_hi: float
+                  ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per-step bounds (N,) on y_k and v_k that the inputs can actually meet.
+
+        Inside the road and below v_max these are the plain bounds. A state outside them
+        (a hand-over from the simulator above v_max, an ego placed beyond a road edge) would
+        make the QP infeasible for good; instead the bound approaches the true one at half
+        the fastest possible rate (vy_max / dvy_max and a_min / da_max ramps), so the plan
+        steers back and the QP stays feasible.
+        """
+        p = self.params
+        y0, v0 = float(s0[1]), float(s0[2])
+        y_lo_k = np.minimum(y_lo, y0 + self._reach_y)
+        y_hi_k = np.maximum(y_hi, y0 - self._reach_y)
+        v_hi_k = np.maximum(p.v_max, v0 - self._reach_v)
+        return y_lo_k, y_hi_k, v_hi_k
 
     def _initial_guess(self) -> FloatArray:
         if self._U_prev is None:
@@ -231,6 +258,9 @@ class RiskMPC:
         self._u_hi = np.tile([p.a_max, p.vy_max], (N, 1))
         self._du_max = np.array([p.da_max, p.dvy_max])
         self._brake_targets = np.array([[0.5 * p.a_min], [p.a_min]])
+        j = np.arange(1, N + 1, dtype=float)
+        self._reach_y = 0.5 * p.dt * np.cumsum(np.minimum(p.vy_max, j * p.dvy_max))
+        self._reach_v = 0.5 * p.dt * np.cumsum(np.minimum(-p.a_min, j * p.da_max))
         self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._lanes_key: tuple[float, ...] | None = None
@@ -294,11 +324,14 @@ class RiskMPC:
         d0 = -1.0 if prob.u_prev is None else float(
             np.max(np.abs(U[0] - prob.u_prev) - self._du_max))
         y, v = S[1:, 1], S[1:, 2]
+        y_lo = prob.y_lo if prob.y_lo_k is None else prob.y_lo_k
+        y_hi = prob.y_hi if prob.y_hi_k is None else prob.y_hi_k
+        v_hi = p.v_max if prob.v_hi_k is None else prob.v_hi_k
         worst = max(
             float(np.max(self._u_lo - U)), float(np.max(U - self._u_hi)),
             float(np.max(np.abs(dU) - self._du_max)), d0,
-            prob.y_lo - float(y.min()), float(y.max()) - prob.y_hi,
-            -float(v.min()), float(v.max()) - p.v_max,
+            float(np.max(y_lo - y)), float(np.max(y - y_hi)),
+            -float(v.min()), float(np.max(v - v_hi)),
         )
         return worst <= tol
 
@@ -325,6 +358,7 @@ class RiskMPC:
             u_prev=None if self._u_applied is None else self._u_applied.copy(),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
         )
+        prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi)
         prob.extra["start"] = 0
         prob.extra["U_shift"] = prob.U_init
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
@@ -343,7 +377,7 @@ class RiskMPC:
         p = self.params
         U = prob.U_init
         if not (self.risk_in_cost and prob.pred.shape[1] > 0):
-            r = self.qp.solve(QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo, prob.y_hi))
+            r = self.qp.solve(prob.qp_inputs())
             out = dict(ok=r.ok, U=r.U, passes=1, iterations=r.iterations, qp_status=r.status,
                        ev=None, J=np.nan)
             if r.ok:
@@ -371,10 +405,7 @@ class RiskMPC:
             CP = curv[:, :, 0] * P_bar[:, :1]
             CP += curv[:, :, 1] * P_bar[:, 1:]
             risk_q = gamma * (grad - CP)
-            r = self.qp.solve(
-                QPInputs(prob.s0, prob.s_ref, prob.u_prev, prob.y_lo, prob.y_hi, risk_H, risk_q,
-                         prox=mu, U_prox=U)
-            )
+            r = self.qp.solve(prob.qp_inputs(risk_H=risk_H, risk_q=risk_q, prox=mu, U_prox=U))
             iters += r.iterations
             status = r.status
             if not r.ok:

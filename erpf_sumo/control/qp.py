@@ -57,7 +57,8 @@ class QPInputs:
     Attributes
     ----------
     s0 : (3,) current state; s_ref : (N+1, 3) reference; u_prev : (2,) or None
-    y_lo, y_hi : float [m] bounds on y_1..y_N
+    y_lo, y_hi : float or (N,) [m] bounds on y_1..y_N
+    v_hi : (N,) or None [m/s] upper bounds on v_1..v_N (None: v_max)
     risk_H : (N, 2, 2) or None, PSD blocks on (x_k, y_k), k = 1..N (gamma included)
     risk_q : (N, 2) or None, linear term on (x_k, y_k), k = 1..N (gamma included)
     u0_fix : (2,) or None, pins u_0 to this value (the CBF filter re-plans around its u_0)
@@ -75,6 +76,7 @@ class QPInputs:
     u0_fix: FloatArray | None = None
     prox: float = 0.0
     U_prox: FloatArray | None = None
+    v_hi: FloatArray | None = None
 
 
 def _settings(p: MPCParams) -> dict[str, object]:
@@ -127,6 +129,10 @@ class _Base:
         return state
 
     def _solve(self, P_data, q, lo, hi) -> tuple[FloatArray, bool, str, int]:
+        if np.any(lo > hi):
+            # OSQP refuses such data (at setup with an exception; an update would be ignored
+            # and the previous problem solved): report it as the infeasibility it is.
+            return np.full(self.n, np.nan), False, "primal infeasible (crossing bounds)", 0
         if self.solver is None:
             self.solver = osqp.OSQP()
             P = self._P_pattern.copy()
@@ -173,7 +179,7 @@ def _relative(d: QPInputs) -> QPInputs:
     if d.risk_H is not None:
         risk_q = d.risk_q + d.risk_H[:, :, 0] * x0
     return QPInputs(s0, s_ref, d.u_prev, d.y_lo, d.y_hi, d.risk_H, risk_q, d.u0_fix,
-                    d.prox, d.U_prox)
+                    d.prox, d.U_prox, d.v_hi)
 
 
 def _backed_off(d: QPInputs, bo: float) -> QPInputs:
@@ -181,7 +187,7 @@ def _backed_off(d: QPInputs, bo: float) -> QPInputs:
     if bo == 0.0:
         return d
     return QPInputs(d.s0, d.s_ref, d.u_prev, d.y_lo + bo, d.y_hi - bo, d.risk_H, d.risk_q,
-                    d.u0_fix, d.prox, d.U_prox)
+                    d.u0_fix, d.prox, d.U_prox, d.v_hi)
 
 
 class SparseQP(_Base):
@@ -345,6 +351,8 @@ class SparseQP(_Base):
         hi[:NX] = d.s0
         lo[self._y_rows] = d.y_lo
         hi[self._y_rows] = d.y_hi
+        if d.v_hi is not None:
+            hi[self._y_rows + 1] = d.v_hi - p.bound_backoff
         r = self._row_du.start
         if d.u_prev is None:
             lo[r : r + NU] = -INF
@@ -434,7 +442,8 @@ class CondensedQP(_Base):
             [np.tile([p.a_min, -p.vy_max], N), lo_d, d.y_lo - y0, -v0]
         )
         hi = np.concatenate(
-            [np.tile([p.a_max, p.vy_max], N), hi_d, d.y_hi - y0, p.v_max - p.bound_backoff - v0]
+            [np.tile([p.a_max, p.vy_max], N), hi_d, d.y_hi - y0,
+             (p.v_max if d.v_hi is None else d.v_hi) - p.bound_backoff - v0]
         )
         if d.u0_fix is not None:
             lo[:NU] = d.u0_fix

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from erpf_sumo.control import make_controller
-from erpf_sumo.control.base import Neighbours
+from erpf_sumo.control.base import Neighbours, Road
 from erpf_sumo.control.mpc import FEAS_TOL
 from erpf_sumo.control.nlp import build_nlp, solve_slsqp
 from erpf_sumo.control.toyworld import TWO_LANES, ToyWorld, run_closed_loop
@@ -124,35 +124,55 @@ def test_plans_satisfy_constraints_property(v0, y0, y_ref, gaps, name) -> None:
                        nb=nb, t=0.1 * (i + 1))
 
 
+NARROW = Road(0.0, 1.5, np.array([0.75]), 1.5)  # narrower than the 1.8 m ego: infeasible
+
+
 def test_infeasible_setup_falls_back_to_emergency() -> None:
-    ctrl = make_controller("erpf", v_max=30.0)
-    # v_1 >= 40 + 0.1 a_min = 39.4 > v_max: the QP is primal infeasible
-    cmd = ctrl.step(make_obs(v=40.0, nb=neighbours([[60.0, 1.75]], [[20.0, 0.0]])))
+    ctrl = make_controller("erpf")
+    obs = make_obs(y=0.75, road=NARROW, nb=neighbours([[60.0, 0.75]], [[20.0, 0.0]]))
+    cmd = ctrl.step(obs)
     assert cmd.status == "fallback-emergency" and cmd.is_fallback
     assert cmd.accel == ctrl.params.a_min and cmd.v_lat == 0.0
     assert cmd.diagnostics["fallbacks"] == 1
     assert "infeasible" in cmd.diagnostics["qp_status"]
-    check_plan(cmd, make_obs(v=40.0), ctrl.params)
+    check_plan(cmd, obs, ctrl.params)
+    # it keeps braking to standstill, never reversing
+    assert np.all(np.diff(cmd.plan[:, 2]) <= 0.0) and cmd.plan[-1, 2] >= 0.0
 
 
 def test_fallback_to_shifted_plan_when_still_collision_free() -> None:
-    ctrl = make_controller("erpf", v_max=35.0)
+    ctrl = make_controller("erpf")
     nb = neighbours([[80.0, 5.25]], [[30.0, 0.0]])
     first = ctrl.step(make_obs(v=30.0, nb=nb))
     assert first.status == "solved"
     U_prev = np.column_stack([np.diff(first.plan[:, 2]), np.diff(first.plan[:, 1])]) / 0.1
-    # next instant the speed sensor reports 40 m/s > v_max: infeasible QP
-    obs = make_obs(x=first.plan[1, 0], y=first.plan[1, 1], v=40.0, nb=nb, t=0.1)
+    # next instant the road is reported narrower than the ego: infeasible QP
+    obs = make_obs(x=first.plan[1, 0], y=first.plan[1, 1], v=first.plan[1, 2], nb=nb, t=0.1,
+                   road=NARROW)
     cmd = ctrl.step(obs)
     assert cmd.status == "fallback-shifted"
     assert cmd.accel == pytest.approx(U_prev[1, 0]) and cmd.v_lat == pytest.approx(U_prev[1, 1])
     assert cmd.diagnostics["fallbacks"] == 1
     # a vehicle now sits on the shifted plan: emergency instead, and the count goes on
     blocker = neighbours([[first.plan[10, 0], first.plan[10, 1]]], [[0.0, 0.0]])
-    obs2 = make_obs(x=cmd.plan[1, 0], y=cmd.plan[1, 1], v=40.0, nb=blocker, t=0.2)
+    obs2 = make_obs(x=cmd.plan[1, 0], y=cmd.plan[1, 1], v=cmd.plan[1, 2], nb=blocker, t=0.2,
+                    road=NARROW)
     cmd2 = ctrl.step(obs2)
     assert cmd2.status == "fallback-emergency"
     assert cmd2.diagnostics["fallbacks"] == 2
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_recovers_from_a_state_outside_the_bounds(name) -> None:
+    """Above v_max or beyond a road edge is not infeasible: the plan steers back."""
+    ctrl = make_controller(name, v_max=30.0)
+    w = ToyWorld(ego=[0.0, 0.5, 36.0], nb_xy=[[200.0, 5.25]], nb_v=[[30.0, 0.0]],
+                 road=TWO_LANES, v_ref=30.0, y_ref=1.75)
+    r = run_closed_loop(ctrl, w, 40)
+    assert all(c.status == "solved" for c in r["commands"])
+    tr = r["traj"]
+    assert tr[-1, 2] <= 30.0 + FEAS_TOL and tr[-1, 1] >= 0.9 - FEAS_TOL
+    assert np.all(np.diff(tr[:12, 2]) < 0)  # braking back below v_max from the start
 
 
 @pytest.mark.parametrize("name", NAMES)
