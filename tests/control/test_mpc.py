@@ -265,8 +265,8 @@ def test_cbf_keeps_the_barrier_behind_a_slow_leader() -> None:
 def test_controller_copies_and_pickles_mid_run(name) -> None:
     """A copy (or a pickled controller in another process) continues with the same plan up to
     the solver tolerances: the OSQP object (and so its internal warm start) is not copied
-    but set up again, so the inexact QP and with it the SQP's stopping point may differ
-    slightly; histories, previous plan and counters are copied."""
+    but set up again, so the inexact QP may differ slightly; histories, previous plan and
+    counters are copied, and the risk values must be the same."""
     import copy
     import pickle
 
@@ -280,7 +280,10 @@ def test_controller_copies_and_pickles_mid_run(name) -> None:
     a, b, c = ctrl.step(obs), twin.step(obs), other.step(obs)
     for x in (b, c):
         np.testing.assert_array_equal(x.diagnostics["eta"], a.diagnostics["eta"])  # history
-        assert abs(x.accel - a.accel) < 0.25 and abs(x.v_lat - a.v_lat) < 0.25
-        np.testing.assert_allclose(x.plan, a.plan, atol=1.0)
+        # same problem (risk values included), solved to the QP tolerance
+        assert x.diagnostics["objective"] == pytest.approx(a.diagnostics["objective"], rel=1e-3,
+                                                           abs=1e-6)
+        assert abs(x.accel - a.accel) < 0.02 and abs(x.v_lat - a.v_lat) < 0.02
+        np.testing.assert_allclose(x.plan, a.plan, atol=0.05)
     np.testing.assert_array_equal(b.plan, c.plan)  # both cold OSQP: identical
     assert b.diagnostics["fallbacks"] == a.diagnostics["fallbacks"]
