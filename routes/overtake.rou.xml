@@ -18,6 +18,9 @@
         <param key="x_origin" value="100.0"/>
         <param key="control_period" value="0.1"/>
         <param key="sensing_radius" value="100"/>
+        <!-- seeds > 0: each HDV's start position +-5 m and start/desired speed +-1.5 m/s (uniform) -->
+        <param key="init_pos_jitter" value="5"/>
+        <param key="init_speed_jitter" value="1.5"/>
         <param key="lane_policy" value="overtake"/>
         <param key="return_gap" value="10"/>
     </vehicle>

@@ -21,6 +21,7 @@ from typing import Any
 
 LANE_POLICIES = ("keep", "fixed", "overtake")
 HDV_MODELS = ("sumo", "constant")
+JITTER_DISTS = ("uniform", "normal")
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,21 @@ class ScenarioParams:
     """[m/s^2] Episode acceleration drawn uniformly from [-max, +max]."""
     hdv_accel_duration: float = 1.0
     """[s] Duration of one random acceleration episode."""
+    init_pos_jitter: float = 0.0
+    """[m] Bound of the random offset added to each HDV's initial longitudinal position
+    (seeds > 0 only; seed 0 is the nominal layout). Vehicles keep their order on each lane
+    and at least ``init_min_gap`` between bumpers; the ego is never moved. 0: off."""
+    init_speed_jitter: float = 0.0
+    """[m/s] Bound of the random offset added to each HDV's initial and desired speed (the
+    same offset to both; seeds > 0 only). 0: off."""
+    init_jitter_dist: str = "uniform"
+    """'uniform' on [-jitter, +jitter], or 'normal' with std jitter/2 truncated at +-jitter."""
+    init_min_gap: float = 2.5
+    """[m] Smallest bumper-to-bumper gap between consecutive vehicles of a lane after the
+    position jitter (or the nominal gap, where that is smaller)."""
+    hdv_sigma: float = float("nan")
+    """Krauss driver imperfection written into every HDV vType of the route files, in
+    [0, 1]; NaN keeps the vTypes' own sigma."""
     clearance_threshold: float = 2.0
     """[m] Metric: time with footprint clearance below this is reported."""
     ttc_threshold: float = 1.5
@@ -91,7 +107,8 @@ class ScenarioParams:
                      "lane_tolerance", "lateral_resolution", "block_headway"):
             positive(name)
         for name in ("return_gap", "block_speed_margin", "free_gap_front", "free_gap_rear",
-                     "hdv_accel_rate", "hdv_accel_max", "clearance_threshold"):
+                     "hdv_accel_rate", "hdv_accel_max", "clearance_threshold",
+                     "init_pos_jitter", "init_speed_jitter", "init_min_gap"):
             non_negative(name)
         if not math.isfinite(self.x_origin):
             raise ValueError(f"scenario parameter 'x_origin' must be finite, got {self.x_origin}")
@@ -105,10 +122,23 @@ class ScenarioParams:
                 f"scenario parameter 'hdv_model' must be one of {', '.join(HDV_MODELS)}, "
                 f"got {self.hdv_model!r}"
             )
+        if self.init_jitter_dist not in JITTER_DISTS:
+            raise ValueError(
+                f"scenario parameter 'init_jitter_dist' must be one of {', '.join(JITTER_DISTS)},"
+                f" got {self.init_jitter_dist!r}"
+            )
+        if not (math.isnan(self.hdv_sigma) or 0.0 <= self.hdv_sigma <= 1.0):
+            raise ValueError(f"scenario parameter 'hdv_sigma' must be in [0, 1] (or nan to keep "
+                             f"the vTypes' sigma), got {self.hdv_sigma!r}")
         if self.lane_policy == "fixed" and self.target_lane < 0:
             raise ValueError("lane_policy 'fixed' needs scenario parameter 'target_lane' >= 0")
         if self.home_lane < -1:
             raise ValueError(f"scenario parameter 'home_lane' must be >= 0, got {self.home_lane}")
+
+    @property
+    def randomises_layout(self) -> bool:
+        """Whether seeds > 0 perturb the initial HDV positions or speeds."""
+        return self.init_pos_jitter > 0 or self.init_speed_jitter > 0
 
     @staticmethod
     def names() -> list[str]:

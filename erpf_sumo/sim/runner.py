@@ -367,6 +367,9 @@ class _Run:
                                        self.params.hdv_accel_duration, self.rng,
                                        hold=self.constant_hdvs)
         self._held: set[str] = set()
+        self._tmp: Any = None  # TemporaryDirectory of randomised route files
+        self.init_layout = "nominal"
+        self.jitter: tuple[Any, Any] | None = None  # (Layout, Jitter) when randomised
         self.logs: _Logs | None = None
         self.error = ""
         self.collisions = 0
@@ -379,9 +382,13 @@ class _Run:
     def start(self) -> None:
         cfg, tc = self.cfg, self.tc
         binary = _gui_binary() if cfg.gui else "sumo"
+        ours: tuple[str, ...] = ("--lateral-resolution", repr(self.params.lateral_resolution),
+                                 *_BASE_OPTIONS)
+        routes = self._randomised_routes()
+        if routes:
+            ours = ("--route-files", ",".join(map(str, routes)), *ours)
         cmd = [binary, "-c", str(cfg.config), "--seed", str(int(cfg.seed)),
-               *_merge_options(("--lateral-resolution", repr(self.params.lateral_resolution),
-                                *_BASE_OPTIONS), cfg.sumo_args)]
+               *_merge_options(ours, cfg.sumo_args)]
         if cfg.gui:
             cmd += list(_GUI_OPTIONS)
         _close(tc)  # one simulation per process: never run on top of a stale one
@@ -400,6 +407,41 @@ class _Run:
                 "--set control_period=...)"
             )
         self.n_sub = int(round(ratio))
+
+    def _randomised_routes(self) -> list[Path]:
+        """Route-file copies with this seed's layout (:mod:`erpf_sumo.sim.layout`), or []."""
+        p, files = self.params, self.files
+        randomise = self.cfg.seed > 0 and p.randomises_layout
+        if not randomise and math.isnan(p.hdv_sigma):
+            return []
+        if files.net_file is None:
+            raise UserError(f"{self.cfg.config}: no <net-file>; init_pos_jitter, "
+                            "init_speed_jitter and hdv_sigma need it (or set them to 0 / nan)")
+        import tempfile
+
+        from erpf_sumo.sim.layout import write_randomised_routes
+
+        self._tmp = tempfile.TemporaryDirectory(prefix="erpf_sumo_routes_")
+        try:
+            paths, layout, jit = write_randomised_routes(
+                files.route_files, files.net_file, self.cfg.ego_id, files.ego_depart,
+                Path(self._tmp.name), pos_jitter=p.init_pos_jitter,
+                speed_jitter=p.init_speed_jitter, min_gap=p.init_min_gap,
+                dist=p.init_jitter_dist, hdv_sigma=p.hdv_sigma,
+                ego_type=files.ego_attrs.get("type", ""), rng=self.rng if randomise else None)
+        except BaseException:
+            self.cleanup()
+            raise
+        if jit is not None and layout is not None:
+            self.init_layout = "randomised"
+            self.jitter = (layout, jit)
+        return paths
+
+    def cleanup(self) -> None:
+        """Delete the randomised route files (idempotent)."""
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
 
     def insert_ego(self) -> None:
         tc, ego = self.tc, self.cfg.ego_id
@@ -659,6 +701,7 @@ class _Run:
                    "lane_changes": int(np.count_nonzero(np.diff(logs.lane[:k]))),
                    "target_lane_changes": int(np.count_nonzero(np.diff(logs.target_lane[:k]))),
                    "hdv_accel_episodes": int(self.hdv.episodes),
+                   "init_layout": self.init_layout,
                    "lane_policy": p.lane_policy, "home_lane": p.home_lane}
         steps = pd.DataFrame({
             "t": logs.t[:k], "x": logs.x[:k], "y": logs.y[:k], "v": logs.v[:k],
@@ -756,6 +799,7 @@ def run_scenario(
         return run.result("completed")
     finally:
         _close(tc)
+        run.cleanup()
 
 
 def write_outputs(result: RunResult, out_dir: Path) -> None:

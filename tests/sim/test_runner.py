@@ -140,10 +140,12 @@ def test_sumo_driver_imperfection_alone_differs_by_seed(tmp_path: Path) -> None:
 
 def test_random_accelerations_change_hdv_speeds() -> None:
     cfg = resolve_config("uncertain_hdvs")
+    nominal = {"init_pos_jitter": "0", "init_speed_jitter": "0"}  # desired speeds as written
     off = run_scenario(RunConfig(cfg, controller="sim-test", seed=3,
-                                 overrides={"hdv_accel_rate": "0"}))
+                                 overrides={"hdv_accel_rate": "0", **nominal}))
     on = run_scenario(RunConfig(cfg, controller="sim-test", seed=3,
-                                overrides={"hdv_accel_rate": "2", "hdv_accel_max": "3"}))
+                                overrides={"hdv_accel_rate": "2", "hdv_accel_max": "3",
+                                           **nominal}))
     assert off.summary["hdv_accel_episodes"] == 0
     assert on.summary["hdv_accel_episodes"] > 20
     spread = lambda r: r.neighbours.groupby("id")["vx"].std().mean()  # noqa: E731
