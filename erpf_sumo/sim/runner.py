@@ -702,6 +702,8 @@ class _Run:
                    "target_lane_changes": int(np.count_nonzero(np.diff(logs.target_lane[:k]))),
                    "hdv_accel_episodes": int(self.hdv.episodes),
                    "init_layout": self.init_layout,
+                   "init_pos_jitter_m": p.init_pos_jitter,
+                   "init_speed_jitter_mps": p.init_speed_jitter,
                    "lane_policy": p.lane_policy, "home_lane": p.home_lane}
         steps = pd.DataFrame({
             "t": logs.t[:k], "x": logs.x[:k], "y": logs.y[:k], "v": logs.v[:k],

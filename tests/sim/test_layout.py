@@ -173,6 +173,7 @@ def test_seeds_give_bounded_distinct_layouts(name: str) -> None:
     for seed in (1, 2, 3):
         st, summ = _starts(name, seed)
         assert summ["init_layout"] == "randomised"
+        assert (summ["init_pos_jitter_m"], summ["init_speed_jitter_mps"]) == (5.0, 1.5)
         assert st["ego"][:3] == nominal["ego"][:3]  # the ego is never jittered
         dx = np.array([st[v][1] - nominal[v][1] for v in lay.ids if v != "ego"])
         dv = np.array([st[v][2] - nominal[v][2] for v in lay.ids if v != "ego"])
