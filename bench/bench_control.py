@@ -3,9 +3,12 @@ density, and the SQP against SLSQP on the same nonconvex ERPF problem.
 
 ``run()`` returns ``{"controllers": {NAME: {"1"|"6"|"12": {"median_ms", "p95_ms",
 "iterations_median", ...}}}, "flops": {...}, "meta": {...}}``; for ``erpf`` each density
-also carries ``slsqp_ratio`` (SLSQP wall time / our SQP wall time on the same problem from
-the same start) and ``objective_gap`` ((J_ours - J_slsqp) / |J_slsqp| on the true nonconvex
-objective, the worst of several snapshots). ``python bench/bench_control.py`` prints a table.
+also carries ``slsqp_ratio`` (SLSQP wall time / our SQP wall time on the closed loop's own
+problem from the same start, the controller's multi-start pick) and ``objective_gap``
+((J_ours - J_slsqp) / |J_slsqp| on the true nonconvex objective, the worst of 4 snapshots);
+``*_cold`` variants solve the same instants from U = 0 as a first step, ``*_fd`` give SLSQP
+its default finite-difference gradient, ``slsqp_ratio_vs_step`` compares against our whole
+control step. ``python bench/bench_control.py`` prints a table.
 
 Closed loop in the point-mass :class:`erpf_sumo.control.toyworld.ToyWorld` (3 lanes, ego in
 the middle lane at 28 m/s, v_ref 30 m/s, neighbours at fixed gaps and speeds), 100 control
@@ -77,7 +80,10 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
         "collided": bool(collided),
     }
     if snaps:
-        for label, suffix in (("cold", ""), ("warm", "_warm"), ("cold_conv", "_cold_conv")):
+        # SLSQP against our whole control step (snapshot, multi-start, SQP, diagnostics)
+        out["slsqp_ratio_vs_step"] = float(
+            np.median([s["t_slsqp_warm"] for s in snaps]) / np.median(times[1:]))
+        for label, suffix in (("warm", ""), ("cold", "_cold"), ("cold_conv", "_cold_conv")):
             gaps = np.array([s[f"gap_{label}"] for s in snaps])
             out["slsqp_ratio" + suffix] = float(np.median([s[f"ratio_{label}"] for s in snaps]))
             out["objective_gap" + suffix] = float(gaps.max())
@@ -233,32 +239,29 @@ def run() -> dict[str, object]:
 def _table(doc: dict[str, object]) -> str:
     lines = []
     hdr = (f"{'controller':<11} {'nb':>3} {'median ms':>10} {'p95 ms':>8} {'cpu ms':>7} "
-           f"{'OSQP it':>8} "
-           f"{'passes':>6} {'fallb':>5} {'coll':>4} {'SLSQP x':>8} {'J gap':>9} "
-           f"{'warm x':>7} {'warm gap':>9} {'FD x':>7} {'conv gap':>9}")
+           f"{'OSQP it':>8} {'passes':>6} {'fallb':>5} {'coll':>4} {'SLSQP x':>8} "
+           f"{'x step':>7} {'J gap':>9} {'FD x':>6} {'cold x':>7} {'cold gap':>9}")
     lines.append(hdr)
     lines.append("-" * len(hdr))
+
+    def fmt(r, key, spec):
+        return format(r[key], spec) if key in r else ""
+
     for name, per in doc["controllers"].items():
         for m, r in per.items():
-            ratio = f"{r['slsqp_ratio']:.0f}" if "slsqp_ratio" in r else ""
-            gap = f"{r['objective_gap']:+.2e}" if "objective_gap" in r else ""
-            wr = f"{r['slsqp_ratio_warm']:.0f}" if "slsqp_ratio_warm" in r else ""
-            wg = f"{r['objective_gap_warm']:+.1e}" if "objective_gap_warm" in r else ""
-            cr = f"{r['slsqp_ratio_fd']:.0f}" if "slsqp_ratio_fd" in r else ""
-            cg = (f"{r['objective_gap_cold_conv']:+.1e}" if "objective_gap_cold_conv" in r
-                  else "")
             lines.append(
                 f"{name:<11} {m:>3} {r['median_ms']:>10.3f} {r['p95_ms']:>8.3f} "
                 f"{r['cpu_median_ms']:>7.3f} {r['iterations_median']:>8.0f} "
-                f"{r['sqp_passes_mean']:>6.2f} "
-                f"{r['fallbacks']:>5d} {int(r['collided']):>4d} {ratio:>8} {gap:>9} "
-                f"{wr:>7} {wg:>9} {cr:>7} {cg:>9}"
+                f"{r['sqp_passes_mean']:>6.2f} {r['fallbacks']:>5d} {int(r['collided']):>4d} "
+                f"{fmt(r, 'slsqp_ratio', '.0f'):>8} {fmt(r, 'slsqp_ratio_vs_step', '.0f'):>7} "
+                f"{fmt(r, 'objective_gap', '+.1e'):>9} {fmt(r, 'slsqp_ratio_fd', '.0f'):>6} "
+                f"{fmt(r, 'slsqp_ratio_cold', '.0f'):>7} {fmt(r, 'objective_gap_cold', '+.1e'):>9}"
             )
-    lines.append("SLSQP x / J gap: SLSQP time / our SQP time (median) and (J_ours - J_slsqp)"
-                 "/|J_slsqp| (worst of the snapshots); cold: first step from U = 0 with the "
-                 "default settings; warm: the closed loop's own problem and start; FD x: cold, "
-                 "SLSQP with its default finite-difference gradient; conv gap: cold with our "
-                 "SQP run to convergence")
+    lines.append(
+        "SLSQP x: SLSQP (analytic gradient) time / our SQP time on the closed loop's own problem "
+        "from the same start (median of 4 snapshots); x step: the same against our whole "
+        "control step; J gap: (J_ours - J_slsqp)/|J_slsqp|, worst snapshot; FD x: SLSQP with "
+        "its default finite-difference gradient; cold: first step of a run from U = 0")
     f = doc["flops"]
     lines.append("")
     lines.append(f"{'FLOPs':<16} {'ours (erpf, 6 nb)':>18} {'paper':>8}")
