@@ -234,7 +234,8 @@ def read_layout(route_roots: list[tuple[Path, ET.Element]], net_file: Path, ego_
     for path, root in route_roots:
         for veh in root.iter("vehicle"):
             vid = veh.get("id", "")
-            if _num(veh.get("depart", "0")) > ego_depart + 1e-9:
+            depart = _num(veh.get("depart", "0"))
+            if not depart <= ego_depart + 1e-9:  # later, or 'triggered' / 'containerTriggered'
                 continue
             pos, lane = _num(veh.get("departPos")), veh.get("departLane", "")
             if math.isnan(pos) or not lane.isdigit():

@@ -414,6 +414,11 @@ class _Run:
         randomise = self.cfg.seed > 0 and p.randomises_layout
         if not randomise and math.isnan(p.hdv_sigma):
             return []
+        given = {a.split("=", 1)[0] for a in self.cfg.sumo_args if a.startswith("-")}
+        if given & {"-r", "--route-files"}:
+            raise UserError("route files given after -- cannot be randomised: put them in the "
+                            "config's <route-files>, or --set init_pos_jitter=0 --set "
+                            "init_speed_jitter=0 (and leave hdv_sigma unset)")
         if files.net_file is None:
             raise UserError(f"{self.cfg.config}: no <net-file>; init_pos_jitter, "
                             "init_speed_jitter and hdv_sigma need it (or set them to 0 / nan)")

@@ -246,3 +246,35 @@ def test_non_numeric_depart_pos_is_refused_when_jittering(tmp_path: Path) -> Non
     res = run_scenario(RunConfig(cfg, controller="sim-test", seed=0,
                                  overrides={"init_pos_jitter": "3"}))
     assert res.summary["status"] == "completed"
+
+
+def test_route_files_after_double_dash_are_refused_when_randomising() -> None:
+    with pytest.raises(UserError, match="route files given after -- cannot be randomised"):
+        run_scenario(RunConfig(resolve_config("overtake"), controller="sim-test", seed=2,
+                               sumo_args=("--route-files", "x.rou.xml")))
+
+
+@pytest.mark.sumo
+def test_vehicles_departing_later_keep_their_file_state(tmp_path: Path) -> None:
+    net = make_net(tmp_path, "two", lanes=2, width=3.5)
+    late = hdv_xml("late", 400.0, 1, 20.0).replace('depart="0"', 'depart="1.0"')
+    cfg = make_scenario(tmp_path, "late", net, "\n".join([
+        ego_xml(100.0, 0, 20.0, {"v_ref": 20, "lane_policy": "keep"}),
+        hdv_xml("h", 150.0, 1, 20.0), late]), end=1.5)
+
+    class Late:
+        pos: dict[str, float] = {}
+
+        def on_start(self, ctx: SimContext) -> None:
+            self.pos["h"] = ctx.traci.vehicle.getLanePosition("h")
+
+        def before_step(self, ctx: SimContext) -> None:
+            ids = ctx.traci.vehicle.getIDList()
+            if "late" in ids and "late" not in self.pos:
+                self.pos["late"] = ctx.traci.vehicle.getLanePosition("late")
+
+    hook = Late()
+    run_scenario(RunConfig(cfg, controller="sim-test", seed=5,
+                           overrides={"init_pos_jitter": "4"}), hooks=[hook])
+    assert 0 < abs(hook.pos["h"] - 150.0) <= 4.0
+    assert hook.pos["late"] == pytest.approx(400.0, abs=1e-9)
