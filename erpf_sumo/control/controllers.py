@@ -124,3 +124,7 @@ def make_cbf(**overrides: Any):
     ps = build_params("cbf", overrides)
     rm = _risk_model(ps["risk"], True, True) if ps["mpc"].report_risk else None
     return CBFController("cbf", ps["mpc"], ps["cbf"], rm)
+
+
+#: The controllers this module registers (tests and plugins may register more).
+BUILTIN: tuple[str, ...] = ("mpc", "rpf", "erpf-basic", "erpf", "cbf")

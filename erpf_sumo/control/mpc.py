@@ -120,17 +120,6 @@ class RiskMPC:
         self.last_problem: StepProblem | None = None
         self.reset()
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        # A copied/unpickled controller: the QP sets up its own OSQP object (qp.__getstate__).
-        # The risk model keeps a scratch workspace of arrays and views into them; views do
-        # not survive copy/pickle (they become independent arrays) and the copy would compute
-        # wrong risk values. Drop that cache so the copy rebuilds it. (Workaround: the risk
-        # model should do this in its own __getstate__.)
-        self.__dict__.update(state)
-        ws = getattr(self.risk, "_ws", None)
-        if isinstance(ws, dict):
-            self.risk._ws = {}
-
     # ------------------------------------------------------------------ run state
     def reset(self) -> None:
         """Forget histories, warm starts and counters; the QP is set up again on first use."""

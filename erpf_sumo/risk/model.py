@@ -175,6 +175,14 @@ class RiskModel:
         """Forget the distance history (start of a run)."""
         self.history.reset()
 
+    def __getstate__(self) -> dict[str, object]:
+        # The scratch workspaces hold numpy views into shared buffers; copy/pickle would turn
+        # them into independent arrays and the copy would compute wrong risk values. A copy
+        # rebuilds them on first use.
+        state = dict(self.__dict__)
+        state["_ws"] = {}
+        return state
+
     # ------------------------------------------------------------------ per control step
     def snapshot(
         self,

@@ -11,7 +11,11 @@ NAMES = ["cbf", "erpf", "erpf-basic", "mpc", "rpf"]
 
 
 def test_all_five_registered() -> None:
-    assert available() == NAMES
+    # Other test folders may register test-only controllers; the built-in five must all be there.
+    from erpf_sumo.control import controllers
+
+    assert set(NAMES) <= set(available())
+    assert sorted(controllers.BUILTIN) == NAMES
 
 
 def test_unknown_controller_lists_valid_names() -> None:
