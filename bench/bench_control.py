@@ -3,12 +3,13 @@ density, and the SQP against SLSQP on the same nonconvex ERPF problem.
 
 ``run()`` returns ``{"controllers": {NAME: {"1"|"6"|"12": {"median_ms", "p95_ms",
 "iterations_median", ...}}}, "flops": {...}, "meta": {...}}``; for ``erpf`` each density
-also carries ``slsqp_ratio`` (SLSQP wall time / our SQP wall time on the closed loop's own
-problem from the same start, the controller's multi-start pick) and ``objective_gap``
+also carries ``slsqp_ratio`` (SLSQP wall time / our WHOLE control step: snapshot,
+multi-start, SQP passes, diagnostics), ``slsqp_ratio_sqp`` (SLSQP / our SQP passes alone, on
+the closed loop's own problem from the same start, the controller's multi-start pick) and
+``objective_gap``
 ((J_ours - J_slsqp) / |J_slsqp| on the true nonconvex objective, the worst of 4 snapshots);
 ``*_cold`` variants solve the same instants from U = 0 as a first step, ``*_fd`` give SLSQP
-its default finite-difference gradient, ``slsqp_ratio_vs_step`` compares against our whole
-control step. ``python bench/bench_control.py`` prints a table.
+its default finite-difference gradient. ``python bench/bench_control.py`` prints a table.
 
 Closed loop in the point-mass :class:`erpf_sumo.control.toyworld.ToyWorld` (3 lanes, ego in
 the middle lane at 28 m/s, v_ref 30 m/s, neighbours at fixed gaps and speeds), 100 control
@@ -81,11 +82,12 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
     }
     if snaps:
         # SLSQP against our whole control step (snapshot, multi-start, SQP, diagnostics)
-        out["slsqp_ratio_vs_step"] = float(
+        out["slsqp_ratio"] = float(
             np.median([s["t_slsqp_warm"] for s in snaps]) / np.median(times[1:]))
         for label, suffix in (("warm", ""), ("cold", "_cold"), ("cold_conv", "_cold_conv")):
             gaps = np.array([s[f"gap_{label}"] for s in snaps])
-            out["slsqp_ratio" + suffix] = float(np.median([s[f"ratio_{label}"] for s in snaps]))
+            out["slsqp_ratio_sqp" + suffix] = float(
+                np.median([s[f"ratio_{label}"] for s in snaps]))
             out["objective_gap" + suffix] = float(gaps.max())
             out["objective_gap_median" + suffix] = float(np.median(gaps))
             out["slsqp_ms_median" + suffix] = float(
@@ -253,9 +255,10 @@ def _table(doc: dict[str, object]) -> str:
                 f"{name:<11} {m:>3} {r['median_ms']:>10.3f} {r['p95_ms']:>8.3f} "
                 f"{r['cpu_median_ms']:>7.3f} {r['iterations_median']:>8.0f} "
                 f"{r['sqp_passes_mean']:>6.2f} {r['fallbacks']:>5d} {int(r['collided']):>4d} "
-                f"{fmt(r, 'slsqp_ratio', '.0f'):>8} {fmt(r, 'slsqp_ratio_vs_step', '.0f'):>7} "
+                f"{fmt(r, 'slsqp_ratio_sqp', '.0f'):>8} {fmt(r, 'slsqp_ratio', '.0f'):>7} "
                 f"{fmt(r, 'objective_gap', '+.1e'):>9} {fmt(r, 'slsqp_ratio_fd', '.0f'):>6} "
-                f"{fmt(r, 'slsqp_ratio_cold', '.0f'):>7} {fmt(r, 'objective_gap_cold', '+.1e'):>9}"
+                f"{fmt(r, 'slsqp_ratio_sqp_cold', '.0f'):>7} "
+                f"{fmt(r, 'objective_gap_cold', '+.1e'):>9}"
             )
     lines.append(
         "SLSQP x: SLSQP (analytic gradient) time / our SQP time on the closed loop's own problem "

@@ -30,6 +30,23 @@ def _load(name: str):
     return mod
 
 
+def _summary(name: str, mod, result: dict) -> str:
+    """A readable block for one benchmark: the module's own table if it has one."""
+    table = getattr(mod, "_table", None)
+    if callable(table):
+        return f"== {name} ==\n{table(result)}"
+    lines = [f"== {name} =="]
+    for key, val in result.items():
+        if isinstance(val, dict):
+            inner = ", ".join(
+                f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in val.items()
+            )
+            lines.append(f"  {key}: {inner}")
+        else:
+            lines.append(f"  {key}: {val:.4g}" if isinstance(val, float) else f"  {key}: {val}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/bench.json"))
@@ -49,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         print(f"[bench] {name} ...", file=sys.stderr, flush=True)
         result = mod.run()
+        print(_summary(name, mod, result), flush=True)
         # bench_control returns {"controllers": {...}}: keep that shape at top level.
         if name == "control" and "controllers" in result:
             doc["controllers"] = result["controllers"]
