@@ -13,6 +13,11 @@ erpf          MPC + RPF with history factor + adaptive risk ellipses ("Improved"
 ``make_controller(name, **overrides)`` (in :mod:`.base`) calls the factories below; each
 accepts every parameter of its groups by flat name (strings are converted by field type).
 :func:`controller_params` lists them with their defaults.
+
+The dataclass defaults are shared by every controller; :data:`TUNED_DEFAULTS` holds each
+controller's own values of the parameters it was tuned on (docs/results.md: a grid on the
+tuning seeds 1000-1019, picked by fewest collisions, then fewest runs below 2 m clearance,
+then speed). An explicit override always wins over them.
 """
 
 from __future__ import annotations
@@ -40,6 +45,17 @@ _GROUPS: dict[str, dict[str, type]] = {
 }
 
 
+#: Per-controller defaults from the tuning of docs/results.md (``bench/paper_run.py tune``);
+#: flat parameter names, applied under any explicit override.
+TUNED_DEFAULTS: dict[str, dict[str, object]] = {
+    "mpc": {"q_v": 0.05, "q_y": 2.0, "multi_start_lanes": "target", "vy_max": 2.0},
+    "rpf": {"gamma": 80.0, "d_safe": 7.0, "multi_start_lanes": "target", "vy_max": 3.0},
+    "erpf-basic": {"gamma": 80.0, "lam": 2.0, "multi_start_lanes": "all", "vy_max": 2.0},
+    "erpf": {"gamma": 80.0, "d_safe": 7.0, "multi_start_lanes": "target", "vy_max": 3.0},
+    "cbf": {"kappa": 0.1, "d0_y": 1.5, "multi_start_lanes": "target", "vy_max": 3.0},
+}
+
+
 def controller_params(name: str) -> dict[str, object]:
     """Every parameter of controller ``name`` with its default (flat or ``group.field`` names).
 
@@ -52,7 +68,7 @@ def controller_params(name: str) -> dict[str, object]:
         raise ValueError(
             f"unknown controller {name!r}; valid controllers: {', '.join(sorted(_GROUPS))}"
         )
-    return defaults_of(_GROUPS[name])
+    return {**defaults_of(_GROUPS[name]), **TUNED_DEFAULTS.get(name, {})}
 
 
 def build_params(name: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
@@ -62,7 +78,7 @@ def build_params(name: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
     ``N * dt`` and ``-a_min`` unless given explicitly.
     """
     groups = _GROUPS[name]
-    split = split_overrides(groups, overrides)
+    split = split_overrides(groups, {**TUNED_DEFAULTS.get(name, {}), **overrides})
     mpc = MPCParams(**split["mpc"])
     out: dict[str, Any] = {"mpc": mpc}
     risk_kw = dict(split.get("risk", {}))

@@ -183,7 +183,10 @@ class RiskMPC:
         np.maximum(v, 0.0, out=v)
         y0 = prob.s0[1]
         c = self._lanes_cache(lane_centres)
-        c = c[(np.abs(c - y0) >= 0.5) & (c >= prob.y_lo) & (c <= prob.y_hi)]
+        keep = (np.abs(c - y0) >= 0.5) & (c >= prob.y_lo) & (c <= prob.y_hi)
+        if p.multi_start_lanes == "target":  # only the lane the behaviour layer chose
+            keep &= np.abs(c - prob.s_ref[-1, 1]) < 0.5
+        c = c[keep]
         L = c.size
         nv = 1 + L
         out = np.empty((3 * nv, N, NU))

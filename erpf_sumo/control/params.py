@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 Formulation = Literal["sparse", "condensed"]
 YRamp = Literal["linear", "smooth", "step"]
+StartLanes = Literal["all", "target"]
 
 
 def _finite(name: str, value: float) -> None:
@@ -109,6 +110,11 @@ class MPCParams:
     shifted previous plan and its combinations with moderate (a_min / 2) and hard (a_min)
     braking and with a lane change to every other lane. The risk term is nonconvex; this
     picks the homotopy class (stay / brake / change lane) before the local SQP refines it."""
+    multi_start_lanes: StartLanes = "all"
+    """Lane-change candidates of the multi-start: 'all' (every other lane centre the road
+    bounds allow) or 'target' (only the lane of the lateral reference ``obs.y_ref``, i.e.
+    the lane the behaviour layer chose; the MPC then never starts a lane change of its own
+    and dodges within its lane only through the risk gradient)."""
     multi_start_stride: int = 3
     """The multi-start ranks candidates with the risk sampled on every stride-th step
     (times the stride): a ranking, not the objective the SQP then minimises. The RPF is
@@ -180,6 +186,11 @@ class MPCParams:
         if self.y_ramp not in typing.get_args(YRamp):
             raise ValueError(
                 f"parameter 'y_ramp' must be one of {typing.get_args(YRamp)}, got {self.y_ramp!r}"
+            )
+        if self.multi_start_lanes not in typing.get_args(StartLanes):
+            raise ValueError(
+                f"parameter 'multi_start_lanes' must be one of {typing.get_args(StartLanes)}, "
+                f"got {self.multi_start_lanes!r}"
             )
         if self.formulation not in typing.get_args(Formulation):
             raise ValueError(

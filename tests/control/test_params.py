@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from erpf_sumo.control import available, controller_params, make_controller
+from erpf_sumo.control.controllers import TUNED_DEFAULTS
 from erpf_sumo.control.params import CBFParams, MPCParams, coerce_value
 
 NAMES = ["cbf", "erpf", "erpf-basic", "mpc", "rpf"]
@@ -76,7 +77,8 @@ def test_bad_values_are_named() -> None:
 
 def test_controller_params_lists_defaults_including_risk() -> None:
     ps = controller_params("erpf")
-    assert ps["gamma"] == MPCParams().gamma
+    assert ps["gamma"] == TUNED_DEFAULTS["erpf"].get("gamma", MPCParams().gamma)
+    assert ps["q_y"] == TUNED_DEFAULTS["erpf"].get("q_y", MPCParams().q_y)
     assert ps["N"] == 30 and ps["dt"] == 0.1
     assert "d_safe" in ps and "lam" in ps and "mpc.a_max" in ps and "risk.a_max" in ps
     assert "kappa" in controller_params("cbf") and "kappa" not in ps

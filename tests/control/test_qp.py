@@ -28,10 +28,9 @@ def test_stacked_matrices_reproduce_rollout(rng) -> None:
 @pytest.mark.parametrize("rate_weights", [(0.0, 0.0), (1.0, 5.0)])
 def test_unconstrained_mpc_equals_closed_form(formulation, rate_weights) -> None:
     """Without risk and (effectively) without constraints the plan solves H U = -g."""
-    p = MPCParams(formulation=formulation, r_da=rate_weights[0], r_dvy=rate_weights[1],
-                  **UNBOUNDED)
     ctrl = make_controller("mpc", **as_overrides({**UNBOUNDED, "formulation": formulation,
                                      "r_da": rate_weights[0], "r_dvy": rate_weights[1]}))
+    p = ctrl.params  # the controller's own weights (its tuned defaults included)
     obs = make_obs(v=25.0, y=1.0, v_ref=30.0, y_ref=5.25, road=BIG_ROAD)
     cmd = ctrl.step(obs)
     s0 = np.array([obs.x, obs.y, obs.v])

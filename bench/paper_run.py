@@ -1,0 +1,310 @@
+"""The paper's comparison: tune every controller, evaluate on held-out seeds, study parameters.
+
+Subcommands (``python bench/paper_run.py SUB --out DIR``; ``make paper`` runs ``all``):
+
+``tune``
+    Every controller's grid (:data:`GRIDS`, 1-3 key parameters each) on the five paper
+    scenarios and the tuning seeds :data:`TUNE_SEEDS` (1000-1019), then the pick by the
+    lexicographic rule of :func:`pick` (fewest collisions, then fewest runs with a minimum
+    clearance below 2 m, then the highest mean speed ratio), in two stages: the
+    controller's own key parameters (:data:`GRIDS`), then :data:`STAGE2` (the same for
+    every controller) on top of that pick. Writes ``DIR/tune.csv`` and
+    ``DIR/tune_choice.json``. Not part of ``all``: the picks are frozen as each
+    controller's defaults in ``erpf_sumo.control.controllers.TUNED_DEFAULTS``.
+``eval``
+    Every controller with its (tuned) defaults on the held-out seeds 0..N-1 (default 200,
+    disjoint from the tuning seeds), then ``erpf-sumo report``.
+``study``
+    ``erpf`` (its tuned defaults) with one parameter changed at a time (:data:`STUDY`) on
+    seeds 0..19, one store per parameter, and the figures ``DIR/study_<key>.png``
+    (collisions, mean speed ratio, 5th-percentile minimum clearance and RMS jerk against
+    the value, one line per scenario).
+``all``
+    ``eval``, ``study``, then ``limits``.
+``limits``
+    From the ``eval`` store: per scenario, the share of erpf's control steps behind a
+    blocking leader, that leader's speed and erpf's speed otherwise (``traffic_limits``).
+
+Failed runs are stored as failed by the sweep and counted in the tables; they never stop
+the report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+SCENARIOS = ("lane_change", "overtake", "benchmark_overtake", "uncertain_hdvs", "highway3")
+CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")
+TUNE_SEEDS = range(1000, 1020)
+CLEARANCE_M = 2.0  # [m] the clearance goal of the lexicographic rule
+
+#: Tuning grids: the 1-3 key parameters of each controller (every combination is run).
+GRIDS: dict[str, dict[str, list[str]]] = {
+    "mpc": {"q_v": ["0.05", "0.2"], "q_y": ["0.5", "2"]},
+    "rpf": {"gamma": ["10", "20", "40", "80"], "d_safe": ["5", "7"]},
+    "erpf-basic": {"gamma": ["10", "20", "40", "80"], "lam": ["1", "2"]},
+    "cbf": {"kappa": ["0.1", "0.2", "0.4"], "d0_y": ["0.8", "1.5"]},
+    "erpf": {"gamma": ["20", "40", "80"], "d_safe": ["5", "7"], "vy_max": ["2", "3"]},
+}
+
+#: Stage 2, the same for every controller, on top of its stage-1 pick: the lateral speed
+#: bound and whether the multi-start may start lane changes of its own.
+STAGE2: dict[str, list[str]] = {"vy_max": ["2", "3"], "multi_start_lanes": ["all", "target"]}
+
+#: Parameter study of ``erpf``: one parameter at a time, the others at their defaults.
+STUDY: dict[str, list[str]] = {
+    "lam": ["0", "1", "2", "4"],
+    "gamma": ["20", "40", "80", "160"],
+    "n_history": ["1", "5", "10", "30"],
+    "ef_threshold": ["1.8", "2.2", "2.6"],
+}
+
+
+def _sweep(specs: list, out: Path, workers: int) -> None:
+    from erpf_sumo.sweep import run_sweep
+
+    summary = run_sweep(specs, out, workers=workers, progress=sys.stderr.isatty())
+    print(f"{out}: {summary.done} done, {summary.failed} failed, "
+          f"{summary.executed} executed", flush=True)
+
+
+def _scoped(controller: str, params: Mapping[str, str]) -> dict[str, str]:
+    return {f"{controller}:{k}": v for k, v in params.items()}
+
+
+def aggregate(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per (controller, overrides): the quantities of the lexicographic rule.
+
+    Returns
+    -------
+    DataFrame
+        ``runs``, ``failed``, ``collisions`` (total over every run), ``low_clearance``
+        (runs whose minimum clearance is below 2 m), ``speed_ratio`` (mean over the
+        scenarios of the mean over runs of mean speed / v_ref), ``min_clearance_m``,
+        ``rms_jerk`` (mean).
+    """
+    runs = runs.assign(overrides=runs["overrides"].fillna(""))
+    ok = runs["run_status"] == "ok"
+    rows = []
+    for (ctrl, ov), g in runs.groupby(["controller", "overrides"], sort=False):
+        good = g[g["run_status"] == "ok"]
+        ratio = good.groupby("scenario")["speed_ratio"].mean().mean()
+        rows.append({
+            "controller": ctrl, "overrides": ov, "runs": len(g),
+            "failed": int((~ok[g.index]).sum()),
+            "collisions": int(good["collisions"].sum()),
+            "low_clearance": int((good["min_clearance_m"] < CLEARANCE_M).sum()),
+            "speed_ratio": float(ratio),
+            "min_clearance_m": float(good["min_clearance_m"].min()),
+            "rms_jerk": float(good["rms_jerk_mps3"].mean()),
+        })
+    return pd.DataFrame(rows)
+
+
+def pick(table: pd.DataFrame) -> pd.Series:
+    """The lexicographic choice among one controller's parameter sets.
+
+    Fewest failed runs and collisions, then fewest runs with a minimum clearance below
+    2 m, then the highest mean speed ratio; a tie keeps the first set of the grid.
+    """
+    order = table.assign(_neg_speed=-table["speed_ratio"], _i=np.arange(len(table)))
+    order = order.sort_values(["failed", "collisions", "low_clearance", "_neg_speed", "_i"],
+                              kind="stable")
+    return order.iloc[0]
+
+
+def _parse(label: str) -> dict[str, str]:
+    return dict(kv.split("=", 1) for kv in label.split(",") if kv)
+
+
+def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[str, str]]:
+    """Two grid stages per controller on the tuning seeds; returns the picks.
+
+    Stage 1 is :data:`GRIDS` (the controller's own key parameters), stage 2 is
+    :data:`STAGE2` on top of the stage-1 pick. The pick of stage 2 is taken over the
+    stage-2 sets.
+    """
+    from erpf_sumo.sweep import ResultStore, build_matrix
+
+    def grid(c: str, base: Mapping[str, str], vary: Mapping[str, list[str]]) -> list:
+        return build_matrix(SCENARIOS, [c], TUNE_SEEDS, overrides=_scoped(c, base),
+                            vary={f"{c}:{k}": v for k, v in vary.items()})
+
+    tables, choice = [], {}
+    stage1 = {c: grid(c, {}, GRIDS[c]) for c in controllers}
+    _sweep([s for c in controllers for s in stage1[c]], out, workers)
+    runs = ResultStore(out).load_runs()
+    picks1 = {}
+    for c in controllers:
+        keys = {s.key for s in stage1[c]}
+        t = aggregate(runs[runs["run_key"].isin(keys)]).assign(stage=1)
+        picks1[c] = _parse(pick(t)["overrides"])
+        tables.append(t)
+    # the stage-2 values win over the same keys of the stage-1 pick
+    stage2 = {c: grid(c, picks1[c], STAGE2) for c in controllers}
+    _sweep([s for c in controllers for s in stage2[c]], out, workers)
+    runs = ResultStore(out).load_runs()
+    with pd.option_context("display.width", 200, "display.max_rows", 200,
+                           "display.max_colwidth", 80):
+        for c in controllers:
+            keys = {s.key for s in stage2[c]}
+            t = aggregate(runs[runs["run_key"].isin(keys)]).assign(stage=2)
+            tables.append(t)
+            best = pick(t)
+            choice[c] = _parse(best["overrides"])
+            both = pd.concat([x for x in tables if (x["controller"] == c).all()])
+            print(both.drop(columns="controller").to_string(index=False))
+            print(f"-> {c}: {best['overrides']}\n", flush=True)
+    pd.concat(tables).to_csv(out / "tune.csv", index=False)
+    (out / "tune_choice.json").write_text(json.dumps(choice, indent=2) + "\n")
+    return choice
+
+
+def evaluate(out: Path, seeds: int, workers: int) -> None:
+    from erpf_sumo.report import build_report
+    from erpf_sumo.sweep import build_matrix
+
+    specs = build_matrix(SCENARIOS, CONTROLLERS, range(seeds))
+    _sweep(specs, out, workers)
+    res = build_report(out)
+    print(f"report: {res.path}")
+
+
+def study(out: Path, seeds: int, workers: int) -> None:
+    from erpf_sumo.sweep import ResultStore, build_matrix
+
+    for key, values in STUDY.items():
+        store = out / f"study_{key}"
+        specs = build_matrix(SCENARIOS, ["erpf"], range(seeds), vary={key: values})
+        _sweep(specs, store, workers)
+        runs = ResultStore(store).load_runs()
+        fig = study_figure(runs, key)
+        path = out / f"study_{key}.png"
+        fig.savefig(path, dpi=80)
+        print(f"figure: {path}")
+
+
+def study_figure(runs: pd.DataFrame, key: str):
+    """Collisions, speed ratio, 5th-percentile min clearance and RMS jerk against ``key``.
+
+    Parameters
+    ----------
+    runs : DataFrame
+        One store's runs, ``overrides`` of the form ``key=value``.
+    key : str
+    """
+    from matplotlib.figure import Figure
+
+    from erpf_sumo.control.controllers import controller_params
+
+    default = controller_params("erpf").get(key)
+    ok = runs[runs["run_status"] == "ok"].copy()
+    ok["_v"] = [float(dict(kv.split("=", 1) for kv in lab.split(",") if kv).get(key, default))
+                for lab in ok["overrides"].fillna("")]
+    metrics = [("collisions", "collisions per run", "mean"),
+               ("speed_ratio", "mean speed / v_ref", "mean"),
+               ("min_clearance_m", "min clearance, 5th pct [m]", "p5"),
+               ("rms_jerk_mps3", "RMS jerk [m/s³]", "mean")]
+    fig = Figure(figsize=(7.0, 8.5), layout="constrained")
+    axes = fig.subplots(len(metrics), 1, sharex=True)
+    for scen, g in ok.groupby("scenario", sort=True):
+        for ax, (col, _, how) in zip(axes, metrics, strict=True):
+            grp = pd.to_numeric(g[col], errors="coerce").groupby(g["_v"])
+            m = grp.quantile(0.05) if how == "p5" else grp.mean()
+            ax.plot(m.index, m.to_numpy(), marker="o", lw=1.4, label=scen)
+    for ax, (col, label, _) in zip(axes, metrics, strict=True):
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.axvline(float(default), color="k", ls=":", lw=1)
+        if col == "min_clearance_m":
+            ax.axhline(CLEARANCE_M, color="r", ls="--", lw=0.8)
+    axes[0].set_title(f"erpf parameter study: {key} (dotted: default {default}; "
+                      f"{ok['seed'].nunique()} seeds)", fontsize=9)
+    axes[0].legend(fontsize=7, ncols=2)
+    axes[-1].set_xlabel(key)
+    return fig
+
+
+def traffic_limits(store: Path, controller: str = "erpf") -> pd.DataFrame:
+    """Where the traffic, not the controller, sets the speed: one row per scenario.
+
+    A control step is *blocked* when a vehicle ahead overlaps the ego's lateral extent
+    (|dy| < 2 m, centre to centre) within a 3 s time gap (bumper gap < 3 s x ego speed)
+    and is slower than v_ref - 1 m/s: the lane policy's own definition of a blocking
+    leader, applied to whatever lane the ego is in.
+
+    Returns
+    -------
+    DataFrame
+        ``runs``, ``v_ref``, ``mean_speed`` (all steps), ``blocked_share`` (of the steps),
+        ``leader_speed`` (mean speed of the blocking leader over blocked steps),
+        ``free_speed`` (mean ego speed over the other steps).
+    """
+    from erpf_sumo.sweep import ResultStore
+
+    st = ResultStore(store)
+    runs = st.load_runs()
+    runs = runs[(runs["controller"] == controller) & (runs["run_status"] == "ok")]
+    cols_s = ["run_key", "scenario", "t", "x", "y", "v"]
+    cols_n = ["run_key", "t", "x", "y", "vx", "length"]
+    steps = pd.read_parquet(st.root / "steps", columns=cols_s,
+                            filters=[("controller", "==", controller)])
+    nbs = pd.read_parquet(st.root / "neighbours", columns=cols_n,
+                          filters=[("controller", "==", controller)])
+    steps = steps[steps["run_key"].isin(runs["run_key"])]
+    vref = runs.set_index("run_key")["v_ref_mps"]
+    m = nbs.merge(steps, on=["run_key", "t"], suffixes=("", "_e"))
+    m["v_ref"] = vref.reindex(m["run_key"]).to_numpy()
+    gap = m["x"] - m["x_e"] - 0.5 * (m["length"] + 5.0)
+    blk = ((m["y"] - m["y_e"]).abs() < 2.0) & (m["x"] > m["x_e"]) & \
+        (gap < 3.0 * m["v"].clip(lower=1.0)) & (m["vx"] < m["v_ref"] - 1.0)
+    lead = m[blk].sort_values("x").groupby(["run_key", "t"], as_index=False).first()
+    steps = steps.merge(lead[["run_key", "t", "vx"]], on=["run_key", "t"], how="left")
+    steps["blocked"] = steps["vx"].notna()
+    rows = []
+    for scen, g in steps.groupby("scenario", sort=False):
+        rows.append({
+            "scenario": scen, "runs": g["run_key"].nunique(),
+            "v_ref": float(vref.reindex(g["run_key"].unique()).mean()),
+            "mean_speed": float(g["v"].mean()),
+            "blocked_share": float(g["blocked"].mean()),
+            "leader_speed": float(g.loc[g["blocked"], "vx"].mean()),
+            "free_speed": float(g.loc[~g["blocked"], "v"].mean()),
+        })
+    return pd.DataFrame(rows)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("command", choices=["tune", "eval", "study", "all", "limits"])
+    ap.add_argument("--out", default="results/paper", help="output folder")
+    ap.add_argument("--seeds", type=int, default=200, help="evaluation seeds 0..N-1")
+    ap.add_argument("--study-seeds", type=int, default=20, help="study seeds 0..N-1")
+    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS),
+                    help="controllers to tune")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.command == "tune":
+        tune(out, args.controllers, args.workers)
+    if args.command in ("eval", "all"):
+        evaluate(out / "eval", args.seeds, args.workers)
+    if args.command in ("study", "all"):
+        study(out, args.study_seeds, args.workers)
+    if args.command in ("limits", "all"):
+        t = traffic_limits(out / "eval")
+        t.to_csv(out / "traffic_limits.csv", index=False)
+        print(t.round(3).to_string(index=False))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

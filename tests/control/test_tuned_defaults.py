@@ -1,0 +1,45 @@
+"""Per-controller tuned defaults (controllers.TUNED_DEFAULTS, docs/results.md)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from erpf_sumo.control import controller_params, make_controller
+from erpf_sumo.control.controllers import BUILTIN, TUNED_DEFAULTS, build_params
+from erpf_sumo.control.params import MPCParams
+from erpf_sumo.risk.params import RiskParams
+
+
+def test_every_builtin_has_an_entry_and_only_known_names() -> None:
+    assert set(TUNED_DEFAULTS) == set(BUILTIN)
+    for name, tuned in TUNED_DEFAULTS.items():
+        listed = controller_params(name)
+        for key, value in tuned.items():
+            assert key in listed, (name, key)
+            assert listed[key] == value
+
+
+def test_tuned_values_reach_the_parameter_objects() -> None:
+    for name, tuned in TUNED_DEFAULTS.items():
+        ps = build_params(name, {})
+        fields = {}
+        for group in ps.values():
+            fields.update(dataclasses.asdict(group))
+        for key, value in tuned.items():
+            assert fields[key] == value, (name, key)
+
+
+def test_erpf_defaults_differ_from_the_shared_dataclass_defaults() -> None:
+    # the tuned erpf values are its own: the shared MPCParams / RiskParams keep theirs
+    ps = build_params("erpf", {})
+    assert ps["mpc"].gamma == TUNED_DEFAULTS["erpf"]["gamma"] != MPCParams().gamma
+    assert ps["risk"].d_safe == TUNED_DEFAULTS["erpf"]["d_safe"] != RiskParams().d_safe
+    assert controller_params("mpc")["gamma"] == TUNED_DEFAULTS["mpc"].get("gamma", 20.0)
+
+
+def test_explicit_override_beats_a_tuned_default() -> None:
+    c = make_controller("erpf", gamma="7", d_safe="4")
+    assert c.params.gamma == 7.0
+    assert build_params("erpf", {"d_safe": "4"})["risk"].d_safe == 4.0
+    # qualified spelling wins too
+    assert build_params("erpf", {"mpc.gamma": 9.0})["mpc"].gamma == 9.0
