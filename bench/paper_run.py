@@ -58,6 +58,17 @@ GRIDS: dict[str, dict[str, list[str]]] = {
 #: bound and whether the multi-start may start lane changes of its own.
 STAGE2: dict[str, list[str]] = {"vy_max": ["2", "3"], "multi_start_lanes": ["all", "target"]}
 
+#: Stage 3, the same for every controller: the speed-tracking weight (0.05, the default,
+#: is the previous pick itself).
+STAGE3: dict[str, list[str]] = {"q_v": ["0.2", "0.5"]}
+
+#: The stages of ``tune``: (grid of a controller, keep the previous pick as a candidate).
+STAGES: list[tuple] = [
+    (lambda c: GRIDS[c], False),
+    (lambda c: STAGE2, False),
+    (lambda c: STAGE3, True),
+]
+
 #: Parameter study of ``erpf``: one parameter at a time, the others at their defaults.
 STUDY: dict[str, list[str]] = {
     "lam": ["0", "1", "2", "4"],
@@ -125,11 +136,12 @@ def _parse(label: str) -> dict[str, str]:
 
 
 def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[str, str]]:
-    """Two grid stages per controller on the tuning seeds; returns the picks.
+    """The grid stages of :data:`STAGES` per controller on the tuning seeds; the picks.
 
-    Stage 1 is :data:`GRIDS` (the controller's own key parameters), stage 2 is
-    :data:`STAGE2` on top of the stage-1 pick. The pick of stage 2 is taken over the
-    stage-2 sets.
+    Stage 1 is :data:`GRIDS` (the controller's own key parameters); every later stage
+    varies its parameters on top of the previous stage's pick (its values win over the same
+    keys of that pick) and, where the stage says so, keeps the previous pick itself as a
+    candidate (its stored runs: the point of the grid at the current default).
     """
     from erpf_sumo.sweep import ResultStore, build_matrix
 
@@ -137,34 +149,35 @@ def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[
         return build_matrix(SCENARIOS, [c], TUNE_SEEDS, overrides=_scoped(c, base),
                             vary={f"{c}:{k}": v for k, v in vary.items()})
 
-    tables, choice = [], {}
-    stage1 = {c: grid(c, {}, GRIDS[c]) for c in controllers}
-    _sweep([s for c in controllers for s in stage1[c]], out, workers)
-    runs = ResultStore(out).load_runs()
-    picks1 = {}
-    for c in controllers:
-        keys = {s.key for s in stage1[c]}
-        t = aggregate(runs[runs["run_key"].isin(keys)]).assign(stage=1)
-        picks1[c] = _parse(pick(t)["overrides"])
-        tables.append(t)
-    # the stage-2 values win over the same keys of the stage-1 pick
-    stage2 = {c: grid(c, picks1[c], STAGE2) for c in controllers}
-    _sweep([s for c in controllers for s in stage2[c]], out, workers)
-    runs = ResultStore(out).load_runs()
-    with pd.option_context("display.width", 200, "display.max_rows", 200,
+    tables: list[pd.DataFrame] = []
+    prev: dict[str, dict[str, str]] = {c: {} for c in controllers}
+    prev_keys: dict[str, set[str]] = {c: set() for c in controllers}
+    for i, (vary_of, keep_prev) in enumerate(STAGES, start=1):
+        specs = {c: grid(c, prev[c], vary_of(c)) for c in controllers}
+        _sweep([s for c in controllers for s in specs[c]], out, workers)
+        runs = ResultStore(out).load_runs()
+        for c in controllers:
+            keys = {s.key for s in specs[c]}
+            cand = aggregate(runs[runs["run_key"].isin(keys)]).assign(stage=i)
+            tables.append(cand)
+            if keep_prev:
+                old = aggregate(runs[runs["run_key"].isin(prev_keys[c])]).assign(stage=i - 1)
+                cand = pd.concat([old, cand], ignore_index=True)
+            best = pick(cand)
+            if best["overrides"] in set(cand.loc[cand["stage"] == i, "overrides"]):
+                prev[c] = _parse(best["overrides"])
+                prev_keys[c] = {s.key for s in specs[c] if s.overrides_label() ==
+                                best["overrides"]}
+    table = pd.concat(tables, ignore_index=True)
+    with pd.option_context("display.width", 200, "display.max_rows", 300,
                            "display.max_colwidth", 80):
         for c in controllers:
-            keys = {s.key for s in stage2[c]}
-            t = aggregate(runs[runs["run_key"].isin(keys)]).assign(stage=2)
-            tables.append(t)
-            best = pick(t)
-            choice[c] = _parse(best["overrides"])
-            both = pd.concat([x for x in tables if (x["controller"] == c).all()])
-            print(both.drop(columns="controller").to_string(index=False))
-            print(f"-> {c}: {best['overrides']}\n", flush=True)
-    pd.concat(tables).to_csv(out / "tune.csv", index=False)
-    (out / "tune_choice.json").write_text(json.dumps(choice, indent=2) + "\n")
-    return choice
+            print(table[table["controller"] == c].drop(columns="controller")
+                  .to_string(index=False))
+            print(f"-> {c}: {prev[c]}\n", flush=True)
+    table.to_csv(out / "tune.csv", index=False)
+    (out / "tune_choice.json").write_text(json.dumps(prev, indent=2) + "\n")
+    return prev
 
 
 def evaluate(out: Path, seeds: int, workers: int) -> None:
@@ -192,7 +205,8 @@ def study(out: Path, seeds: int, workers: int) -> None:
 
 
 def study_figure(runs: pd.DataFrame, key: str):
-    """Collisions, speed ratio, 5th-percentile min clearance and RMS jerk against ``key``.
+    """Collisions, speed ratio, min clearance (5th percentile, share of runs below 2 m) and
+    RMS jerk against ``key``, one line per scenario.
 
     Parameters
     ----------
@@ -211,19 +225,25 @@ def study_figure(runs: pd.DataFrame, key: str):
     metrics = [("collisions", "collisions per run", "mean"),
                ("speed_ratio", "mean speed / v_ref", "mean"),
                ("min_clearance_m", "min clearance, 5th pct [m]", "p5"),
+               ("min_clearance_m", "runs below 2 m", "low"),
                ("rms_jerk_mps3", "RMS jerk [m/s³]", "mean")]
-    fig = Figure(figsize=(7.0, 8.5), layout="constrained")
+    fig = Figure(figsize=(7.0, 10.0), layout="constrained")
     axes = fig.subplots(len(metrics), 1, sharex=True)
     for scen, g in ok.groupby("scenario", sort=True):
         for ax, (col, _, how) in zip(axes, metrics, strict=True):
             grp = pd.to_numeric(g[col], errors="coerce").groupby(g["_v"])
-            m = grp.quantile(0.05) if how == "p5" else grp.mean()
+            if how == "p5":
+                m = grp.quantile(0.05)
+            elif how == "low":
+                m = grp.apply(lambda x: float((x < CLEARANCE_M).mean()))
+            else:
+                m = grp.mean()
             ax.plot(m.index, m.to_numpy(), marker="o", lw=1.4, label=scen)
-    for ax, (col, label, _) in zip(axes, metrics, strict=True):
+    for ax, (_col, label, _) in zip(axes, metrics, strict=True):
         ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
         ax.axvline(float(default), color="k", ls=":", lw=1)
-        if col == "min_clearance_m":
+        if label.startswith("min clearance"):
             ax.axhline(CLEARANCE_M, color="r", ls="--", lw=0.8)
     axes[0].set_title(f"erpf parameter study: {key} (dotted: default {default}; "
                       f"{ok['seed'].nunique()} seeds)", fontsize=9)
