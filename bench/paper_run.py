@@ -71,7 +71,7 @@ STAGES: list[tuple] = [
 
 #: Parameter study of ``erpf``: one parameter at a time, the others at their defaults.
 STUDY: dict[str, list[str]] = {
-    "lam": ["0", "1", "2", "4"],
+    "lam": ["0.25", "1", "2", "4"],
     "gamma": ["20", "40", "80", "160"],
     "n_history": ["1", "5", "10", "30"],
     "ef_threshold": ["1.8", "2.2", "2.6"],
