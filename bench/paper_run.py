@@ -62,11 +62,22 @@ STAGE2: dict[str, list[str]] = {"vy_max": ["2", "3"], "multi_start_lanes": ["all
 #: is the previous pick itself).
 STAGE3: dict[str, list[str]] = {"q_v": ["0.2", "0.5"]}
 
+#: Stage 4: a second pass over the stage-1 key parameter, one grid step towards the faster
+#: side of each pick (after stages 2-3 changed the lateral behaviour), keeping the pick.
+STAGE4: dict[str, dict[str, list[str]]] = {
+    "mpc": {},
+    "rpf": {"gamma": ["40"]},
+    "erpf-basic": {"gamma": ["40"]},
+    "cbf": {"kappa": ["0.2"]},
+    "erpf": {"gamma": ["40"]},
+}
+
 #: The stages of ``tune``: (grid of a controller, keep the previous pick as a candidate).
 STAGES: list[tuple] = [
     (lambda c: GRIDS[c], False),
     (lambda c: STAGE2, False),
     (lambda c: STAGE3, True),
+    (lambda c: STAGE4[c], True),
 ]
 
 #: Parameter study of ``erpf``: one parameter at a time, the others at their defaults.
