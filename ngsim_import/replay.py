@@ -662,6 +662,7 @@ def replay_cli(args: Any) -> int:
     import sys
     import tempfile
 
+    from erpf_sumo.sim.cli import parse_sets
     from erpf_sumo.sim.runner import SimulationError
 
     out = Path(args.out)
@@ -686,7 +687,7 @@ def replay_cli(args: Any) -> int:
         sumo_traffic=args.sumo_traffic,
         seed=args.seed,
         end=args.end,
-        overrides=_parse_sets(args.overrides),
+        overrides=parse_sets(args.overrides),
         sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
     )
     try:
@@ -708,16 +709,6 @@ def replay_cli(args: Any) -> int:
         "replay_trace.parquet, replay.json"
     )
     return 0
-
-
-def _parse_sets(items: list[str]) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for item in items:
-        key, sep, val = item.partition("=")
-        if not sep or not key.strip():
-            raise UserError(f"--set {item!r}: expected KEY=VALUE, e.g. --set clearance_threshold=2")
-        out[key.strip()] = val.strip()
-    return out
 
 
 def _mk(p: Path) -> Path:

@@ -38,7 +38,11 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=_run)
 
 
-def _parse_sets(items: list[str]) -> dict[str, str]:
+def parse_sets(items: list[str]) -> dict[str, str]:
+    """Repeated ``--set KEY=VALUE`` options -> dict (the last of a repeated key wins).
+
+    Shared by ``erpf-sumo run`` and ``erpf-sumo replay``. Raises UserError on a malformed item.
+    """
     from erpf_sumo.errors import UserError
 
     out: dict[str, str] = {}
@@ -107,7 +111,7 @@ def _run(args: argparse.Namespace) -> int:
         ego_id=args.ego,
         seed=args.seed,
         end=args.end,
-        overrides=_parse_sets(args.overrides),
+        overrides=parse_sets(args.overrides),
         sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
         gui=args.gui,
     )
