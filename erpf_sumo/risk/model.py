@@ -67,6 +67,9 @@ class RiskSnapshot:
     erf : [-] ellipse risk factor of the current ego position (EF-scaled axes).
     risk : [-] reporting risk R = exp(-alpha_r (ERF - 1)) clipped to 1 inside.
     critical : bool, ef > ef_threshold.
+    half_x, half_y : [m] the half-extents subtracted from |dx| and |dy| (clipped at 0) before
+        the distance metric: (L_ego + L_obs)/2 and (W_ego + W_obs)/2 for ``"clearance"``,
+        0 for the other metrics (None: 0).
     coef : (2M, 2) float, derived (not an argument): rows (s^2, 1) of the distance metric
         then rows (1/a^2, 1/b^2) of the ellipses, used by ``evaluate``.
     """
@@ -87,11 +90,22 @@ class RiskSnapshot:
     erf: FloatArray
     risk: FloatArray
     critical: NDArray[np.bool_]
+    half_x: FloatArray | None = None
+    half_y: FloatArray | None = None
     coef: FloatArray = field(init=False, repr=False, compare=False)
     coef_t: FloatArray = field(init=False, repr=False, compare=False)
+    shrinks: bool = field(init=False, repr=False, compare=False)
+    """True when some half-extent is > 0 (the ``"clearance"`` metric)."""
 
     def __post_init__(self) -> None:
         m = len(self.ids)
+        for name in ("half_x", "half_y"):
+            val = getattr(self, name)
+            h = np.zeros(m) if val is None else np.array(val, dtype=float)
+            h.flags.writeable = False
+            object.__setattr__(self, name, h)
+        shrinks = bool(np.any(self.half_x > 0) or np.any(self.half_y > 0))
+        object.__setattr__(self, "shrinks", shrinks)
         coef = np.empty((2 * m, 2))
         coef[:m, 0] = self.scale * self.scale
         coef[:m, 1] = 1.0
@@ -224,13 +238,23 @@ class RiskModel:
             if not np.isfinite(val):
                 raise ValueError(f"{name} is not finite: {val!r}")
 
-        if p.distance == "footprint":
-            scale = (ego_width + width) / np.maximum(ego_length + length, 1e-9)
-        else:
-            scale = np.ones(m)
         gap = x - ego_x  # signed, > 0: obstacle ahead
         lat = y - ego_y
-        d = np.hypot(scale * gap, lat)
+        half_x = half_y = None
+        if p.distance == "footprint":
+            scale = (ego_width + width) / np.maximum(ego_length + length, 1e-9)
+        elif p.distance == "clearance":
+            v_follow = np.where(gap >= 0.0, ego_v, vx)  # the speed of the one behind
+            scale = p.d_safe / (p.d_safe + p.headway * np.maximum(v_follow, 0.0))
+            half_x = 0.5 * (ego_length + length)
+            half_y = 0.5 * (ego_width + width)
+        else:
+            scale = np.ones(m)
+        if half_x is None:
+            d = np.hypot(scale * gap, lat)
+        else:
+            d = np.hypot(scale * np.maximum(np.abs(gap) - half_x, 0.0),
+                         np.maximum(np.abs(lat) - half_y, 0.0))
         if self.use_history:
             dbar = self.history.update(t, ids, d)
             eta_now = evolution_factor(dbar, d, p)
@@ -247,7 +271,7 @@ class RiskModel:
         return RiskSnapshot(
             t=float(t), ids=ids, d=d, dbar=dbar, eta_now=eta_now, ttc=ttc, twh=twh, ef=ef,
             a_base=a0, b_base=b0, a=a, b=b, scale=scale, erf=erf, risk=risk,
-            critical=ef > p.ef_threshold,
+            critical=ef > p.ef_threshold, half_x=half_x, half_y=half_y,
         )
 
     # ------------------------------------------------------------------ per SQP pass
@@ -291,6 +315,9 @@ class RiskModel:
             # per-snapshot constants broadcast once to (.., N, M): later ufuncs skip broadcasting
             ws.coef[...] = snap.coef_t[:, : ws.coef.shape[1]]
             np.multiply(snap.dbar, 0.5 / self.params.d_safe, ws.zoff)
+            if snap.shrinks:
+                ws.half[0] = snap.half_x
+                ws.half[1] = snap.half_y
             ws.snap = snap
         return ws
 
@@ -318,6 +345,15 @@ class RiskModel:
         d = w.d
         # D[c, h, k, i] = ego[k, c] - obs[k, i, c] for both halves h at once
         np.subtract(ego.T[:, None, :, None], obs.transpose(2, 0, 1)[:, None], w.D)
+        if snap.shrinks:
+            # clearance metric: the RPF half gets the gap between the footprints,
+            # sign(D) max(|D| - half, 0); d(gap)/dD is 1 where the gap is > 0 and the gap
+            # itself is 0 elsewhere, so the gradient/curvature algebra below is unchanged.
+            D0 = w.D[:, 0]
+            np.abs(D0, w.gap)
+            np.subtract(w.gap, w.half, w.gap)
+            mx(w.gap, c.zero, w.gap)
+            np.copysign(w.gap, D0, D0)
         mul(w.D, w.coef, w.V)
         mul(w.V, w.D, w.T)
         add(w.T0, w.T1, w.Q)
@@ -470,6 +506,8 @@ class _Work:
         self.coef = e((2, h, n, m))
         self.zoff = e((n, m))
         self.D = e((2, h, n, m))
+        self.half = e((2, n, m))  # half-extents of the clearance metric, per snapshot
+        self.gap = e((2, n, m))
         self.V = e((2, h, n, m))
         self.V0, self.V1 = self.V
         self.T = e((2, h, n, m))
@@ -516,6 +554,10 @@ def _terms(
     c'' > 0 and E is convex, so c'' grad E grad E^T is the Gauss-Newton (PSD) part.
     """
     s = snap.scale
+    if snap.shrinks:  # clearance metric: the gap between the footprints (sign kept)
+        ex_dx, ex_dy = dx, dy  # the ellipse uses the centre offsets
+        dx = np.copysign(np.maximum(np.abs(dx) - snap.half_x, 0.0), dx)
+        dy = np.copysign(np.maximum(np.abs(dy) - snap.half_y, 0.0), dy)
     sdx = s * dx
     d = np.sqrt(sdx * sdx + dy * dy)
     inv = 1.0 / np.maximum(d, p.epsilon)
@@ -549,6 +591,8 @@ def _terms(
     hxy = c1 * ux * uy
     hyy = c1 * uy * uy
     if use_ellipse:
+        if snap.shrinks:
+            dx, dy = ex_dx, ex_dy
         ia2 = 1.0 / (snap.a * snap.a)
         ib2 = 1.0 / (snap.b * snap.b)
         ex = dx * ia2

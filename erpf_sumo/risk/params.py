@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-_DISTANCES = ("footprint", "centre")
+_DISTANCES = ("footprint", "centre", "clearance")
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,17 @@ class RiskParams:
     """Distance metric d used by phi and eta (and so by both ``rpf`` and ``erpf``):
     ``"footprint"``: d = sqrt((s*dx)^2 + dy^2) with s = (W_ego + W_obs)/(L_ego + L_obs),
     which makes bumper contact and side contact the same d (see docs/risk.md);
-    ``"centre"``: the paper's Euclidean centre distance (s = 1)."""
+    ``"centre"``: the paper's Euclidean centre distance (s = 1);
+    ``"clearance"``: the gap between the two footprints (rounded rectangle),
+    d = sqrt((s*gx)^2 + gy^2) with gx = max(|dx| - (L_ego + L_obs)/2, 0),
+    gy = max(|dy| - (W_ego + W_obs)/2, 0) and s = d_safe/(d_safe + headway*v_f), v_f the
+    speed of whichever of the two is behind: d_safe is reached at d_safe of side clearance
+    and at d_safe + headway*v_f of bumper gap (docs/risk.md)."""
+
+    headway: float = 0.0
+    """[s] Time headway of the ``"clearance"`` metric: the field reaches d_safe + headway
+    * v_f metres of bumper gap ahead of the follower of each pair (unused by the other
+    metrics)."""
 
     # --- risk ellipse ----------------------------------------------------------------
     t_horizon: float = 3.0
@@ -147,7 +157,7 @@ class RiskParams:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"RiskParams.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("t_react", "twh_ref", "w_ellipse"):
+        for name in ("t_react", "twh_ref", "w_ellipse", "headway"):
             if getattr(self, name) < 0:
                 raise ValueError(f"RiskParams.{name} must be >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.w_ttc <= 1.0:

@@ -28,6 +28,8 @@ def evaluate_loop(
     ego = np.asarray(ego_xy, dtype=float).tolist()
     obs = np.asarray(obs_xy, dtype=float).tolist()
     scale = snap.scale.tolist()
+    half_x = snap.half_x.tolist()
+    half_y = snap.half_y.tolist()
     dbar = snap.dbar.tolist()
     ax = snap.a.tolist()
     bx = snap.b.tolist()
@@ -44,7 +46,10 @@ def evaluate_loop(
             dx = ex_ - obs[k][i][0]
             dy = ey_ - obs[k][i][1]
             s = scale[i]
-            d = math.sqrt((s * dx) ** 2 + dy**2)
+            # the RPF's offsets: the gap between the footprints for the "clearance" metric
+            gx = math.copysign(max(abs(dx) - half_x[i], 0.0), dx)
+            gy = math.copysign(max(abs(dy) - half_y[i], 0.0), dy)
+            d = math.sqrt((s * gx) ** 2 + gy**2)
             # RPF and its derivatives in d
             if d < ds:
                 phi = 1.0 / max(d, p.epsilon) - 1.0 / ds
@@ -67,7 +72,7 @@ def evaluate_loop(
             f1 = p.alpha * (deta * phi + eta * dphi)
             f2 = p.alpha * (ddeta * phi + 2.0 * deta * dphi + eta * ddphi)
             if d > 1e-12:
-                ux, uy = s * s * dx / d, dy / d
+                ux, uy = s * s * gx / d, gy / d
             else:
                 ux = uy = 0.0
             gx, gy = f1 * ux, f1 * uy
