@@ -11,7 +11,9 @@ Policies (scenario parameter ``lane_policy``):
     Always ``target_lane`` (the lane-change scenario).
 ``overtake``
     Start in the home lane. When the home-lane leader *blocks* (slower than
-    ``v_ref - block_speed_margin`` and its bumper gap below ``v_ego * block_headway``), aim
+    ``v_ref - block_speed_margin`` and its bumper gap below ``max(v_ego, v_ref) *
+    block_headway``: the headway at the speed the ego wants, so an ego that has already
+    slowed down behind the leader still counts as blocked), aim
     for the first *free* adjacent lane, left before right. A lane is free when no vehicle
     in it is closer than ``free_gap_front`` ahead or ``free_gap_rear + block_headway *
     closing speed`` behind, and its own leader is not slower than the blocker. While in the
@@ -86,7 +88,7 @@ class LaneReference:
             return None
         lead = int(cand[np.argmin(gap[cand])])
         if nb.vx[lead] < p.v_ref - p.block_speed_margin and \
-                gap[lead] < max(v, 1.0) * p.block_headway:
+                gap[lead] < max(v, p.v_ref, 1.0) * p.block_headway:
             return lead
         return None
 

@@ -48,6 +48,16 @@ def test_blocked_goes_left_then_returns_past_the_gap() -> None:
     assert ref.update(58.0, 30.0, 5.0, nb(("lv", 42.0, 5.25, 15.0))) == 1
 
 
+def test_slowed_ego_is_still_blocked_at_the_headway_of_its_reference_speed() -> None:
+    # The ego has slowed to the leader's 15 m/s: gap 60 m is 4 s at 15 m/s but 2 s at
+    # v_ref = 30 m/s (< block_headway 3 s): blocked, go left.
+    ref = policy(block_headway=3.0)
+    assert ref.update(0.0, 15.0, 5.0, nb(("lv", 65.0, 5.25, 15.0))) == 2
+    # 95 m (3.17 s at v_ref): not blocked.
+    ref = policy(block_headway=3.0)
+    assert ref.update(0.0, 15.0, 5.0, nb(("lv", 100.0, 5.25, 15.0))) == 1
+
+
 def test_left_occupied_goes_right_and_slower_lane_is_not_free() -> None:
     ref = policy()
     lv = ("lv", 40.0, 5.25, 15.0)
