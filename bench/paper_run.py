@@ -45,13 +45,25 @@ CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")
 TUNE_SEEDS = range(1000, 1020)
 CLEARANCE_M = 2.0  # [m] the clearance goal of the lexicographic rule
 
-#: Tuning grids: the 1-3 key parameters of each controller (every combination is run).
-GRIDS: dict[str, dict[str, list[str]]] = {
-    "mpc": {"q_v": ["0.05", "0.2"], "q_y": ["0.5", "2"]},
-    "rpf": {"gamma": ["10", "20", "40", "80"], "d_safe": ["5", "7"]},
-    "erpf-basic": {"gamma": ["10", "20", "40", "80"], "lam": ["1", "2"]},
-    "cbf": {"kappa": ["0.1", "0.2", "0.4"], "d0_y": ["0.8", "1.5"]},
-    "erpf": {"gamma": ["20", "40", "80"], "d_safe": ["5", "7"], "vy_max": ["2", "3"]},
+#: The RPF distance metric offered to every RPF controller in its stage-1 grid, next to
+#: the footprint metric: the gap between the footprints, with d_safe = 2.5 m of side
+#: clearance and a 0.5 s headway in the longitudinal reach (values from an exploration
+#: with erpf on the tuning seeds; docs/results.md).
+CLEARANCE: dict[str, list[str]] = {"distance": ["clearance"], "d_safe": ["2.5"],
+                                   "headway": ["0.5"]}
+_GAMMA = ["20", "40", "80"]
+
+#: Tuning grids: the 1-3 key parameters of each controller. A grid is a list of
+#: Cartesian products whose union is run (so that the footprint metric's d_safe values and
+#: the clearance metric's are not crossed).
+GRIDS: dict[str, list[dict[str, list[str]]]] = {
+    "mpc": [{"q_v": ["0.05", "0.2"], "q_y": ["0.5", "2"]}],
+    "rpf": [{"gamma": _GAMMA, "d_safe": ["5", "7"]}, {"gamma": _GAMMA, **CLEARANCE}],
+    "erpf-basic": [{"gamma": _GAMMA, "lam": ["1", "2"]},
+                   {"gamma": _GAMMA, "lam": ["1", "2"], **CLEARANCE}],
+    "cbf": [{"kappa": ["0.1", "0.2", "0.4"], "d0_y": ["0.8", "1.5"]}],
+    "erpf": [{"gamma": _GAMMA, "d_safe": ["5", "7"], "vy_max": ["2", "3"]},
+             {"gamma": _GAMMA, "vy_max": ["2", "3"], **CLEARANCE}],
 }
 
 #: Stage 2, the same for every controller, on top of its stage-1 pick: the lateral speed
@@ -62,23 +74,48 @@ STAGE2: dict[str, list[str]] = {"vy_max": ["2", "3"], "multi_start_lanes": ["all
 #: is the previous pick itself).
 STAGE3: dict[str, list[str]] = {"q_v": ["0.2", "0.5"]}
 
-#: Stage 4: a second pass over the stage-1 key parameter, one grid step towards the faster
-#: side of each pick (after stages 2-3 changed the lateral behaviour), keeping the pick.
-STAGE4: dict[str, dict[str, list[str]]] = {
-    "mpc": {},
-    "rpf": {"gamma": ["40"]},
-    "erpf-basic": {"gamma": ["40"]},
-    "cbf": {"kappa": ["0.2"]},
-    "erpf": {"gamma": ["40"]},
+#: Stage 4: a second pass over the stage-1 key parameter, one step towards the faster
+#: side of each pick (after stages 2-3 changed the behaviour), keeping the pick: half the
+#: risk weight gamma, twice the CBF's class-K gain kappa.
+STAGE4_KEY: dict[str, tuple[str, float]] = {
+    "rpf": ("gamma", 0.5), "erpf-basic": ("gamma", 0.5), "erpf": ("gamma", 0.5),
+    "cbf": ("kappa", 2.0),
 }
 
-#: The stages of ``tune``: (grid of a controller, keep the previous pick as a candidate).
+
+def _stage4(c: str, pick: Mapping[str, str]) -> list[dict[str, list[str]]]:
+    if c not in STAGE4_KEY:
+        return [{}]  # the pick itself
+    key, factor = STAGE4_KEY[c]
+    from erpf_sumo.control.controllers import untuned_params
+
+    value = float(pick.get(key, untuned_params(c)[key])) * factor
+    return [{key: [f"{value:g}"]}]
+
+
+#: The stages of ``tune``: (grids of a controller given its previous pick, keep the
+#: previous pick as a candidate).
 STAGES: list[tuple] = [
-    (lambda c: GRIDS[c], False),
-    (lambda c: STAGE2, False),
-    (lambda c: STAGE3, True),
-    (lambda c: STAGE4[c], True),
+    (lambda c, pick: GRIDS[c], False),
+    (lambda c, pick: [STAGE2], False),
+    (lambda c, pick: [STAGE3], True),
+    (_stage4, True),
 ]
+
+
+def untuned_base(controller: str) -> dict[str, str]:
+    """Every parameter the tuning varies or has frozen, at its untuned dataclass default:
+    the explicit starting point of ``tune`` (so a re-tune does not inherit
+    ``TUNED_DEFAULTS``)."""
+    from erpf_sumo.control.controllers import TUNED_DEFAULTS, untuned_params
+
+    keys = set(TUNED_DEFAULTS.get(controller, {}))
+    for grid in GRIDS[controller] + [STAGE2, STAGE3]:
+        keys |= set(grid)
+    keys |= {k for k, _ in [STAGE4_KEY.get(controller, ("", 0))] if k}
+    base = untuned_params(controller)
+    return {k: str(base[k]) for k in sorted(keys)}
+
 
 #: Parameter study of ``erpf``: one parameter at a time, the others at their defaults.
 STUDY: dict[str, list[str]] = {
@@ -156,15 +193,19 @@ def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[
     """
     from erpf_sumo.sweep import ResultStore, build_matrix
 
-    def grid(c: str, base: Mapping[str, str], vary: Mapping[str, list[str]]) -> list:
-        return build_matrix(SCENARIOS, [c], TUNE_SEEDS, overrides=_scoped(c, base),
-                            vary={f"{c}:{k}": v for k, v in vary.items()})
+    def grid(c: str, base: Mapping[str, str], grids: list[Mapping[str, list[str]]]) -> list:
+        specs: dict[str, object] = {}
+        for vary in grids:
+            for s in build_matrix(SCENARIOS, [c], TUNE_SEEDS, overrides=_scoped(c, base),
+                                  vary={f"{c}:{k}": v for k, v in vary.items()}):
+                specs.setdefault(s.key, s)
+        return list(specs.values())
 
     tables: list[pd.DataFrame] = []
-    prev: dict[str, dict[str, str]] = {c: {} for c in controllers}
+    prev: dict[str, dict[str, str]] = {c: untuned_base(c) for c in controllers}
     prev_keys: dict[str, set[str]] = {c: set() for c in controllers}
     for i, (vary_of, keep_prev) in enumerate(STAGES, start=1):
-        specs = {c: grid(c, prev[c], vary_of(c)) for c in controllers}
+        specs = {c: grid(c, prev[c], vary_of(c, prev[c])) for c in controllers}
         _sweep([s for c in controllers for s in specs[c]], out, workers)
         runs = ResultStore(out).load_runs()
         for c in controllers:

@@ -64,11 +64,18 @@ def controller_params(name: str) -> dict[str, object]:
     ValueError
         Unknown controller name (the message lists the valid ones).
     """
+    return {**untuned_params(name), **TUNED_DEFAULTS.get(name, {})}
+
+
+def untuned_params(name: str) -> dict[str, object]:
+    """The shared dataclass defaults of controller ``name``, before :data:`TUNED_DEFAULTS`
+    (the starting point of the tuning, so that a re-tune does not start from its own
+    previous result)."""
     if name not in _GROUPS:
         raise ValueError(
             f"unknown controller {name!r}; valid controllers: {', '.join(sorted(_GROUPS))}"
         )
-    return {**defaults_of(_GROUPS[name]), **TUNED_DEFAULTS.get(name, {})}
+    return defaults_of(_GROUPS[name])
 
 
 def build_params(name: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
