@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
+
 from erpf_sumo.control import controller_params, make_controller
 from erpf_sumo.control.controllers import BUILTIN, TUNED_DEFAULTS, build_params
 from erpf_sumo.control.params import MPCParams
@@ -43,3 +45,20 @@ def test_explicit_override_beats_a_tuned_default() -> None:
     assert build_params("erpf", {"d_safe": "4"})["risk"].d_safe == 4.0
     # qualified spelling wins too
     assert build_params("erpf", {"mpc.gamma": 9.0})["mpc"].gamma == 9.0
+
+
+def test_untuned_params_are_the_dataclass_defaults_without_the_tuning() -> None:
+    from erpf_sumo.control.controllers import untuned_params
+
+    for name in BUILTIN:
+        untuned = untuned_params(name)
+        tuned = controller_params(name)
+        assert set(untuned) == set(tuned)
+        assert untuned["q_v"] == MPCParams().q_v
+        if "d_safe" in untuned:
+            assert untuned["d_safe"] == RiskParams().d_safe
+            assert untuned["distance"] == RiskParams().distance
+        # only the tuned keys differ
+        assert {k for k in tuned if tuned[k] != untuned[k]} <= set(TUNED_DEFAULTS[name])
+    with pytest.raises(ValueError, match="valid controllers"):
+        untuned_params("nope")
