@@ -48,11 +48,14 @@ _GROUPS: dict[str, dict[str, type]] = {
 #: Per-controller defaults from the tuning of docs/results.md (``bench/paper_run.py tune``);
 #: flat parameter names, applied under any explicit override.
 TUNED_DEFAULTS: dict[str, dict[str, object]] = {
-    "mpc": {"q_v": 0.05, "q_y": 2.0, "multi_start_lanes": "target", "vy_max": 2.0},
-    "rpf": {"gamma": 80.0, "d_safe": 7.0, "multi_start_lanes": "target", "vy_max": 3.0},
-    "erpf-basic": {"gamma": 80.0, "lam": 2.0, "multi_start_lanes": "all", "vy_max": 2.0},
-    "erpf": {"gamma": 80.0, "d_safe": 7.0, "multi_start_lanes": "target", "vy_max": 3.0},
-    "cbf": {"kappa": 0.1, "d0_y": 1.5, "multi_start_lanes": "target", "vy_max": 3.0},
+    "mpc": {"q_y": 2.0, "multi_start_lanes": "target"},
+    "rpf": {"gamma": 80.0, "distance": "clearance", "d_safe": 2.5, "headway": 0.5,
+            "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.2},
+    "erpf-basic": {"gamma": 40.0, "lam": 1.0, "distance": "clearance", "d_safe": 2.5,
+                   "headway": 0.5, "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.2},
+    "erpf": {"gamma": 40.0, "distance": "clearance", "d_safe": 2.5, "headway": 0.5,
+             "multi_start_lanes": "all", "vy_max": 3.0, "q_v": 0.2},
+    "cbf": {"kappa": 0.1, "d0_y": 1.5, "multi_start_lanes": "all", "vy_max": 3.0},
 }
 
 
