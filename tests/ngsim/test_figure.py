@@ -20,8 +20,8 @@ def test_overtake_figure(truck_dataset: Path, tmp_path: Path) -> None:
     for side in ("left", "right"):
         s = summary[side]
         assert s["collisions"] == 0
-        # The tuned erpf changes lane but stays behind the truck in this window (docs/ngsim.md,
-        # section 4): the figure shows what the default does, with a real clearance and lead.
-        assert -40.0 < s["final_lead_m"] < 80.0
+        # The default erpf passes the truck on both sides (docs/ngsim.md, section 4), more
+        # than 10 m ahead of it at the end and never within 2 m of it.
+        assert 10.0 < s["final_lead_m"] < 150.0
         assert 2.0 < s["min_clearance_m"] < s["min_distance_m"]
     assert (tmp_path / "work" / "left" / "tmp" / "replay.sumocfg").is_file()

@@ -70,20 +70,15 @@ def test_replay_with_ego_runs_to_the_end_with_every_controller(
     assert len(res.leader_distance) >= 195  # the truck is sensed the whole time
 
 
-# The erpf parameters before the issue-7 tuning. With the tuned defaults (gamma 80, d_safe 7)
-# erpf keeps behind the slow truck in the adjacent lane and does not complete this pass
-# (docs/ngsim.md, section 4); this test is about the replay: a recorded vehicle that does not
-# react is passed on the chosen side, so it pins parameters with which erpf does pass.
-PASSING_ERPF = {"gamma": "20", "d_safe": "5", "vy_max": "2", "multi_start_lanes": "all"}
-
-
-@pytest.mark.parametrize("side", ["left", "right"])
-def test_overtakes_the_truck_on_the_chosen_side(
+@pytest.mark.parametrize("side", ["left", "right", "auto"])
+def test_default_erpf_overtakes_the_truck_on_the_chosen_side(
     truck_dataset: Path, tmp_path: Path, side: str
 ) -> None:
+    # The default (tuned) erpf, as a user runs it: `erpf-sumo replay DATA --leader 36
+    # --side SIDE`. "auto" is the lane policy's choice (left first).
     cfg = ReplayConfig(
         truck_dataset, tmp_path / side, window=(50.0, 85.0), leader=36, controller="erpf",
-        side=side, overrides=PASSING_ERPF,
+        side=side,
     )
     res = run_replay(cfg)
     s, steps, d = res.run.summary, res.run.steps, res.leader_distance
@@ -95,10 +90,9 @@ def test_overtakes_the_truck_on_the_chosen_side(
     alongside = np.abs(steps.x.to_numpy()[: len(d)] - d.x.to_numpy()) < 8.0
     assert alongside.any()
     lat = ego_y[: len(d)][alongside] - truck_y
-    assert np.all(lat > 2.5) if side == "left" else np.all(lat < -2.5)
-    # Never touches the truck (the margin is loose: the controller's tuning is not this
-    # test's subject; with these parameters erpf comes to about 1.8 m of the truck).
-    assert s["min_clearance_m"] > 0.5
+    assert np.all(lat > 2.5) if side in ("left", "auto") else np.all(lat < -2.5)
+    # The issue-7 clearance goal holds against the real truck too.
+    assert s["min_clearance_m"] > 2.0
 
 
 def test_multivehicle_replay_and_sumo_driven_traffic(derived_dataset: Path, tmp_path: Path) -> None:
