@@ -3,14 +3,17 @@
 Subcommands (``python bench/paper_run.py SUB --out DIR``; ``make paper`` runs ``all``):
 
 ``tune``
-    Every controller's grid (:data:`GRIDS`, 1-3 key parameters each) on the five paper
-    scenarios and the tuning seeds :data:`TUNE_SEEDS` (1000-1019), then the pick by the
-    lexicographic rule of :func:`pick` (fewest collisions, then fewest runs with a minimum
-    clearance below 2 m, then the highest mean speed ratio), in two stages: the
-    controller's own key parameters (:data:`GRIDS`), then :data:`STAGE2` (the same for
-    every controller) on top of that pick. Writes ``DIR/tune.csv`` and
-    ``DIR/tune_choice.json``. Not part of ``all``: the picks are frozen as each
-    controller's defaults in ``erpf_sumo.control.controllers.TUNED_DEFAULTS``.
+    Every controller's grids on the five paper scenarios and the tuning seeds
+    :data:`TUNE_SEEDS` (1000-1019), picked by the lexicographic rule of :func:`pick` (fewest
+    collisions, then fewest runs with a minimum clearance below 2 m, then the highest mean
+    speed ratio), in the four :data:`STAGES`: the controller's own key parameters
+    (:data:`GRIDS`; the RPF controllers also with the clearance metric, :data:`CLEARANCE`),
+    then :data:`STAGE2` and :data:`STAGE3` (the same for every controller), then a second
+    pass over the key parameter (:func:`_stage4`), each on top of the previous pick. The
+    start is the untuned dataclass defaults (:func:`untuned_base`), so a re-tune does not
+    start from its own result. Writes ``DIR/tune.csv`` and ``DIR/tune_choice.json``. Not
+    part of ``all``: the picks are frozen as each controller's defaults in
+    ``erpf_sumo.control.controllers.TUNED_DEFAULTS``.
 ``eval``
     Every controller with its (tuned) defaults on the held-out seeds 0..N-1 (default 200,
     disjoint from the tuning seeds), then ``erpf-sumo report``.
