@@ -37,15 +37,14 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
 from erpf_sumo.errors import UserError
 from ngsim_import.clean import CleanParams, CleanReport, clean_arrays
 from ngsim_import.frame import local_to_sumo
-from ngsim_import.reader import DEFAULT_BLOCK_SIZE, detect_layout, iter_ngsim
-from ngsim_import.schema import DATASET_UNITS
+from ngsim_import.reader import DEFAULT_BLOCK_SIZE, RawBlock, detect_layout, iter_ngsim_arrays
+from ngsim_import.schema import DATASET_UNITS, RENAME
 
 BUCKET_S: float = 60.0
 """Width of a time-bucket partition [s]."""
@@ -122,13 +121,50 @@ class ConvertReport:
         return self.rows_read / self.elapsed_s if self.elapsed_s > 0 else float("nan")
 
 
-def _stage_table(tab: pa.Table) -> pa.Table:
-    """Add the SUMO-frame positions and drop the columns the dataset does not keep."""
-    lx = tab.column("local_x").to_numpy(zero_copy_only=False)
-    ly = tab.column("local_y").to_numpy(zero_copy_only=False)
-    x, y = local_to_sumo(lx, ly)
-    tab = tab.drop_columns([c for c in tab.schema.names if c in _UNUSED])
-    return tab.append_column("x_raw", pa.array(x)).append_column("y_raw", pa.array(y))
+Block = dict[str, np.ndarray]
+"""Rows being imported: the raw-frame columns the dataset keeps, ``x_raw`` / ``y_raw`` (SUMO
+frame) and ``period`` (int32 code into the conversion's period labels), as numpy arrays."""
+
+
+class _PeriodCodes:
+    """Period labels of a conversion, numbered in order of appearance."""
+
+    def __init__(self) -> None:
+        self.labels: list[str] = []
+        self._code: dict[str, int] = {}
+
+    def recode(self, codes: np.ndarray, labels: list[str]) -> np.ndarray:
+        """``codes`` into ``labels`` as codes into :attr:`labels` (int32)."""
+        lut = [self._code.setdefault(lab, len(self._code)) for lab in labels]
+        if len(self.labels) < len(self._code):
+            self.labels = list(self._code)
+        if lut == list(range(len(lut))):
+            return codes
+        return np.asarray(lut, dtype=np.int32)[codes]
+
+
+def _stage_block(blk: RawBlock, periods: _PeriodCodes) -> Block:
+    """Add the SUMO-frame positions and the period codes; drop the local positions."""
+    cols = blk.cols
+    x, y = local_to_sumo(cols["local_x"], cols["local_y"])
+    out = {k: v for k, v in cols.items() if k not in _UNUSED}
+    out["x_raw"], out["y_raw"] = x, y
+    out["period"] = periods.recode(blk.codes, blk.labels)
+    return out
+
+
+def _block_rows(b: Block) -> int:
+    return int(b["period"].size)
+
+
+def _slice(b: Block, lo: int, hi: int | None = None) -> Block:
+    return {k: v[lo:hi] for k, v in b.items()}
+
+
+def _concat(parts: list[Block]) -> Block:
+    if len(parts) == 1:
+        return parts[0]
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
 def convert(
@@ -175,15 +211,23 @@ def convert(
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_p.name}.tmp-", dir=out_p.parent))
     try:
 
-        def blocks() -> Iterator[pa.Table]:
-            for tab in _prefetch(
-                iter_ngsim(src_p, location=location, period=period, block_size=block_size)
-            ):
-                if tab.num_rows:
-                    report.rows_read += tab.num_rows
-                    yield _stage_table(tab)
+        periods = _PeriodCodes()
 
-        sink = _Sink(tmp, prm)
+        def blocks() -> Iterator[Block]:
+            for blk in _prefetch(
+                iter_ngsim_arrays(
+                    src_p,
+                    location=location,
+                    period=period,
+                    block_size=block_size,
+                    columns=_READ_COLUMNS,
+                )
+            ):
+                if blk.num_rows:
+                    report.rows_read += blk.num_rows
+                    yield _stage_block(blk, periods)
+
+        sink = _Sink(tmp, prm, periods)
         try:
             _pass_grouped(blocks(), sink)
             sink.close()
@@ -194,7 +238,7 @@ def convert(
             for child in tmp.iterdir():
                 shutil.rmtree(child) if child.is_dir() else child.unlink()
             report.rows_read = 0
-            sink = _Sink(tmp, prm)
+            sink = _Sink(tmp, prm, periods)
             n_shards = max(2, math.ceil(src_p.stat().st_size / SHARD_BYTES))
             try:
                 _pass_sharded(blocks(), sink, tmp / "_stage", n_shards)
@@ -247,50 +291,50 @@ class _NotGrouped(Exception):
 
 
 _UNUSED = frozenset({"local_x", "local_y", "global_x", "global_y", "total_frames"})
+#: NGSIM columns the import parses (the others are never converted from text).
+_READ_COLUMNS = tuple(ngsim for ngsim, (name, _) in RENAME.items() if name not in _UNUSED) + (
+    "Local_X",
+    "Local_Y",
+)
 _SINK_ROWS = 1 << 18  # rows gathered before cleaning and writing a part (fewer, larger files)
 
 
 class _Sink:
     """Cleans tables of whole vehicles and appends them to the dataset being built."""
 
-    def __init__(self, root: Path, prm: CleanParams) -> None:
+    def __init__(self, root: Path, prm: CleanParams, periods: _PeriodCodes) -> None:
         self.root = root
         self.prm = prm
+        self._labels = periods
         self.schema = dataset_schema()
         self.total = CleanReport()
         self.periods: dict[str, dict[str, float]] = {}
         self.k = 0
-        self._pending: list[pa.Table] = []
+        self._pending: list[Block] = []
         self._rows = 0
         # One part is written in the background while the next is cleaned (Parquet
         # encoding releases the GIL); at most one is in flight, which bounds memory.
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ngsim-write")
         self._writing: Future[None] | None = None
 
-    def put(self, tab: pa.Table) -> None:
-        if tab.num_rows:
-            self._pending.append(tab)
-            self._rows += tab.num_rows
+    def put(self, *blocks: Block) -> None:
+        """Queue ``blocks`` (whole vehicles); clean and write once enough rows are queued."""
+        for b in blocks:
+            n = _block_rows(b)
+            if n:
+                self._pending.append(b)
+                self._rows += n
         if self._rows >= _SINK_ROWS:
             self.flush()
 
     def flush(self) -> None:
         if self._rows:
-            whole = pa.concat_tables(self._pending) if len(self._pending) > 1 else self._pending[0]
+            cols = _concat(self._pending)
             self._pending, self._rows = [], 0
-            self._clean_write(whole)
+            self._clean_write(cols)
 
-    def _clean_write(self, tab: pa.Table) -> None:
-        enc = pc.dictionary_encode(tab.column("period")).combine_chunks()
-        labels = enc.dictionary.to_pylist()
-        cols = {
-            n: tab.column(n).to_numpy(zero_copy_only=False)
-            for n in tab.schema.names
-            if n not in _UNUSED and n != "period"
-        }
-        cols["period"] = enc.indices.to_numpy(zero_copy_only=False)
-        del tab, enc
-        cleaned, rep = clean_arrays(cols, self.prm, period_labels=labels)
+    def _clean_write(self, cols: Block) -> None:
+        cleaned, rep = clean_arrays(cols, self.prm, period_labels=list(self._labels.labels))
         del cols
         self.total.merge(rep)
         if rep.rows_out:
@@ -322,45 +366,47 @@ class _Sink:
             self._pool.shutdown(wait=True)
 
 
-def _pass_grouped(blocks: Iterator[pa.Table], sink: _Sink) -> None:
+def _pass_grouped(blocks: Iterator[Block], sink: _Sink) -> None:
     """One pass for sources whose vehicles' rows are contiguous (the NGSIM files): every
-    vehicle but the last of a block is complete and cleaned; the last is carried over."""
-    codes: dict[str, int] = {}
+    vehicle but the last of a block is complete and cleaned; the last is carried over
+    (as views of its block, joined to the next block's rows only when the sink copies)."""
     finished: set[int] = set()
-    carry: pa.Table | None = None
-    for tab in blocks:
-        if carry is not None and carry.num_rows:
-            tab = pa.concat_tables([carry, tab])
-        labels = pc.unique(tab.column("period")).to_pylist()
-        for lab in labels:
-            codes.setdefault(lab, len(codes))
-        code = pc.index_in(tab.column("period"), pa.array(list(codes))).to_numpy(
-            zero_copy_only=False
-        )
-        veh = tab.column("vehicle_id").to_numpy(zero_copy_only=False)
-        key = (code.astype(np.int64) << 40) | veh.astype(np.int64)
+    carry: list[Block] = []  # pieces of the (period, vehicle) run still open
+    carry_key: int | None = None
+    for b in blocks:
+        key = (b["period"].astype(np.int64) << 40) | b["vehicle_id"].astype(np.int64)
         change = np.flatnonzero(key[1:] != key[:-1]) + 1
         run_keys = key[np.concatenate([[0], change])]
+        first = int(run_keys[0])
+        if carry_key is not None and first != carry_key:
+            finished.add(carry_key)  # the carried run ended with the previous block
         if np.unique(run_keys).size != run_keys.size or any(int(k) in finished for k in run_keys):
             raise _NotGrouped
-        last = int(change[-1]) if change.size else 0
+        if not change.size:  # one run: all of it carried on
+            if carry_key is not None and first != carry_key:
+                sink.put(*carry)
+                carry = []
+            carry.append(b)
+            carry_key = first
+            continue
+        last = int(change[-1])
         finished.update(int(k) for k in run_keys[:-1])
-        sink.put(tab.slice(0, last))
-        carry = tab.slice(last)
-    if carry is not None:
-        sink.put(carry)
+        sink.put(*carry, _slice(b, 0, last))
+        carry, carry_key = [_slice(b, last)], int(run_keys[-1])
+    sink.put(*carry)
     sink.flush()
 
 
-def _pass_sharded(blocks: Iterator[pa.Table], sink: _Sink, stage: Path, n_shards: int) -> None:
+def _pass_sharded(blocks: Iterator[Block], sink: _Sink, stage: Path, n_shards: int) -> None:
     """Two passes for any row order: stage rows into ``n_shards`` Arrow IPC files by
     vehicle id, then clean one shard (holding whole vehicles) at a time."""
     stage.mkdir()
     sinks: dict[int, pa.OSFile] = {}
     writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
     try:
-        for tab in blocks:
-            shard_np = tab.column("vehicle_id").to_numpy(zero_copy_only=False) % n_shards
+        for b in blocks:
+            tab = pa.table(b)
+            shard_np = b["vehicle_id"] % n_shards
             for k in np.unique(shard_np):
                 part = tab.filter(pa.array(shard_np == k))
                 k = int(k)
@@ -374,7 +420,9 @@ def _pass_sharded(blocks: Iterator[pa.Table], sink: _Sink, stage: Path, n_shards
             sinks[k].close()
     for f in sorted(stage.glob("*.arrow"), key=lambda p: int(p.stem)):
         with pa.memory_map(str(f)) as src:
-            sink.put(pa.ipc.open_stream(src).read_all())
+            tab = pa.ipc.open_stream(src).read_all()
+            sink.put({n: tab.column(n).to_numpy() for n in tab.schema.names})
+            del tab
         sink.flush()
         f.unlink()
     shutil.rmtree(stage)

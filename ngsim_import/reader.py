@@ -15,10 +15,10 @@ of whitespace, or by commas) is the original headerless text layout.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 import pyarrow as pa
@@ -44,6 +44,8 @@ DEFAULT_BLOCK_SIZE: int = 4 << 20
 PERIOD_LEAD_S: float = 65.1
 #: Pacific Daylight Time offset from UTC on 2005-04-13 [s].
 PDT_OFFSET_S: float = -7 * 3600.0
+
+_T = TypeVar("_T")
 
 _PERIOD_RE = re.compile(r"(?<!\d)(\d{4})-(\d{4})(?!\d)")
 
@@ -253,20 +255,34 @@ def _find_width_error(info: SourceInfo, start_line: int = 1) -> UserError:
     return UserError(f"{info.path}: a row has the wrong number of fields")
 
 
+def _filter_location(
+    block: pa.RecordBatch | pa.Table, location: str | None
+) -> pa.RecordBatch | pa.Table:
+    """Rows of ``block`` whose ``Location`` is ``location`` (case-insensitive); a block whose
+    locations all match is returned as is (no copy)."""
+    if location is None or "Location" not in block.schema.names:
+        return block
+    loc = block.column("Location")
+    loc = loc.combine_chunks() if isinstance(loc, pa.ChunkedArray) else loc
+    if pa.types.is_dictionary(loc.type):
+        hit = pc.fill_null(
+            pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc.dictionary)), location.lower()),
+            False,
+        )
+        if loc.null_count == 0 and pc.all(hit).as_py() is not False:
+            return block  # every dictionary entry (hence every row) matches
+        mask = pc.take(hit, loc.indices)
+    else:
+        mask = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc)), location.lower())
+    return block.filter(pc.fill_null(mask, False))
+
+
 def _convert_block(
     info: SourceInfo, block: pa.RecordBatch | pa.Table, location: str | None, period: str | None
 ) -> pa.Table:
     """Filter one block by location and period, rename to the raw frame and convert to SI."""
     names = block.schema.names
-    if location is not None and "Location" in names:
-        loc = block.column("Location")
-        loc = loc.combine_chunks() if isinstance(loc, pa.ChunkedArray) else loc
-        if pa.types.is_dictionary(loc.type):
-            hit = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc.dictionary)), location.lower())
-            mask = pc.take(hit, loc.indices)
-        else:
-            mask = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc)), location.lower())
-        block = block.filter(pc.fill_null(mask, False))
+    block = _filter_location(block, location)
     n = block.num_rows
     cols: dict[str, pa.Array] = {}
     for ngsim, (name, scale) in RENAME.items():
@@ -291,6 +307,67 @@ def _convert_block(
     if period is not None and n:
         table = table.filter(pc.equal(table.column("period"), period))
     return table
+
+
+@dataclass
+class RawBlock:
+    """One block of the raw frame as numpy arrays (what :func:`iter_ngsim_arrays` yields).
+
+    Attributes
+    ----------
+    cols : dict of (n,) arrays
+        Raw-frame columns (:data:`ngsim_import.schema.RAW_UNITS` names, SI units); a column
+        that is absent from the file is all NaN. Arrays may be read-only views of Arrow
+        buffers.
+    codes : (n,) int32
+        Study-period code per row, index into ``labels``.
+    labels : list of str
+    """
+
+    cols: dict[str, np.ndarray]
+    codes: np.ndarray
+    labels: list[str]
+
+    @property
+    def num_rows(self) -> int:
+        return int(self.codes.size)
+
+
+def _block_arrays(
+    info: SourceInfo,
+    block: pa.RecordBatch | pa.Table,
+    location: str | None,
+    period: str | None,
+    wanted: Collection[str],
+) -> RawBlock:
+    """:func:`_convert_block` into numpy arrays, for the NGSIM columns ``wanted`` only: the
+    same values (the same IEEE products), without building the string period column."""
+    names = block.schema.names
+    block = _filter_location(block, location)
+    n = block.num_rows
+    cols: dict[str, np.ndarray] = {}
+    for ngsim, (name, scale) in RENAME.items():
+        if ngsim not in wanted:
+            continue
+        if ngsim in names:
+            a = block.column(ngsim).to_numpy(zero_copy_only=False)
+            if scale != 1.0:
+                a = a.astype(np.float64, copy=False) * scale
+            cols[name] = a
+        else:
+            cols[name] = np.full(n, np.nan)
+    if info.period is not None:
+        codes, labels = np.zeros(n, dtype=np.int32), [info.period]
+    else:
+        codes, labels = period_codes(cols["t"])
+    if period is not None and n:
+        if period not in labels:
+            return RawBlock({k: v[:0] for k, v in cols.items()}, codes[:0], labels)
+        hit = codes == labels.index(period)
+        if not hit.all():
+            cols = {k: v[hit] for k, v in cols.items()}
+            codes = codes[hit]
+    return RawBlock(cols, codes, labels)
 
 
 def _text_block_to_csv(buf: bytes) -> bytes:
@@ -345,19 +422,55 @@ def iter_ngsim(
         Naming the file, line and column of the first bad row.
     """
     info = detect_layout(path)
+    wanted = [c for c in info.columns if c in RENAME or c == "Location"]
+
+    def conv(block: pa.RecordBatch | pa.Table) -> pa.Table:
+        return _convert_block(info, block, location, period)
+
     if info.layout == "csv-header":
-        yield from _iter_csv(info, location, period, block_size)
+        yield from _iter_csv(info, wanted, conv, block_size)
     else:
-        yield from _iter_blocks(info, location, period, block_size)
+        yield from _iter_blocks(info, wanted, conv, block_size)
+
+
+def iter_ngsim_arrays(
+    path: str | Path,
+    *,
+    location: str | None = "i-80",
+    period: str | None = None,
+    block_size: int = DEFAULT_BLOCK_SIZE,
+    columns: Collection[str] | None = None,
+) -> Iterator[RawBlock]:
+    """:func:`iter_ngsim` as numpy blocks (:class:`RawBlock`), parsing only ``columns``.
+
+    Parameters
+    ----------
+    columns : collection of str, optional
+        NGSIM names (:data:`ngsim_import.schema.RENAME` keys) to parse and return; default
+        all. Columns left out are not even converted from text, so a malformed value in one
+        of them goes unnoticed (the others are checked as by :func:`iter_ngsim`).
+
+    See :func:`iter_ngsim` for the other parameters and the errors raised.
+    """
+    info = detect_layout(path)
+    keep = set(RENAME if columns is None else columns) | set(REQUIRED)
+    wanted = [c for c in info.columns if c in keep or c == "Location"]
+
+    def conv(block: pa.RecordBatch | pa.Table) -> RawBlock:
+        return _block_arrays(info, block, location, period, keep)
+
+    if info.layout == "csv-header":
+        yield from _iter_csv(info, wanted, conv, block_size)
+    else:
+        yield from _iter_blocks(info, wanted, conv, block_size)
 
 
 def _iter_csv(
-    info: SourceInfo, location: str | None, period: str | None, block_size: int
-) -> Iterator[pa.Table]:
-    """The data-portal CSV: pyarrow's streaming reader (``open_csv``), only the needed
-    columns converted, with their types given (no inference)."""
+    info: SourceInfo, wanted: list[str], conv: Callable[[pa.RecordBatch], _T], block_size: int
+) -> Iterator[_T]:
+    """The data-portal CSV: pyarrow's streaming reader (``open_csv``), only the ``wanted``
+    columns converted, with their types given (no inference); ``conv`` of each block."""
     names = list(info.columns)
-    wanted = [c for c in names if c in RENAME or c == "Location"]
     skip = 0  # lines up to and including the header
     with info.path.open("rb") as fh:
         for raw in fh:
@@ -378,7 +491,7 @@ def _iter_csv(
             info.path, read_options=ropts, parse_options=popts, convert_options=copts
         )
         for batch in reader:
-            yield _convert_block(info, batch, location, period)
+            yield conv(batch)
     except pa.ArrowInvalid as exc:
         if "Expected" in str(exc) and "columns" in str(exc):
             raise _find_width_error(info, start_line=skip + 1) from None
@@ -386,13 +499,12 @@ def _iter_csv(
 
 
 def _iter_blocks(
-    info: SourceInfo, location: str | None, period: str | None, block_size: int
-) -> Iterator[pa.Table]:
+    info: SourceInfo, wanted: list[str], conv: Callable[[pa.Table], _T], block_size: int
+) -> Iterator[_T]:
     """The text layout: read ``block_size`` bytes at a time, cut at the last newline,
     collapse runs of whitespace to commas (numpy), parse the block with pyarrow's
-    multi-threaded CSV parser, convert, yield. (Also works for a headered CSV.)"""
+    multi-threaded CSV parser, yield ``conv`` of it. (Also works for a headered CSV.)"""
     names = list(info.columns)
-    wanted = [c for c in names if c in RENAME or c == "Location"]
     types = {c: _arrow_type(c) for c in wanted}
     ropts = pcsv.ReadOptions(column_names=names, use_threads=True, block_size=1 << 22)
     popts = pcsv.ParseOptions(
@@ -435,7 +547,7 @@ def _iter_blocks(
                     raise _find_width_error(info, start_line=line0 + 1) from None
                 raise _bad_value_error(info, exc, csv, 0, line0) from None
             del csv, buf, data
-            yield _convert_block(info, table, location, period)
+            yield conv(table)
             offset0 += cut
             if not chunk:
                 break
