@@ -210,7 +210,6 @@ def convert(
     out_p.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_p.name}.tmp-", dir=out_p.parent))
     try:
-
         periods = _PeriodCodes()
 
         def blocks() -> Iterator[Block]:
@@ -405,7 +404,7 @@ def _pass_sharded(blocks: Iterator[Block], sink: _Sink, stage: Path, n_shards: i
     writers: dict[int, pa.ipc.RecordBatchStreamWriter] = {}
     try:
         for b in blocks:
-            tab = pa.table(b)
+            tab = _stage_arrow(b)
             shard_np = b["vehicle_id"] % n_shards
             for k in np.unique(shard_np):
                 part = tab.filter(pa.array(shard_np == k))
@@ -426,6 +425,19 @@ def _pass_sharded(blocks: Iterator[Block], sink: _Sink, stage: Path, n_shards: i
         sink.flush()
         f.unlink()
     shutil.rmtree(stage)
+
+
+_STAGE_INT = frozenset({"vehicle_id", "frame", "lane_id", "v_class", "preceding", "following"})
+
+
+def _stage_arrow(b: Block) -> pa.Table:
+    """A block as an Arrow table of fixed column types, whatever its numpy dtypes: integer
+    columns int64 (a missing value, NaN in numpy, null), ``period`` int32, the rest float64."""
+    cols = {}
+    for k, v in b.items():
+        typ = pa.int32() if k == "period" else pa.int64() if k in _STAGE_INT else pa.float64()
+        cols[k] = pa.array(v, type=typ, from_pandas=v.dtype.kind == "f" and k in _STAGE_INT)
+    return pa.table(cols)
 
 
 def _prefetch(it: Iterator[pa.Table], depth: int = 1) -> Iterator[pa.Table]:
