@@ -29,6 +29,7 @@ reference only; nothing downstream feeds them to a controller.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -166,36 +167,22 @@ def savgol_tracks(
     (n,) float
         The filtered values (the ``deriv``-th derivative, per second^deriv).
     """
-    out = np.empty_like(values)
     h = window // 2
     long = lengths >= window
     if values.size and long.any():
-        c = savgol_coeffs(window, polyorder, deriv=deriv, delta=dt, use="conv")
-        out[:] = np.convolve(values, c, mode="same")
+        c, head, tail = _savgol_matrices(window, polyorder, deriv, dt)
+        out = np.convolve(values, c, mode="same")  # a new array
         # Ends: least-squares polynomial on the first/last `window` samples, evaluated
         # (or differentiated) at the first/last h samples, exactly as mode="interp".
-        j = np.arange(window, dtype=np.float64)
-        vander = j[:, None] ** np.arange(polyorder + 1)[None, :]
-        pinv = np.linalg.pinv(vander)  # (p+1, W)
-
-        def eval_matrix(points: FloatArray) -> FloatArray:
-            k = np.arange(polyorder + 1)
-            fact = np.ones((polyorder + 1,))
-            for _ in range(deriv):  # falling factorial k (k-1) ... for d^deriv/dj^deriv
-                fact = fact * (k - _)
-            powers = np.clip(k - deriv, 0, None)
-            m = np.where(k >= deriv, fact * points[:, None] ** powers[None, :], 0.0)
-            return (m @ pinv) / dt**deriv  # (len(points), W)
-
         s = starts[long]
         e = s + lengths[long]
-        head = eval_matrix(np.arange(h, dtype=np.float64))
-        tail = eval_matrix(np.arange(window - h, window, dtype=np.float64))
         win = np.arange(window)
         idx_h = s[:, None] + win[None, :]
         idx_t = (e - window)[:, None] + win[None, :]
         out[s[:, None] + np.arange(h)[None, :]] = values[idx_h] @ head.T
         out[(e - h)[:, None] + np.arange(h)[None, :]] = values[idx_t] @ tail.T
+    else:
+        out = np.empty_like(values)
     for s0, n in zip(starts[~long], lengths[~long], strict=True):
         w = n if n % 2 else n - 1
         p = min(polyorder, w - 1)
@@ -205,6 +192,34 @@ def savgol_tracks(
         else:
             out[s0 : s0 + n] = savgol_filter(seg, w, p, deriv=deriv, delta=dt, mode="interp")
     return out
+
+
+@functools.lru_cache(maxsize=32)
+def _savgol_matrices(
+    window: int, polyorder: int, deriv: int, dt: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Convolution coefficients and the (h, window) head / tail matrices of
+    :func:`savgol_tracks` (read-only, cached: the same few settings recur for every part)."""
+    c = savgol_coeffs(window, polyorder, deriv=deriv, delta=dt, use="conv")
+    h = window // 2
+    j = np.arange(window, dtype=np.float64)
+    vander = j[:, None] ** np.arange(polyorder + 1)[None, :]
+    pinv = np.linalg.pinv(vander)  # (p+1, W)
+
+    def eval_matrix(points: FloatArray) -> FloatArray:
+        k = np.arange(polyorder + 1)
+        fact = np.ones((polyorder + 1,))
+        for _ in range(deriv):  # falling factorial k (k-1) ... for d^deriv/dj^deriv
+            fact = fact * (k - _)
+        powers = np.clip(k - deriv, 0, None)
+        m = np.where(k >= deriv, fact * points[:, None] ** powers[None, :], 0.0)
+        return (m @ pinv) / dt**deriv  # (len(points), W)
+
+    head = eval_matrix(np.arange(h, dtype=np.float64))
+    tail = eval_matrix(np.arange(window - h, window, dtype=np.float64))
+    for a in (c, head, tail):
+        a.setflags(write=False)
+    return c, head, tail
 
 
 def _odd(n: float) -> int:
@@ -254,11 +269,12 @@ def clean_arrays(
     frame = np.asarray(cols["frame"], dtype=np.int64)
     x_raw = np.asarray(cols["x_raw"], dtype=np.float64)
     y_raw = np.asarray(cols["y_raw"], dtype=np.float64)
-    order = _sort_order(per_code, veh, t, frame)
+    order, dts = _sort_order(per_code, veh, t, frame)
     if order is not None:
         per_code, veh, t, frame, x_raw, y_raw = (
             a[order] for a in (per_code, veh, t, frame, x_raw, y_raw)
         )
+        dts = None
     n = t.size
     same_veh = _same_vehicle(per_code, veh)
     # Duplicate (vehicle, frame) rows; with frames renumbered (derived files) also same t.
@@ -276,13 +292,18 @@ def clean_arrays(
         )
         n = t.size
         same_veh = _same_vehicle(per_code, veh)
+        dts = None
     # Sampling period per period: the median positive step within vehicles.
-    dts = np.diff(t)
+    if dts is None:
+        dts = np.diff(t)
     dt_of_period = np.full(len(per_labels), 0.1)
-    for k in range(len(per_labels)):
-        sel_k = same_veh[1:] & (dts > 0)
-        if len(per_labels) > 1:
-            sel_k &= per_code[1:] == k
+    # Rows are sorted by period: only the periods present have steps.
+    present = per_code[np.concatenate([[0], np.flatnonzero(per_code[1:] != per_code[:-1]) + 1])]
+    sel_all = same_veh[1:] & (dts > 0)
+    for k in present:
+        sel_k = sel_all
+        if present.size > 1:
+            sel_k = sel_all & (per_code[1:] == k)
         if sel_k.any():
             dt_of_period[k] = float(np.round(np.median(dts[sel_k]), 4))
     dt_row = dt_of_period[per_code] if len(per_labels) > 1 else np.full(n, dt_of_period[0])
@@ -345,13 +366,22 @@ def clean_arrays(
     first_track_of_vehicle = np.maximum.accumulate(np.where(veh_start, track_id, 0))
     track = (track_id - first_track_of_vehicle).astype(np.int32)
 
-    x = np.empty(n)
-    y = np.empty(n)
-    vx = np.empty(n)
-    vy = np.empty(n)
-    ax = np.empty(n)
     track_dt = dt_row[starts] if n else np.zeros(0)
-    for dtv in np.unique(track_dt):
+    dt_values = np.unique(track_dt)
+    p = prm.polyorder
+    if dt_values.size == 1:  # the usual case: filter all tracks at once, no copies
+        dtv = float(dt_values[0])
+        w = _odd(prm.window_s / dtv)
+        wa = _odd(prm.accel_window_s / dtv)
+        x = savgol_tracks(xs_in, starts, lengths, w, p, 0, dtv)
+        y = savgol_tracks(ys_in, starts, lengths, w, p, 0, dtv)
+        vx = savgol_tracks(xs_in, starts, lengths, w, p, 1, dtv)
+        vy = savgol_tracks(ys_in, starts, lengths, w, p, 1, dtv)
+        ax = savgol_tracks(xs_in, starts, lengths, wa, p, 2, dtv)
+        dt_values = dt_values[:0]
+    else:
+        x, y, vx, vy, ax = (np.empty(n) for _ in range(5))
+    for dtv in dt_values:
         sel_t = track_dt == dtv
         s_sel, l_sel = starts[sel_t], lengths[sel_t]
         if sel_t.all():
@@ -366,7 +396,6 @@ def clean_arrays(
         w = _odd(prm.window_s / dtv)
         wa = _odd(prm.accel_window_s / dtv)
         xs, ys = xs_in[rows], ys_in[rows]
-        p = prm.polyorder
         x[rows] = savgol_tracks(xs, new_starts, l_sel, w, p, 0, dtv)
         y[rows] = savgol_tracks(ys, new_starts, l_sel, w, p, 0, dtv)
         vx[rows] = savgol_tracks(xs, new_starts, l_sel, w, p, 1, dtv)
@@ -401,21 +430,25 @@ def _same_vehicle(per_code: IntArray, veh: IntArray) -> NDArray[np.bool_]:
 
 def _sort_order(
     per_code: IntArray, veh: IntArray, t: FloatArray, frame: IntArray
-) -> IntArray | None:
+) -> tuple[IntArray | None, FloatArray | None]:
     """Row order by (period, vehicle, t, frame), or None when already sorted (NGSIM files
-    are written vehicle by vehicle, frame by frame), found without sorting."""
+    are written vehicle by vehicle, frame by frame), found without sorting; with the steps
+    ``np.diff(t)`` when already sorted (else None)."""
     n = t.size
-    if n > 1:
-        dp, dv = np.diff(per_code), np.diff(veh)
-        dt, df = np.diff(t), np.diff(frame)
-        ok = (dp > 0) | (
-            (dp == 0) & ((dv > 0) | ((dv == 0) & ((dt > 0) | ((dt == 0) & (df >= 0)))))
-        )
-        if bool(ok.all()):
-            return None
-    elif n <= 1:
-        return None
-    return np.lexsort((frame, t, veh, per_code))
+    if n <= 1:
+        return None, (np.diff(t) if n else None)
+    dp = np.diff(per_code)
+    if not (dp < 0).any():
+        # Steps where a later key is smaller: only the first differing key counts.
+        dv = np.diff(veh)
+        down_v = np.flatnonzero(dv < 0)
+        if not (dp[down_v] == 0).any():
+            dt = np.diff(t)
+            down_t = np.flatnonzero(~(dt > 0))  # also NaN steps, as the full comparison
+            i = down_t[(dp[down_t] == 0) & (dv[down_t] == 0)]
+            if not i.size or bool(((dt[i] == 0) & (frame[i + 1] >= frame[i])).all()):
+                return None, dt
+    return np.lexsort((frame, t, veh, per_code)), None
 
 
 def _empty_like(cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

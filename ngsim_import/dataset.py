@@ -541,10 +541,9 @@ def _write_part(root: Path, c: dict[str, np.ndarray], schema: pa.Schema, k: int)
             )
         )
     tab = pa.Table.from_arrays(arrays, schema=schema).take(pa.array(order))
-    per_sorted = c["period"][order]
-    buck_sorted = bucket[order]
     for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
-        d = root / f"period={per_sorted[lo]}" / f"bucket={int(buck_sorted[lo])}"
+        first = order[lo]
+        d = root / f"period={c['period'][first]}" / f"bucket={int(bucket[first])}"
         d.mkdir(parents=True, exist_ok=True)
         pq.write_table(
             tab.slice(int(lo), int(hi - lo)),
