@@ -413,7 +413,13 @@ def clean_arrays(
             a = np.asarray(arr)
             out[name] = a if order is None else a[order]
     out["period_code"] = per_code.astype(np.int32)
-    out["period"] = per_labels[per_code]
+    # Labels per row; rows are sorted by period, so repeat each run's label (cheaper than a
+    # gather for an object array).
+    if n:
+        run0 = np.concatenate([[0], np.flatnonzero(per_code[1:] != per_code[:-1]) + 1])
+        out["period"] = np.repeat(per_labels[per_code[run0]], np.diff(np.append(run0, n)))
+    else:
+        out["period"] = per_labels[per_code]
     out.update(track=track, x=x, y=y, vx=vx, vy=vy, ax=ax)
     rep.rows_out = int(n)
     rep.tracks = int(starts.size)

@@ -148,8 +148,11 @@ def period_codes(t: np.ndarray) -> tuple[np.ndarray, list[str]]:
     slot = np.floor((np.asarray(t, dtype=np.float64) + PERIOD_LEAD_S + PDT_OFFSET_S) / 900.0)
     slot_i = slot.astype(np.int64)
     lo = int(slot_i.min()) if slot_i.size else 0
-    if slot_i.size and int(slot_i.max()) - lo < 1024:  # the usual case: no sort needed
-        present = np.zeros(int(slot_i.max()) - lo + 1, dtype=bool)
+    hi = int(slot_i.max()) if slot_i.size else 0
+    if slot_i.size and hi == lo:  # the usual case for a block: one period
+        uniq, inv = np.array([lo]), np.zeros(slot_i.size, dtype=np.int32)
+    elif slot_i.size and hi - lo < 1024:  # a few periods: no sort needed
+        present = np.zeros(hi - lo + 1, dtype=bool)
         present[slot_i - lo] = True
         uniq = np.flatnonzero(present) + lo
         remap = np.cumsum(present) - 1
