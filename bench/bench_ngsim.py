@@ -11,7 +11,10 @@ child process, twice:
 * under ``tracemalloc``, for the peak of Python-tracked allocations (numpy arrays, not
   Arrow's memory pool).
 
-Targets: >= 1,000,000 rows/s and peak RSS < 1 GB.
+Targets: >= 1,000,000 rows/s and peak RSS < 1 GB. On a shared machine the wall-clock rate
+depends on the other jobs; ``cpu_s_per_million_rows`` (the child's CPU time, all its threads,
+user + system) is the load-independent cost: below 2 CPU-s per million rows, two free cores
+can reach the target.
 
 Usage: ``python bench/bench_ngsim.py [--rows N]``; ``run()`` returns the numbers as a dict.
 """
@@ -197,6 +200,7 @@ def run(n_rows: int = N_ROWS) -> dict:
             p.stat().st_size for p in (Path(tmp) / "ds_plain").rglob("*") if p.is_file()
         )
     rps = plain["rows"] / plain["elapsed_s"]
+    cpu_per_m = plain["cpu_s"] / plain["rows"] * 1e6
     return {
         "load_average_1min": os.getloadavg()[0],
         "cpus": os.cpu_count(),
@@ -206,6 +210,7 @@ def run(n_rows: int = N_ROWS) -> dict:
         "convert_s": plain["elapsed_s"],
         "convert_cpu_s": plain["cpu_s"],
         "rows_per_cpu_s": plain["rows"] / plain["cpu_s"],
+        "cpu_s_per_million_rows": cpu_per_m,
         "rows_per_s": rps,
         "mb_per_s": size / plain["elapsed_s"] / 1e6,
         "peak_rss_bytes": rss,
@@ -226,6 +231,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     res = run(args.rows)
     print(json.dumps(res, indent=2))
+    print(
+        f"{res['rows']:,} rows: {res['rows_per_s'] / 1e6:.2f} M rows/s wall, "
+        f"{res['cpu_s_per_million_rows']:.2f} CPU-s per million rows, "
+        f"peak RSS {res['peak_rss_bytes'] / 2**20:.0f} MiB (load average "
+        f"{res['load_average_1min']:.1f} on {res['cpus']} CPUs)",
+        file=sys.stderr,
+    )
     return 0
 
 
