@@ -99,12 +99,16 @@ class RiskSnapshot:
 
     def __post_init__(self) -> None:
         m = len(self.ids)
+        shrinks = False
         for name in ("half_x", "half_y"):
             val = getattr(self, name)
-            h = np.zeros(m) if val is None else np.array(val, dtype=float)
+            if val is None:
+                h = np.zeros(m)
+            else:
+                h = np.array(val, dtype=float)
+                shrinks = shrinks or bool((h > 0).any())
             h.flags.writeable = False
             object.__setattr__(self, name, h)
-        shrinks = bool(np.any(self.half_x > 0) or np.any(self.half_y > 0))
         object.__setattr__(self, "shrinks", shrinks)
         coef = np.empty((2 * m, 2))
         coef[:m, 0] = self.scale * self.scale
@@ -223,19 +227,22 @@ class RiskModel:
         p = self.params
         ids = tuple(nb_ids)
         m = len(ids)
+        names = ("nb_x", "nb_y", "nb_vx", "nb_vy", "nb_length", "nb_width")
         arrs = []
-        for name, val in (("nb_x", nb_x), ("nb_y", nb_y), ("nb_vx", nb_vx), ("nb_vy", nb_vy),
-                          ("nb_length", nb_length), ("nb_width", nb_width)):
+        for name, val in zip(names, (nb_x, nb_y, nb_vx, nb_vy, nb_length, nb_width),
+                             strict=True):
             arr = np.asarray(val, dtype=float).reshape(-1)
             if arr.shape != (m,):
                 raise ValueError(f"{name} has shape {arr.shape}, expected ({m},) to match nb_ids")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} is not finite: {arr!r}")
             arrs.append(arr)
+        if m and not np.isfinite(arrs).all():  # one check; find the culprit only on failure
+            for name, arr in zip(names, arrs, strict=True):
+                if not np.all(np.isfinite(arr)):
+                    raise ValueError(f"{name} is not finite: {arr!r}")
         x, y, vx, _vy, length, width = arrs
         for name, val in (("t", t), ("ego_x", ego_x), ("ego_y", ego_y), ("ego_v", ego_v),
                           ("ego_length", ego_length), ("ego_width", ego_width)):
-            if not np.isfinite(val):
+            if not math.isfinite(val):
                 raise ValueError(f"{name} is not finite: {val!r}")
 
         gap = x - ego_x  # signed, > 0: obstacle ahead
