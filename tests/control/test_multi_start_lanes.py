@@ -17,7 +17,8 @@ def leader(y_ref: float) -> ToyWorld:
 
 
 #: fixed weights, so the test is about the option and not about the tuned defaults
-KW = {"gamma": 40.0, "d_safe": 7.0, "vy_max": 3.0}
+KW = {"gamma": 40.0, "d_safe": 7.0, "vy_max": 3.0, "distance": "footprint", "headway": 0.0,
+      "q_v": 0.05}
 
 
 def run(world: ToyWorld, lanes: str) -> dict:
