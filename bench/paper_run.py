@@ -93,7 +93,7 @@ def _stage4(c: str, pick: Mapping[str, str]) -> list[dict[str, list[str]]]:
     from erpf_sumo.control.controllers import untuned_params
 
     value = float(pick.get(key, untuned_params(c)[key])) * factor
-    return [{key: [f"{value:g}"]}]
+    return [{key: [_label(value)]}]
 
 
 #: The stages of ``tune``: (grids of a controller given its previous pick, keep the
@@ -115,9 +115,16 @@ def untuned_base(controller: str) -> dict[str, str]:
     keys = set(TUNED_DEFAULTS.get(controller, {}))
     for grid in GRIDS[controller] + [STAGE2, STAGE3]:
         keys |= set(grid)
-    keys |= {k for k, _ in [STAGE4_KEY.get(controller, ("", 0))] if k}
+    if controller in STAGE4_KEY:
+        keys.add(STAGE4_KEY[controller][0])
     base = untuned_params(controller)
-    return {k: str(base[k]) for k in sorted(keys)}
+    return {k: _label(base[k]) for k in sorted(keys)}
+
+
+def _label(value: object) -> str:
+    """A parameter value as the grids spell it ("2", not "2.0"), so the same set gets the
+    same run key in every stage and is run once."""
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 #: Parameter study of ``erpf``: one parameter at a time, the others at their defaults.
