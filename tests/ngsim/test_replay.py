@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -97,30 +98,15 @@ def test_default_erpf_overtakes_the_truck_on_the_chosen_side(
 
 def test_multivehicle_replay_and_sumo_driven_traffic(derived_dataset: Path, tmp_path: Path) -> None:
     # Vehicle 1 (NGSIM lane 2) is present through the whole derived window.
-    rep = run_replay(
-        ReplayConfig(
-            derived_dataset,
-            tmp_path / "a",
-            window=(10.0, 30.0),
-            leader=1,
-            controller="mpc",
-            side="auto",
-        )
+    cfg = ReplayConfig(
+        derived_dataset, tmp_path / "a", window=(10.0, 30.0), leader=1, controller="mpc",
+        side="auto",
     )
+    rep = run_replay(cfg)
     assert rep.run.summary["status"] == "completed"
     tr = rep.trace
     assert tr.vehicle_id.nunique() >= 15 and tr.error_m.max() < 0.05
-    drv = run_replay(
-        ReplayConfig(
-            derived_dataset,
-            tmp_path / "b",
-            window=(10.0, 30.0),
-            leader=1,
-            controller="mpc",
-            side="auto",
-            sumo_traffic=True,
-        )
-    )
+    drv = run_replay(dataclasses.replace(cfg, out=tmp_path / "b", sumo_traffic=True))
     assert drv.run.summary["status"] == "completed"
     assert set(drv.trace.vehicle_id) == {1}  # only the leader is replayed
     assert len(drv.info["sumo_driven"]) >= 15
