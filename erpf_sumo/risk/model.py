@@ -260,8 +260,7 @@ class RiskModel:
         if half_x is None:
             d = np.hypot(scale * gap, lat)
         else:
-            d = np.hypot(scale * np.maximum(np.abs(gap) - half_x, 0.0),
-                         np.maximum(np.abs(lat) - half_y, 0.0))
+            d = np.hypot(scale * _footprint_gap(gap, half_x), _footprint_gap(lat, half_y))
         if self.use_history:
             dbar = self.history.update(t, ids, d)
             eta_now = evolution_factor(dbar, d, p)
@@ -484,6 +483,14 @@ class RiskModel:
         return cost.sum(axis=1).reshape(X.shape)
 
 
+def _footprint_gap(offset: ArrayLike, half: ArrayLike) -> FloatArray:
+    """sign(offset) max(|offset| - half, 0): a centre offset shrunk by the half-extents, the
+    per-axis gap between two footprints of the ``"clearance"`` metric (the offset itself
+    where ``half`` is 0)."""
+    offset = np.asarray(offset, dtype=float)
+    return np.copysign(np.maximum(np.abs(offset) - half, 0.0), offset)
+
+
 class _Consts:
     """Kernel constants as 0-d arrays (a ufunc converts a Python float on every call)."""
 
@@ -561,12 +568,13 @@ def _terms(
     c'' > 0 and E is convex, so c'' grad E grad E^T is the Gauss-Newton (PSD) part.
     """
     s = snap.scale
-    if snap.shrinks:  # clearance metric: the gap between the footprints (sign kept)
-        ex_dx, ex_dy = dx, dy  # the ellipse uses the centre offsets
-        dx = np.copysign(np.maximum(np.abs(dx) - snap.half_x, 0.0), dx)
-        dy = np.copysign(np.maximum(np.abs(dy) - snap.half_y, 0.0), dy)
-    sdx = s * dx
-    d = np.sqrt(sdx * sdx + dy * dy)
+    # the RPF's offsets (rx, ry): the footprint gap for the clearance metric; the ellipse
+    # keeps the centre offsets (dx, dy)
+    rx, ry = dx, dy
+    if snap.shrinks:
+        rx, ry = _footprint_gap(dx, snap.half_x), _footprint_gap(dy, snap.half_y)
+    sdx = s * rx
+    d = np.sqrt(sdx * sdx + ry * ry)
     inv = 1.0 / np.maximum(d, p.epsilon)
     act = (d < p.d_safe).astype(float)
     phi = (inv - 1.0 / p.d_safe) * act
@@ -587,10 +595,10 @@ def _terms(
         cost = p.alpha * phi
         f1 = p.alpha * dphi
         f2 = p.alpha * ddphi
-    # grad d = (s^2 dx, dy)/d; at d == 0 the direction is undefined and the gradient 0.
+    # grad d = (s^2 rx, ry)/d; at d == 0 the direction is undefined and the gradient 0.
     rd = 1.0 / np.maximum(d, _TINY)
     ux = s * sdx * rd
-    uy = dy * rd
+    uy = ry * rd
     gx = f1 * ux
     gy = f1 * uy
     c1 = np.maximum(f2, 0.0)
@@ -598,8 +606,6 @@ def _terms(
     hxy = c1 * ux * uy
     hyy = c1 * uy * uy
     if use_ellipse:
-        if snap.shrinks:
-            dx, dy = ex_dx, ex_dy
         ia2 = 1.0 / (snap.a * snap.a)
         ib2 = 1.0 / (snap.b * snap.b)
         ex = dx * ia2
