@@ -35,9 +35,9 @@ from erpf_sumo.control.model import (
     weights,
 )
 from erpf_sumo.control.params import MPCParams
-from erpf_sumo.control.predict import ConstantVelocity, Predictor
+from erpf_sumo.control.predict import ConstantVelocity, Predictor, stop_at_lane_centre
 from erpf_sumo.control.qp import QPInputs, make_qp
-from erpf_sumo.control.safety import emergency_plan, plan_collides
+from erpf_sumo.control.safety import emergency_plan, plan_clearance, plan_collides
 
 FloatArray = NDArray[np.float64]
 
@@ -76,6 +76,9 @@ class StepProblem:
     y_lo_k: FloatArray | None = None  # (N,) reachable road bounds (see RiskMPC.reachable)
     y_hi_k: FloatArray | None = None
     v_hi_k: FloatArray | None = None
+    half_x: FloatArray | None = None  # (M,) half-sums of ego and neighbour lengths [m]
+    half_y: FloatArray | None = None  # (M,) ... and widths [m]
+    pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
 
     def qp_inputs(self, **kw: Any) -> QPInputs:
         """The QP data of this step (bounds per step), plus ``kw`` (risk terms, pins...)."""
@@ -174,7 +177,7 @@ class RiskMPC:
         base = prob.U_init
         a0 = base[0, 0] if prob.u_prev is None else prob.u_prev[0]
         # braking ramps: v_k = max(v0 + dt cumsum(a), 0), a = diff(v) / dt
-        a_ramp = np.maximum(self._brake_targets, min(a0, 0.0) - self._da_k)  # (2, N)
+        a_ramp = np.maximum(self._brake_targets, a0 - self._da_k)  # (2, N)
         v = np.empty((2, N + 1))
         v[:, 0] = prob.s0[2]
         np.cumsum(a_ramp, axis=1, out=v[:, 1:])
@@ -234,6 +237,10 @@ class RiskMPC:
         score = Jt.copy()
         score[0] += p.gamma * st * per[ks - 1].sum()
         score[1:] += p.gamma * st * per[N:].reshape(C - 1, nk).sum(axis=1)
+        if p.clearance_floor > 0.0:
+            # the least shortfall below the floor first (1 mm bins), then the score
+            short = np.round(self.shortfall(S, prob), 3)
+            score[short > short.min()] = np.inf
         i = int(np.argmin(score))
         if i == 0:
             from erpf_sumo.risk.model import RiskEval
@@ -242,6 +249,20 @@ class RiskMPC:
                            ev.per_obstacle)
             prob.extra["start_eval"] = (float(Jt[0] + p.gamma * ev0.value), ev0, S[0])
         return cand[i], i
+
+    def shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
+        """How far plans (..., N+1, 3) come below ``clearance_floor`` [m]: max(floor - the
+        smallest footprint clearance to the predictions (lateral motion stopped at the lane
+        centre each neighbour heads for) over the first ``clearance_floor_horizon``
+        seconds, 0); 0 when the
+        floor is off or nobody is predicted."""
+        floor = self.params.clearance_floor
+        if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
+            return np.zeros(S.shape[:-2])
+        k = self._floor_k
+        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1], prob.half_x,
+                             prob.half_y)
+        return np.maximum(floor - clr, 0.0)
 
     def _clip(self, U: FloatArray) -> FloatArray:
         return np.minimum(np.maximum(U, self._u_lo), self._u_hi)
@@ -266,6 +287,7 @@ class RiskMPC:
         self._reach_v = 0.5 * p.dt * np.cumsum(np.minimum(-p.a_min, j * p.da_max))
         self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
+        self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
         self._lanes_key: tuple[float, ...] | None = None
         self._lanes_arr = np.zeros(0)
 
@@ -360,8 +382,12 @@ class RiskMPC:
             s0=s0, s_ref=s_ref,
             u_prev=None if self._u_applied is None else self._u_applied.copy(),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
+            half_x=0.5 * (obs.ego_length + np.asarray(nb.length, dtype=float)),
+            half_y=0.5 * (obs.ego_width + np.asarray(nb.width, dtype=float)),
         )
         prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi)
+        if p.clearance_floor > 0.0 and len(nb) > 0:
+            prob.pred_floor = stop_at_lane_centre(pred, nb.y, nb.vy, obs.road.lane_centres)
         prob.extra["start"] = 0
         prob.extra["U_shift"] = prob.U_init
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
@@ -392,6 +418,9 @@ class RiskMPC:
         else:
             J, ev, S = self.objective(U, prob)
         feas = self.feasible(U, S, prob)
+        floor_on = p.clearance_floor > 0.0
+        short = float(self.shortfall(S, prob)) if floor_on else 0.0
+        short_new = short
         ok = False
         iters = 0
         passes = 0
@@ -419,6 +448,8 @@ class RiskMPC:
                 # the feasible QP solution (real-time-iteration step); line searches follow.
                 U_new = r.U
                 J_new, ev_new, S_new = self.objective(U_new, prob)
+                if floor_on:
+                    short_new = float(self.shortfall(S_new, prob))
                 ok, feas = True, True
             else:
                 ok = True
@@ -442,6 +473,11 @@ class RiskMPC:
                     U_new = U + alpha * D
                     J_new, ev_new, S_new = self.objective(U_new, prob)
                     if J_new <= J - p.ls_armijo * alpha * pred_dec:
+                        if floor_on:  # filter: no step deeper below the clearance floor
+                            short_new = float(self.shortfall(S_new, prob))
+                            if short_new > short + 1e-9:
+                                alpha *= 0.5
+                                continue
                         accepted = True
                         break
                     alpha *= 0.5
@@ -470,7 +506,7 @@ class RiskMPC:
                     beta = min(beta * 4.0, 1.0)
             step = float(np.max(np.abs(U_new - U)))
             dec = J - J_new
-            U, J, ev, S = U_new, J_new, ev_new, S_new
+            U, J, ev, S, short = U_new, J_new, ev_new, S_new, short_new
             if step <= p.sqp_step_tol or abs(dec) <= p.sqp_tol * max(1.0, abs(J)):
                 break
         return dict(ok=ok, U=U, passes=passes, iterations=iters, qp_status=status, ev=ev, J=J)

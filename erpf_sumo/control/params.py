@@ -119,6 +119,18 @@ class MPCParams:
     """The multi-start ranks candidates with the risk sampled on every stride-th step
     (times the stride): a ranking, not the objective the SQP then minimises. The RPF is
     short-ranged (d_safe), so strides above 3 miss contacts in the ranking [steps]."""
+    clearance_floor: float = 2.0
+    """Clearance the plan keeps to every predicted neighbour [m]; 0 turns it off (the
+    paper's controller, risk in the cost only). The multi-start takes the candidate with the
+    smallest shortfall below the floor (then the lowest objective), and the SQP accepts no
+    step that deepens the shortfall: the soft risk term may not trade side or bumper
+    clearance below the floor for speed (docs/control.md, "Clearance floor"). The default
+    is the 2 m clearance goal of docs/results.md, set before the tuning, not by it.
+    Risk-in-the-cost controllers (rpf, erpf-basic, erpf) only [m]."""
+    clearance_floor_horizon: float = 2.0
+    """The floor is checked on the plan's first this many seconds (at least one step): the
+    near future that the constant-velocity prediction gets right; the risk term looks
+    further [s]."""
     sqp_max_passes: int = 4
     """Maximum SQP passes (convexify, solve QP, line search) per control step [-]."""
     sqp_tol: float = 1e-3
@@ -172,6 +184,7 @@ class MPCParams:
         _non_negative(
             self, "q_x", "q_y", "q_v", "qN_x", "qN_y", "qN_v", "r_da", "r_dvy", "gamma",
             "y_margin", "collision_margin_x", "collision_margin_y", "bound_backoff",
+            "clearance_floor", "clearance_floor_horizon",
         )
         _positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
         _positive(self, "curv_scale_min", "prox_init", "prox_max")

@@ -28,3 +28,38 @@ class ConstantVelocity:
         out[:, :, 0] = np.asarray(neighbours.x)[None, :] + k * np.asarray(neighbours.vx)[None, :]
         out[:, :, 1] = np.asarray(neighbours.y)[None, :] + k * np.asarray(neighbours.vy)[None, :]
         return out
+
+
+def stop_at_lane_centre(pred: FloatArray, y: FloatArray, vy: FloatArray,
+                        lane_centres: FloatArray) -> FloatArray:
+    """``pred`` (N+1, M, 2) with each neighbour's lateral motion stopped at the lane centre
+    it is heading for.
+
+    A neighbour moving toward the centre nearest to it (settling into that lane, the end of
+    a lane change) stops there; one moving away from it (starting a lane change, or drifting
+    inside its lane) stops at the next centre in that direction, i.e. a whole lane change
+    is the most it is assumed to do; beyond the outermost centres nothing changes. Constant
+    velocity instead carries a lane change on across the next lane within a 2-3 s horizon.
+
+    Parameters
+    ----------
+    pred : (N+1, M, 2) constant-velocity positions [m]
+    y, vy : (M,) observed lateral positions and velocities [m, m/s]
+    lane_centres : (L,) lane-centre y of the road, any order [m]
+    """
+    c = np.sort(np.asarray(lane_centres, dtype=float))
+    y = np.asarray(y, dtype=float)
+    vy = np.asarray(vy, dtype=float)
+    out = pred.copy()
+    if c.size == 0 or y.size == 0:
+        return out
+    near = c[np.argmin(np.abs(y[:, None] - c[None, :]), axis=1)]  # (M,)
+    up = vy > 0
+    # the next centre strictly beyond y in the direction of motion (inf: none)
+    above = np.where(c[None, :] > y[:, None], c[None, :], np.inf).min(axis=1)
+    below = np.where(c[None, :] < y[:, None], c[None, :], -np.inf).max(axis=1)
+    toward = (near - y) * vy > 0
+    stop = np.where(toward, near, np.where(up, above, below))
+    ys = out[:, :, 1]
+    out[:, :, 1] = np.where(up, np.minimum(ys, stop), np.where(vy < 0, np.maximum(ys, stop), ys))
+    return out

@@ -1,4 +1,5 @@
-"""Footprint collision check of a plan against predictions, and the emergency manoeuvre."""
+"""Footprint checks of plans against predictions (collision, clearance), and the emergency
+manoeuvre."""
 
 from __future__ import annotations
 
@@ -34,6 +35,38 @@ def plan_collides(
     hx = 0.5 * (ego_length + np.asarray(nb_length)) + margin_x
     hy = 0.5 * (ego_width + np.asarray(nb_width)) + margin_y
     return bool(np.any((d[:, :, 0] < hx[None, :]) & (d[:, :, 1] < hy[None, :])))
+
+
+def plan_clearance(
+    plan_xy: FloatArray,
+    pred_xy: FloatArray,
+    half_x: FloatArray,
+    half_y: FloatArray,
+) -> FloatArray:
+    """Smallest footprint clearance of each plan to any predicted neighbour [m].
+
+    The clearance of two axis-aligned footprints (road frame) is the Euclidean length of
+    their per-axis gaps, hypot(max(|dx| - half_x, 0), max(|dy| - half_y, 0)): the bumper gap
+    in the same lane, the side gap alongside, the corner-to-corner distance otherwise; 0
+    when they overlap.
+
+    Parameters
+    ----------
+    plan_xy : (..., K, 2) ego centres of one or more plans [m].
+    pred_xy : (K, M, 2) neighbour centres at the same K times [m].
+    half_x, half_y : (M,) half-sums of the ego's and each neighbour's length / width [m].
+
+    Returns
+    -------
+    (...) the minimum over the K steps and M neighbours; +inf with no neighbour.
+    """
+    plan_xy = np.asarray(plan_xy, dtype=float)
+    if pred_xy.shape[1] == 0:
+        return np.full(plan_xy.shape[:-2], np.inf)
+    d = np.abs(pred_xy - plan_xy[..., :, None, :])  # (..., K, M, 2)
+    gx = np.maximum(d[..., 0] - half_x, 0.0)
+    gy = np.maximum(d[..., 1] - half_y, 0.0)
+    return np.sqrt(gx * gx + gy * gy).min(axis=(-2, -1))
 
 
 def emergency_inputs(v0: float, N: int, dt: float, a_min: float) -> FloatArray:
