@@ -6,10 +6,11 @@ Subcommands (``python bench/paper_run.py SUB --out DIR``; ``make paper`` runs ``
     Every controller's grids on the five paper scenarios and the tuning seeds
     :data:`TUNE_SEEDS` (1000-1019), picked by the lexicographic rule of :func:`pick` (fewest
     collisions, then fewest runs with a minimum clearance below 2 m, then the highest mean
-    speed ratio), in the four :data:`STAGES`: the controller's own key parameters
+    speed ratio), in the five :data:`STAGES`: the controller's own key parameters
     (:data:`GRIDS`; the RPF controllers also with the clearance metric, :data:`CLEARANCE`),
-    then :data:`STAGE2` and :data:`STAGE3` (the same for every controller), then a second
-    pass over the key parameter (:func:`_stage4`), each on top of the previous pick. The
+    then :data:`STAGE2` and :data:`STAGE3` (the same for every controller), then erpf's
+    response to a critical EF (:data:`EF_STAGE`), then a second pass over the key
+    parameter (:func:`_stage5`), each on top of the previous pick. The
     start is the untuned dataclass defaults (:func:`untuned_base`), so a re-tune does not
     start from its own result. Writes ``DIR/tune.csv`` and ``DIR/tune_choice.json``. Not
     part of ``all``: the picks are frozen as each controller's defaults in
@@ -77,19 +78,26 @@ STAGE2: dict[str, list[str]] = {"vy_max": ["2", "3"], "multi_start_lanes": ["all
 #: is the previous pick itself).
 STAGE3: dict[str, list[str]] = {"q_v": ["0.2", "0.5"]}
 
-#: Stage 4: a second pass over the stage-1 key parameter, one step towards the faster
+#: Stage 4, erpf only (the controller with the adaptive EF): the paper's response to a
+#: critical neighbour ahead, braking pulses (ef_brake [m/s^2]) and the in-lane shift
+#: (ef_shift [m]); the previous pick (both off) stays a candidate.
+EF_STAGE: dict[str, list[dict[str, list[str]]]] = {
+    "erpf": [{"ef_brake": ["0.5", "1"], "ef_shift": ["0", "0.3"]}],
+}
+
+#: Stage 5: a second pass over the stage-1 key parameter, one step towards the faster
 #: side of each pick (after stages 2-3 changed the behaviour), keeping the pick: half the
 #: risk weight gamma, twice the CBF's class-K gain kappa.
-STAGE4_KEY: dict[str, tuple[str, float]] = {
+STAGE5_KEY: dict[str, tuple[str, float]] = {
     "rpf": ("gamma", 0.5), "erpf-basic": ("gamma", 0.5), "erpf": ("gamma", 0.5),
     "cbf": ("kappa", 2.0),
 }
 
 
-def _stage4(c: str, pick: Mapping[str, str]) -> list[dict[str, list[str]]]:
-    if c not in STAGE4_KEY:
+def _stage5(c: str, pick: Mapping[str, str]) -> list[dict[str, list[str]]]:
+    if c not in STAGE5_KEY:
         return [{}]  # the pick itself
-    key, factor = STAGE4_KEY[c]
+    key, factor = STAGE5_KEY[c]
     from erpf_sumo.control.controllers import untuned_params
 
     value = float(pick.get(key, untuned_params(c)[key])) * factor
@@ -102,7 +110,8 @@ STAGES: list[tuple] = [
     (lambda c, pick: GRIDS[c], False),
     (lambda c, pick: [STAGE2], False),
     (lambda c, pick: [STAGE3], True),
-    (_stage4, True),
+    (lambda c, pick: EF_STAGE.get(c, [{}]), True),
+    (_stage5, True),
 ]
 
 
@@ -113,10 +122,10 @@ def untuned_base(controller: str) -> dict[str, str]:
     from erpf_sumo.control.controllers import TUNED_DEFAULTS, untuned_params
 
     keys = set(TUNED_DEFAULTS.get(controller, {}))
-    for grid in GRIDS[controller] + [STAGE2, STAGE3]:
+    for grid in GRIDS[controller] + [STAGE2, STAGE3] + EF_STAGE.get(controller, []):
         keys |= set(grid)
-    if controller in STAGE4_KEY:
-        keys.add(STAGE4_KEY[controller][0])
+    if controller in STAGE5_KEY:
+        keys.add(STAGE5_KEY[controller][0])
     base = untuned_params(controller)
     return {k: _label(base[k]) for k in sorted(keys)}
 

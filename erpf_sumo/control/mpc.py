@@ -369,7 +369,6 @@ class RiskMPC:
         y_lo, y_hi = self._bounds(obs)
         nb = obs.neighbours
         pred = self.predictor.predict(nb, p.N, p.dt)
-        s_ref = reference(p, s0, obs.v_ref, obs.y_ref)
         snap = None
         if self.risk is not None:
             snap = self.risk.snapshot(
@@ -378,6 +377,10 @@ class RiskMPC:
                 np.asarray(nb.vx, float), np.asarray(nb.vy, float),
                 np.asarray(nb.length, float), np.asarray(nb.width, float),
             )
+        y_ref, v1_cap, ef_hit = obs.y_ref, None, False
+        if snap is not None and self.risk_in_cost and len(nb) > 0:
+            y_ref, v1_cap, ef_hit = self.ef_response(obs, snap)
+        s_ref = reference(p, s0, obs.v_ref, y_ref)
         prob = StepProblem(
             s0=s0, s_ref=s_ref,
             u_prev=None if self._u_applied is None else self._u_applied.copy(),
@@ -386,14 +389,54 @@ class RiskMPC:
             half_y=0.5 * (obs.ego_width + np.asarray(nb.width, dtype=float)),
         )
         prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi)
+        if v1_cap is not None:
+            prob.v_hi_k = prob.v_hi_k.copy()
+            prob.v_hi_k[0] = min(prob.v_hi_k[0], v1_cap)
         if p.clearance_floor > 0.0 and len(nb) > 0:
             prob.pred_floor = stop_at_lane_centre(pred, nb.y, nb.vy, obs.road.lane_centres)
         prob.extra["start"] = 0
+        prob.extra["ef_response"] = ef_hit
         prob.extra["U_shift"] = prob.U_init
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
             prob.U_init, prob.extra["start"] = self.pick_start(prob, obs.road.lane_centres)
             prob.extra["start_U"] = prob.U_init
         return prob
+
+    def ef_response(self, obs: Observation, snap: Any) -> tuple[float, float | None, bool]:
+        """The paper's response to a critical neighbour (EF > ef_threshold) ahead in the
+        ego's path (ahead, and less than 0.5 m of side gap).
+
+        Returns (y_ref, v1_cap, responded): the lateral reference shifted by ef_shift away
+        from the nearest such neighbour, inside the target lane, and the cap on the speed
+        after the first step that makes the applied acceleration at most -ef_brake (None:
+        no cap). The cap never asks for more than the step-change bound allows from the
+        previous input (with twice bound_backoff to spare, so the QP stays feasible).
+        """
+        rp = self.risk.params  # type: ignore[union-attr]
+        p = self.params
+        y_ref = float(obs.y_ref)
+        if rp.ef_brake <= 0.0 and rp.ef_shift <= 0.0:
+            return y_ref, None, False
+        nb = obs.neighbours
+        nx, ny = np.asarray(nb.x, dtype=float), np.asarray(nb.y, dtype=float)
+        side_gap = np.abs(ny - obs.y) - 0.5 * (obs.ego_width + np.asarray(nb.width, float))
+        hit = np.asarray(snap.critical, dtype=bool) & (nx > obs.x) & (side_gap < 0.5)
+        if not hit.any():
+            return y_ref, None, False
+        cap = None
+        if rp.ef_brake > 0.0:
+            v0 = float(obs.v)
+            cap = v0 - p.dt * rp.ef_brake
+            if self._u_applied is not None:  # the hardest braking the step change allows
+                cap = max(cap, v0 + p.dt * (float(self._u_applied[0]) - p.da_max)
+                          + 2.0 * p.bound_backoff)
+            cap = max(cap, 2.0 * p.bound_backoff)
+        if rp.ef_shift > 0.0:
+            j = int(np.flatnonzero(hit)[np.argmin(nx[hit])])
+            side = 1.0 if obs.y >= ny[j] else -1.0  # a car dead ahead: to the left
+            room = max(0.5 * (obs.road.lane_width - obs.ego_width), 0.0)
+            y_ref += side * min(rp.ef_shift, room)
+        return y_ref, cap, True
 
     def solve(self, prob: StepProblem) -> dict[str, Any]:
         """Run the SQP (or the single tracking QP) on ``prob``.
@@ -568,6 +611,7 @@ class RiskMPC:
             "fallbacks": int(self.fallbacks),
             "qp_failures": int(self.qp_failures),
             "start": int(prob.extra.get("start", 0)),
+            "ef_response": bool(prob.extra.get("ef_response", False)),
         }
         snap = prob.snap
         if snap is not None and m > 0:

@@ -121,6 +121,18 @@ class RiskParams:
     """[-] The paper's EF threshold above which an obstacle counts as critical
     (a normalised score of 0.68 with the defaults)."""
 
+    ef_brake: float = 0.0
+    """[m/s^2] The paper's braking pulses: on every control step on which a neighbour ahead
+    in the ego's path is critical, the applied acceleration is at most -ef_brake (as far as
+    the step-change bound da_max allows from the previous input); the optimiser plans the
+    rest of the horizon freely. 0 (default) turns it off. Controllers with the risk in the
+    cost only."""
+
+    ef_shift: float = 0.0
+    """[m] ... and on those steps the lateral reference moves this far away from the
+    nearest critical neighbour, at most to where the ego still fits in the target lane (the
+    paper's in-lane shift that prepares a lane change). 0 (default) turns it off."""
+
     # --- ellipse cost -------------------------------------------------------------------
     alpha_r: float = 2.0
     """[-] Decay rate alpha of R = exp(-alpha (ERF - 1))."""
@@ -157,7 +169,7 @@ class RiskParams:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"RiskParams.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("t_react", "twh_ref", "w_ellipse", "headway"):
+        for name in ("t_react", "twh_ref", "w_ellipse", "headway", "ef_brake", "ef_shift"):
             if getattr(self, name) < 0:
                 raise ValueError(f"RiskParams.{name} must be >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.w_ttc <= 1.0:

@@ -1,0 +1,134 @@
+"""The clearance floor: plan_clearance, the lane-centre prediction, and the controller's use."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from ctl_helpers import make_obs, neighbours
+
+from erpf_sumo.control import make_controller
+from erpf_sumo.control.params import MPCParams
+from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
+from erpf_sumo.control.safety import plan_clearance
+from erpf_sumo.control.toyworld import TWO_LANES, ToyWorld, run_closed_loop
+
+HX, HY = np.array([5.0]), np.array([2.0])  # two 5 m x 2 m cars: half-sums of the sizes
+
+
+def one(ego, nb) -> float:
+    return float(plan_clearance(np.array([ego], float), np.array([[nb]], float), HX, HY))
+
+
+def test_plan_clearance_closed_form() -> None:
+    assert one((0, 0), (12, 0)) == pytest.approx(7.0)  # same lane: the bumper gap
+    assert one((0, 0), (2, 3.5)) == pytest.approx(1.5)  # alongside: the side gap
+    assert one((0, 0), (-8, -4)) == pytest.approx(np.hypot(3.0, 2.0))  # corner to corner
+    assert one((0, 0), (1, 0.5)) == 0.0  # overlap
+
+
+def test_plan_clearance_batches_and_no_neighbour() -> None:
+    # 2 plans x 3 steps against 2 neighbours: the minimum over steps and neighbours
+    plans = np.array([[[0, 0], [1, 0], [2, 0]], [[0, 0], [0, 0], [0, 0]]], float)
+    pred = np.array([[[10, 0], [0, 4]], [[10, 0], [0, 4]], [[10, 0], [0, 4]]], float)
+    hx, hy = np.array([5.0, 5.0]), np.array([2.0, 2.0])
+    np.testing.assert_allclose(plan_clearance(plans, pred, hx, hy), [2.0, 2.0])
+    pred[:, 1, 1] = 40.0  # the second neighbour far away
+    np.testing.assert_allclose(plan_clearance(plans, pred, hx, hy), [3.0, 5.0])
+    assert plan_clearance(plans, np.zeros((3, 0, 2)), hx[:0], hy[:0]).tolist() == [np.inf] * 2
+
+
+CENTRES = np.array([5.25, 1.75, 8.75])  # any order
+
+
+@pytest.mark.parametrize(("y", "vy", "stop"), [
+    (6.68, -1.0, 5.25),  # the end of a lane change into lane 1: stops at its centre
+    (5.25, -0.5, 1.75),  # on a centre, moving: a whole lane change at most
+    (4.60, -0.3, 1.75),  # drifting away from its centre: the next one
+    (3.00, 1.0, 5.25),  # nearest centre 1.75 behind it: the next one up
+    (1.50, -0.5, None),  # below the outermost centre: unchanged
+    (9.00, 0.5, None),  # above it: unchanged
+    (5.00, 0.0, None),  # no lateral motion: unchanged
+])
+def test_stop_at_lane_centre(y: float, vy: float, stop: float | None) -> None:
+    nb = neighbours([[30.0, y]], [[20.0, vy]])
+    pred = ConstantVelocity().predict(nb, 30, 0.1)
+    before = pred.copy()
+    out = stop_at_lane_centre(pred, nb.y, nb.vy, CENTRES)
+    np.testing.assert_array_equal(pred, before)  # the input is not modified
+    np.testing.assert_array_equal(out[:, :, 0], pred[:, :, 0])  # x untouched
+    if stop is None:
+        np.testing.assert_array_equal(out, pred)
+        return
+    expect = np.minimum(pred[:, 0, 1], stop) if vy > 0 else np.maximum(pred[:, 0, 1], stop)
+    np.testing.assert_allclose(out[:, 0, 1], expect)
+    if (pred[-1, 0, 1] - stop) * vy > 0:  # constant velocity runs past the centre in 3 s
+        assert out[-1, 0, 1] == pytest.approx(stop)
+
+
+def drifted_neighbour() -> ToyWorld:
+    """Ego 28 m/s at the right road edge (y = 0.9) behind a 19 m/s car that has drifted to
+    y = 4.6 in the left lane: passing it leaves 4.6 - 0.9 - 1.8 = 1.9 m of side gap."""
+    return ToyWorld(ego=[0.0, 0.9, 28.0], nb_xy=[[25.0, 4.6]], nb_v=[[19.0, 0.0]],
+                    road=TWO_LANES, v_ref=30.0, y_ref=1.75)
+
+
+def euclidean_clearance(traj: np.ndarray) -> np.ndarray:
+    """The footprint clearance along a toy run (the neighbour drives at constant velocity)."""
+    t = 0.1 * np.arange(traj.shape[0])
+    nb = np.column_stack([25.0 + 19.0 * t, np.full_like(t, 4.6)])[:, None, :]
+    return np.array([plan_clearance(traj[k : k + 1, :2], nb[k : k + 1], HX, np.array([1.8]))
+                     for k in range(traj.shape[0])])
+
+
+def test_floor_keeps_two_metres_where_the_soft_field_passes_at_1_9() -> None:
+    off = run_closed_loop(make_controller("erpf", clearance_floor=0.0), drifted_neighbour(), 100)
+    on = run_closed_loop(make_controller("erpf"), drifted_neighbour(), 100)
+    c_off, c_on = euclidean_clearance(off["traj"]), euclidean_clearance(on["traj"])
+    # without the floor the ego passes on the right, at the 1.9 m the road edge allows
+    assert off["traj"][-1, 0] > 25.0 + 19.0 * 10.0 + 10.0
+    assert c_off.min() == pytest.approx(1.9, abs=0.02)
+    # with it (2 m, the default) it stays behind and never comes below 2 m
+    assert on["traj"][-1, 0] < 25.0 + 19.0 * 10.0
+    assert c_on.min() >= 2.0 - 1e-3
+    assert on["traj"][-1, 2] == pytest.approx(19.0, abs=0.5)  # following at its speed
+    assert all(c.status == "solved" for c in on["commands"])
+
+
+def test_plans_keep_the_floor_when_the_start_does() -> None:
+    """Every returned plan of that run keeps the floor on its first 2 s."""
+    ctrl = make_controller("erpf")
+    world = drifted_neighbour()
+    for _ in range(60):
+        obs = world.observe()
+        cmd = ctrl.step(obs)
+        prob = ctrl.last_problem
+        assert float(ctrl.shortfall(cmd.plan, prob)) <= 1e-6
+        world.advance(cmd, 0.1)
+
+
+def test_braking_candidates_meet_the_step_change_bound_after_accelerating() -> None:
+    ctrl = make_controller("erpf")
+    p = ctrl.params
+    world = ToyWorld(ego=[0.0, 1.75, 20.0], nb_xy=[[150.0, 1.75]], nb_v=[[30.0, 0.0]],
+                     road=TWO_LANES, v_ref=30.0, y_ref=1.75)
+    run_closed_loop(ctrl, world, 10)  # free road: accelerating towards v_ref
+    obs = world.observe()
+    prob = ctrl.prepare(obs)
+    assert prob.u_prev[0] > p.da_max  # a step to a <= 0 would break the bound
+    cand = ctrl.candidates(prob, obs.road.lane_centres)
+    a = cand[:, :, 0]
+    assert np.all(np.abs(a[:, 0] - prob.u_prev[0]) <= p.da_max + 1e-12)
+    assert np.all(np.abs(np.diff(a, axis=1)) <= p.da_max + 1e-12)
+    assert a[:, -1].min() == pytest.approx(p.a_min)  # the hard ramp still reaches a_min
+
+
+def test_floor_off_changes_nothing_without_neighbours_in_range() -> None:
+    obs = make_obs(nb=neighbours([[80.0, 5.25]], [[30.0, 0.0]]))
+    on, off = make_controller("erpf"), make_controller("erpf", clearance_floor=0.0)
+    np.testing.assert_allclose(on.step(obs).plan, off.step(obs).plan, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["clearance_floor", "clearance_floor_horizon"])
+def test_negative_floor_settings_are_named(name: str) -> None:
+    with pytest.raises(ValueError, match=name):
+        MPCParams(**{name: -1.0})
