@@ -76,8 +76,7 @@ class StepProblem:
     y_lo_k: FloatArray | None = None  # (N,) reachable road bounds (see RiskMPC.reachable)
     y_hi_k: FloatArray | None = None
     v_hi_k: FloatArray | None = None
-    half_x: FloatArray | None = None  # (M,) half-sums of ego and neighbour lengths [m]
-    half_y: FloatArray | None = None  # (M,) ... and widths [m]
+    half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
 
     def qp_inputs(self, **kw: Any) -> QPInputs:
@@ -239,9 +238,12 @@ class RiskMPC:
         score[1:] += p.gamma * st * per[N:].reshape(C - 1, nk).sum(axis=1)
         if p.clearance_floor > 0.0:
             # the least shortfall below the floor first (1 mm bins), then the score
-            short = np.round(self.shortfall(S, prob), 3)
+            short_all = self.shortfall(S, prob)
+            short = np.round(short_all, 3)
             score[short > short.min()] = np.inf
         i = int(np.argmin(score))
+        if p.clearance_floor > 0.0:
+            prob.extra["start_shortfall"] = float(short_all[i])
         if i == 0:
             from erpf_sumo.risk.model import RiskEval
 
@@ -260,8 +262,7 @@ class RiskMPC:
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             return np.zeros(S.shape[:-2])
         k = self._floor_k
-        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1], prob.half_x,
-                             prob.half_y)
+        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1], prob.half)
         return np.maximum(floor - clr, 0.0)
 
     def _clip(self, U: FloatArray) -> FloatArray:
@@ -385,8 +386,8 @@ class RiskMPC:
             s0=s0, s_ref=s_ref,
             u_prev=None if self._u_applied is None else self._u_applied.copy(),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
-            half_x=0.5 * (obs.ego_length + np.asarray(nb.length, dtype=float)),
-            half_y=0.5 * (obs.ego_width + np.asarray(nb.width, dtype=float)),
+            half=0.5 * np.column_stack([obs.ego_length + np.asarray(nb.length, dtype=float),
+                                        obs.ego_width + np.asarray(nb.width, dtype=float)]),
         )
         prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi)
         if v1_cap is not None:
@@ -462,7 +463,12 @@ class RiskMPC:
             J, ev, S = self.objective(U, prob)
         feas = self.feasible(U, S, prob)
         floor_on = p.clearance_floor > 0.0
-        short = float(self.shortfall(S, prob)) if floor_on else 0.0
+        short = 0.0
+        if floor_on:
+            short = prob.extra.get("start_shortfall") if prob.U_init is prob.extra.get(
+                "start_U") else None
+            if short is None:
+                short = float(self.shortfall(S, prob))
         short_new = short
         ok = False
         iters = 0

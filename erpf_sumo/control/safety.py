@@ -37,12 +37,7 @@ def plan_collides(
     return bool(np.any((d[:, :, 0] < hx[None, :]) & (d[:, :, 1] < hy[None, :])))
 
 
-def plan_clearance(
-    plan_xy: FloatArray,
-    pred_xy: FloatArray,
-    half_x: FloatArray,
-    half_y: FloatArray,
-) -> FloatArray:
+def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
     """Smallest footprint clearance of each plan to any predicted neighbour [m].
 
     The clearance of two axis-aligned footprints (road frame) is the Euclidean length of
@@ -54,7 +49,7 @@ def plan_clearance(
     ----------
     plan_xy : (..., K, 2) ego centres of one or more plans [m].
     pred_xy : (K, M, 2) neighbour centres at the same K times [m].
-    half_x, half_y : (M,) half-sums of the ego's and each neighbour's length / width [m].
+    half : (M, 2) half-sums of the ego's and each neighbour's (length, width) [m].
 
     Returns
     -------
@@ -63,10 +58,13 @@ def plan_clearance(
     plan_xy = np.asarray(plan_xy, dtype=float)
     if pred_xy.shape[1] == 0:
         return np.full(plan_xy.shape[:-2], np.inf)
-    d = np.abs(pred_xy - plan_xy[..., :, None, :])  # (..., K, M, 2)
-    gx = np.maximum(d[..., 0] - half_x, 0.0)
-    gy = np.maximum(d[..., 1] - half_y, 0.0)
-    return np.sqrt(gx * gx + gy * gy).min(axis=(-2, -1))
+    g = pred_xy - plan_xy[..., :, None, :]  # (..., K, M, 2)
+    np.abs(g, out=g)
+    g -= half
+    np.maximum(g, 0.0, out=g)
+    g *= g
+    sq = g[..., 0] + g[..., 1]  # squared clearance (..., K, M); sqrt after the minimum
+    return np.sqrt(sq.min(axis=(-2, -1)))
 
 
 def emergency_inputs(v0: float, N: int, dt: float, a_min: float) -> FloatArray:

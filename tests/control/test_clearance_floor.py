@@ -12,11 +12,11 @@ from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
 from erpf_sumo.control.safety import plan_clearance
 from erpf_sumo.control.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
-HX, HY = np.array([5.0]), np.array([2.0])  # two 5 m x 2 m cars: half-sums of the sizes
+HALF = np.array([[5.0, 2.0]])  # two 5 m x 2 m cars: half-sums of the sizes
 
 
 def one(ego, nb) -> float:
-    return float(plan_clearance(np.array([ego], float), np.array([[nb]], float), HX, HY))
+    return float(plan_clearance(np.array([ego], float), np.array([[nb]], float), HALF))
 
 
 def test_plan_clearance_closed_form() -> None:
@@ -30,11 +30,11 @@ def test_plan_clearance_batches_and_no_neighbour() -> None:
     # 2 plans x 3 steps against 2 neighbours: the minimum over steps and neighbours
     plans = np.array([[[0, 0], [1, 0], [2, 0]], [[0, 0], [0, 0], [0, 0]]], float)
     pred = np.array([[[10, 0], [0, 4]], [[10, 0], [0, 4]], [[10, 0], [0, 4]]], float)
-    hx, hy = np.array([5.0, 5.0]), np.array([2.0, 2.0])
-    np.testing.assert_allclose(plan_clearance(plans, pred, hx, hy), [2.0, 2.0])
+    half = np.array([[5.0, 2.0], [5.0, 2.0]])
+    np.testing.assert_allclose(plan_clearance(plans, pred, half), [2.0, 2.0])
     pred[:, 1, 1] = 40.0  # the second neighbour far away
-    np.testing.assert_allclose(plan_clearance(plans, pred, hx, hy), [3.0, 5.0])
-    assert plan_clearance(plans, np.zeros((3, 0, 2)), hx[:0], hy[:0]).tolist() == [np.inf] * 2
+    np.testing.assert_allclose(plan_clearance(plans, pred, half), [3.0, 5.0])
+    assert plan_clearance(plans, np.zeros((3, 0, 2)), half[:0]).tolist() == [np.inf] * 2
 
 
 CENTRES = np.array([5.25, 1.75, 8.75])  # any order
@@ -76,7 +76,8 @@ def euclidean_clearance(traj: np.ndarray) -> np.ndarray:
     """The footprint clearance along a toy run (the neighbour drives at constant velocity)."""
     t = 0.1 * np.arange(traj.shape[0])
     nb = np.column_stack([25.0 + 19.0 * t, np.full_like(t, 4.6)])[:, None, :]
-    return np.array([plan_clearance(traj[k : k + 1, :2], nb[k : k + 1], HX, np.array([1.8]))
+    half = np.array([[5.0, 1.8]])  # the toy cars are 1.8 m wide
+    return np.array([plan_clearance(traj[k : k + 1, :2], nb[k : k + 1], half)
                      for k in range(traj.shape[0])])
 
 
