@@ -39,6 +39,8 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy.signal import savgol_coeffs, savgol_filter
 
+from erpf_sumo.checks import dotted, positive
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
@@ -77,9 +79,8 @@ class CleanParams:
     min_track_samples: int = 5
 
     def __post_init__(self) -> None:
-        for name in ("window_s", "accel_window_s", "max_speed", "max_reverse", "max_lat_speed"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"CleanParams.{name} must be > 0, got {getattr(self, name)!r}")
+        positive(self, "window_s", "accel_window_s", "max_speed", "max_reverse",
+                 "max_lat_speed", label=dotted("CleanParams"))
         if self.polyorder < 2:
             raise ValueError(f"CleanParams.polyorder must be >= 2, got {self.polyorder}")
         if self.gap_factor <= 1.0:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from erpf_sumo.checks import dotted, non_negative, positive
 from erpf_sumo.errors import UserError
 
 
@@ -48,11 +49,9 @@ class SegmentParams:
     min_neighbours: int = 2
 
     def __post_init__(self) -> None:
-        for name in ("radius", "free_behind", "free_ahead", "min_duration"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"SegmentParams.{name} must be > 0, got {getattr(self, name)}")
-        if self.min_dv < 0:
-            raise ValueError(f"SegmentParams.min_dv must be >= 0, got {self.min_dv}")
+        label = dotted("SegmentParams")
+        positive(self, "radius", "free_behind", "free_ahead", "min_duration", label=label)
+        non_negative(self, "min_dv", label=label)
         if self.min_neighbours < 1:
             raise ValueError("SegmentParams.min_neighbours must be >= 1")
 

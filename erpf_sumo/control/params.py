@@ -10,36 +10,16 @@ unknown name is an error listing the valid ones (:func:`apply_overrides`).
 from __future__ import annotations
 
 import dataclasses
-import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from erpf_sumo.checks import finite, non_negative, positive
+
 Formulation = Literal["sparse", "condensed"]
 YRamp = Literal["linear", "smooth", "step"]
 StartLanes = Literal["all", "target"]
-
-
-def _finite(name: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"parameter {name!r} must be finite, got {value!r}")
-
-
-def _positive(obj: object, *names: str) -> None:
-    for n in names:
-        v = getattr(obj, n)
-        _finite(n, v)
-        if v <= 0:
-            raise ValueError(f"parameter {n!r} must be > 0, got {v!r}")
-
-
-def _non_negative(obj: object, *names: str) -> None:
-    for n in names:
-        v = getattr(obj, n)
-        _finite(n, v)
-        if v < 0:
-            raise ValueError(f"parameter {n!r} must be >= 0, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -180,20 +160,20 @@ class MPCParams:
     def __post_init__(self) -> None:
         if self.N < 2:
             raise ValueError(f"parameter 'N' must be >= 2, got {self.N!r}")
-        _positive(self, "dt", "v_max", "vy_max", "da_max", "dvy_max", "a_max")
-        _non_negative(
+        positive(self, "dt", "v_max", "vy_max", "da_max", "dvy_max", "a_max")
+        non_negative(
             self, "q_x", "q_y", "q_v", "qN_x", "qN_y", "qN_v", "r_da", "r_dvy", "gamma",
             "y_margin", "collision_margin_x", "collision_margin_y", "bound_backoff",
             "clearance_floor", "clearance_floor_horizon",
         )
-        _positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
-        _positive(self, "curv_scale_min", "prox_init", "prox_max")
+        positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
+        positive(self, "curv_scale_min", "prox_init", "prox_max")
         if self.curv_scale_min > 1.0:
             raise ValueError(
                 f"parameter 'curv_scale_min' must be <= 1, got {self.curv_scale_min!r}"
             )
-        _non_negative(self, "eps_rel")
-        _finite("a_min", self.a_min)
+        non_negative(self, "eps_rel")
+        finite(self, "a_min")
         if self.a_min >= 0:
             raise ValueError(f"parameter 'a_min' must be < 0 (braking), got {self.a_min!r}")
         if self.y_ramp not in typing.get_args(YRamp):
@@ -252,11 +232,11 @@ class CBFParams:
     """Neighbours farther than this longitudinally get no barrier row [m]."""
 
     def __post_init__(self) -> None:
-        _finite("kappa", self.kappa)
+        finite(self, "kappa")
         if not 0.0 < self.kappa <= 1.0:
             raise ValueError(f"parameter 'kappa' must be in (0, 1], got {self.kappa!r}")
-        _non_negative(self, "tau_h", "d0_x", "d0_y")
-        _positive(self, "w_a", "w_vy", "range_x")
+        non_negative(self, "tau_h", "d0_x", "d0_y")
+        positive(self, "w_a", "w_vy", "range_x")
         if self.max_neighbours < 1:
             raise ValueError(
                 f"parameter 'max_neighbours' must be >= 1, got {self.max_neighbours!r}"

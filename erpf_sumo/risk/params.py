@@ -7,9 +7,10 @@ b <= 10 m) and the EF threshold (2.2). Every other default is a documented choic
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from typing import Any
+
+from erpf_sumo.checks import dotted, finite, non_negative, positive
 
 _DISTANCES = ("footprint", "centre", "clearance")
 
@@ -145,6 +146,8 @@ class RiskParams:
     gradient stays defined at the obstacle centre."""
 
     def __post_init__(self) -> None:
+        label = dotted("RiskParams")
+        numbers = []
         for f in fields(self):
             val: Any = getattr(self, f.name)
             if f.name == "distance":
@@ -155,23 +158,20 @@ class RiskParams:
                 continue
             if isinstance(val, bool) or not isinstance(val, (int, float)):
                 raise ValueError(f"RiskParams.{f.name} must be a number, got {val!r}")
-            if not math.isfinite(val):
-                raise ValueError(f"RiskParams.{f.name} must be finite, got {val!r}")
+            numbers.append(f.name)
+        finite(self, *numbers, label=label)
         if int(self.n_history) != self.n_history or self.n_history < 1:
             raise ValueError(
                 f"RiskParams.n_history must be an integer >= 1, got {self.n_history!r}"
             )
-        positive = (  # every remaining number must be > 0
-            "d_safe", "epsilon", "alpha", "lam", "forget_after", "t_horizon", "a_max",
+        positive(  # every remaining number must be > 0
+            self, "d_safe", "epsilon", "alpha", "lam", "forget_after", "t_horizon", "a_max",
             "a_cap", "b_cap", "d_lat_max", "axis_min", "twh_max", "ttc_cap", "ef_min",
-            "ttc_ref", "ttc_scale", "twh_scale", "ef_gain", "ef_threshold", "alpha_r", "erf_smooth",
+            "ttc_ref", "ttc_scale", "twh_scale", "ef_gain", "ef_threshold", "alpha_r",
+            "erf_smooth", label=label,
         )
-        for name in positive:
-            if getattr(self, name) <= 0:
-                raise ValueError(f"RiskParams.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("t_react", "twh_ref", "w_ellipse", "headway", "ef_brake", "ef_shift"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"RiskParams.{name} must be >= 0, got {getattr(self, name)!r}")
+        non_negative(self, "t_react", "twh_ref", "w_ellipse", "headway", "ef_brake", "ef_shift",
+                     label=label)
         if not 0.0 <= self.w_ttc <= 1.0:
             raise ValueError(f"RiskParams.w_ttc must be in [0, 1], got {self.w_ttc!r}")
         if self.epsilon >= self.d_safe:

@@ -19,9 +19,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from erpf_sumo.checks import finite, non_negative, positive
+
 LANE_POLICIES = ("keep", "fixed", "overtake")
 HDV_MODELS = ("sumo", "constant")
 JITTER_DISTS = ("uniform", "normal")
+
+
+def _label(name: str) -> str:
+    return f"scenario parameter {name!r}"
 
 
 @dataclass(frozen=True)
@@ -91,27 +97,15 @@ class ScenarioParams:
     """[m] SUMO sublane resolution (``--lateral-resolution``)."""
 
     def __post_init__(self) -> None:
-        def positive(name: str) -> None:
-            val = getattr(self, name)
-            if not (math.isfinite(val) and val > 0):
-                raise ValueError(f"scenario parameter {name!r} must be > 0, got {val!r}")
-
-        def non_negative(name: str) -> None:
-            val = getattr(self, name)
-            if not (math.isfinite(val) and val >= 0):
-                raise ValueError(f"scenario parameter {name!r} must be >= 0, got {val!r}")
-
         if not (math.isnan(self.v_ref) or (math.isfinite(self.v_ref) and self.v_ref >= 0)):
             raise ValueError(f"scenario parameter 'v_ref' must be >= 0, got {self.v_ref!r}")
-        for name in ("control_period", "sensing_radius", "hdv_accel_duration", "ttc_threshold",
-                     "lane_tolerance", "lateral_resolution", "block_headway"):
-            positive(name)
-        for name in ("return_gap", "block_speed_margin", "free_gap_front", "free_gap_rear",
-                     "hdv_accel_rate", "hdv_accel_max", "clearance_threshold",
-                     "init_pos_jitter", "init_speed_jitter", "init_min_gap"):
-            non_negative(name)
-        if not math.isfinite(self.x_origin):
-            raise ValueError(f"scenario parameter 'x_origin' must be finite, got {self.x_origin}")
+        positive(self, "control_period", "sensing_radius", "hdv_accel_duration",
+                 "ttc_threshold", "lane_tolerance", "lateral_resolution", "block_headway",
+                 label=_label)
+        non_negative(self, "return_gap", "block_speed_margin", "free_gap_front",
+                     "free_gap_rear", "hdv_accel_rate", "hdv_accel_max", "clearance_threshold",
+                     "init_pos_jitter", "init_speed_jitter", "init_min_gap", label=_label)
+        finite(self, "x_origin", label=_label)
         if self.lane_policy not in LANE_POLICIES:
             raise ValueError(
                 f"scenario parameter 'lane_policy' must be one of {', '.join(LANE_POLICIES)}, "
