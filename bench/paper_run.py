@@ -4,9 +4,10 @@ Subcommands (``python bench/paper_run.py SUB --out DIR``; ``make paper`` runs ``
 
 ``tune``
     Every controller's grids on the five paper scenarios and the tuning seeds
-    :data:`TUNE_SEEDS` (1000-1019), picked by the lexicographic rule of :func:`pick` (fewest
+    :data:`TUNE_SEEDS` (1000-1019), picked by the lexicographic rule of :func:`rank` (fewest
     collisions, then fewest runs with a minimum clearance below 2 m, then the highest mean
-    speed ratio), in the five :data:`STAGES`: the controller's own key parameters
+    speed ratio), in the five :data:`STAGES` (a beam search: the :data:`BEAM` best sets
+    of a stage go on to the next): the controller's own key parameters
     (:data:`GRIDS`; the RPF controllers also with the clearance metric, :data:`CLEARANCE`),
     then :data:`STAGE2` and :data:`STAGE3` (the same for every controller), then erpf's
     response to a critical EF (:data:`EF_STAGE`), then a second pass over the key
@@ -104,6 +105,12 @@ def _stage5(c: str, pick: Mapping[str, str]) -> list[dict[str, list[str]]]:
     return [{key: [_label(value)]}]
 
 
+#: How many of the best sets of a stage go on to the next one (a beam search over the
+#: stages): with 1, a set that wins a stage by a little can lead the later stages away from
+#: a better combination (in session 3, the footprint metric won stage 1 and then lost
+#: stage 3's faster speed weight to low clearances, where the clearance metric kept it).
+BEAM = 2
+
 #: The stages of ``tune``: (grids of a controller given its previous pick, keep the
 #: previous pick as a candidate).
 STAGES: list[tuple] = [
@@ -144,7 +151,22 @@ STUDY: dict[str, list[str]] = {
     "ef_threshold": ["1.8", "2.2", "2.6"],
     "d_safe": ["2", "2.5", "3"],  # side clearance of the clearance metric
     "headway": ["0", "0.5", "1"],  # its longitudinal reach d_safe + headway * v
+    "clearance_floor": ["0", "1", "2", "2.5"],  # 0: the paper's soft risk cost alone
+    "ef_brake": ["0", "0.5", "1", "2"],  # the braking pulses at a critical EF
 }
+
+#: Parameters a study holds at another value where the tuned default would make it
+#: meaningless: the EF threshold only decides when the braking pulses fire, so with them
+#: off by default its study runs with ef_brake = 1 m/s^2.
+STUDY_WITH: dict[str, dict[str, str]] = {"ef_threshold": {"ef_brake": "1"}}
+
+
+def study_fixed(key: str) -> dict[str, str]:
+    """The :data:`STUDY_WITH` values of ``key`` whose tuned default is 0 (off)."""
+    from erpf_sumo.control.controllers import controller_params
+
+    base = controller_params("erpf")
+    return {k: v for k, v in STUDY_WITH.get(key, {}).items() if float(base[k]) == 0.0}
 
 
 def _sweep(specs: list, out: Path, workers: int) -> None:
@@ -188,16 +210,17 @@ def aggregate(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def pick(table: pd.DataFrame) -> pd.Series:
-    """The lexicographic choice among one controller's parameter sets.
+def rank(table: pd.DataFrame) -> pd.DataFrame:
+    """One controller's parameter sets in the order of the lexicographic rule.
 
     Fewest failed runs and collisions, then fewest runs with a minimum clearance below
-    2 m, then the highest mean speed ratio; a tie keeps the first set of the grid.
+    2 m, then the highest mean speed ratio; a tie keeps the order of the grid.
     """
     order = table.assign(_neg_speed=-table["speed_ratio"], _i=np.arange(len(table)))
     order = order.sort_values(["failed", "collisions", "low_clearance", "_neg_speed", "_i"],
                               kind="stable")
-    return order.iloc[0]
+    return order.drop(columns=["_neg_speed", "_i"])
+
 
 
 def _parse(label: str) -> dict[str, str]:
@@ -208,9 +231,10 @@ def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[
     """The grid stages of :data:`STAGES` per controller on the tuning seeds; the picks.
 
     Stage 1 is :data:`GRIDS` (the controller's own key parameters); every later stage
-    varies its parameters on top of the previous stage's pick (its values win over the same
-    keys of that pick) and, where the stage says so, keeps the previous pick itself as a
-    candidate (its stored runs: the point of the grid at the current default).
+    varies its parameters on top of each of the previous stage's :data:`BEAM` best sets
+    (its values win over the same keys of that set) and, where the stage says so, keeps
+    those sets themselves as candidates (their stored runs). The pick is the best set of
+    the last stage.
     """
     from erpf_sumo.sweep import ResultStore, build_matrix
 
@@ -223,24 +247,35 @@ def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[
         return list(specs.values())
 
     tables: list[pd.DataFrame] = []
-    prev: dict[str, dict[str, str]] = {c: untuned_base(c) for c in controllers}
-    prev_keys: dict[str, set[str]] = {c: set() for c in controllers}
+    # per controller: the BEAM best sets so far, as (overrides label, parameters, run keys)
+    beams: dict[str, list[tuple[str, dict[str, str], set[str]]]] = {
+        c: [("", untuned_base(c), set())] for c in controllers}
     for i, (vary_of, keep_prev) in enumerate(STAGES, start=1):
-        specs = {c: grid(c, prev[c], vary_of(c, prev[c])) for c in controllers}
+        specs: dict[str, list] = {}
+        for c in controllers:
+            merged: dict[str, object] = {}
+            for _, params, _ in beams[c]:
+                for s in grid(c, params, vary_of(c, params)):
+                    merged.setdefault(s.key, s)
+            specs[c] = list(merged.values())
         _sweep([s for c in controllers for s in specs[c]], out, workers)
         runs = ResultStore(out).load_runs()
         for c in controllers:
             keys = {s.key for s in specs[c]}
             cand = aggregate(runs[runs["run_key"].isin(keys)]).assign(stage=i)
             tables.append(cand)
+            known = {label: ks for label, _, ks in beams[c]}
             if keep_prev:
-                old = aggregate(runs[runs["run_key"].isin(prev_keys[c])]).assign(stage=i - 1)
+                old_keys = set().union(*known.values())
+                old = aggregate(runs[runs["run_key"].isin(old_keys)]).assign(stage=i - 1)
+                old = old[~old["overrides"].isin(cand["overrides"])]
                 cand = pd.concat([old, cand], ignore_index=True)
-            best = pick(cand)
-            if best["overrides"] in set(cand.loc[cand["stage"] == i, "overrides"]):
-                prev[c] = _parse(best["overrides"])
-                prev_keys[c] = {s.key for s in specs[c] if s.overrides_label() ==
-                                best["overrides"]}
+            beam = []
+            for label in rank(cand)["overrides"].head(BEAM):
+                ks = {s.key for s in specs[c] if s.overrides_label() == label} or known[label]
+                beam.append((label, _parse(label), ks))
+            beams[c] = beam
+    prev = {c: beams[c][0][1] for c in controllers}
     table = pd.concat(tables, ignore_index=True)
     with pd.option_context("display.width", 200, "display.max_rows", 300,
                            "display.max_colwidth", 80):
@@ -268,16 +303,18 @@ def study(out: Path, seeds: int, workers: int) -> None:
 
     for key, values in STUDY.items():
         store = out / f"study_{key}"
-        specs = build_matrix(SCENARIOS, ["erpf"], range(seeds), vary={key: values})
+        fixed = study_fixed(key)
+        specs = build_matrix(SCENARIOS, ["erpf"], range(seeds), overrides=_scoped("erpf", fixed),
+                             vary={key: values})
         _sweep(specs, store, workers)
         runs = ResultStore(store).load_runs()
-        fig = study_figure(runs, key)
+        fig = study_figure(runs, key, fixed)
         path = out / f"study_{key}.png"
         fig.savefig(path, dpi=80)
         print(f"figure: {path}")
 
 
-def study_figure(runs: pd.DataFrame, key: str):
+def study_figure(runs: pd.DataFrame, key: str, fixed: Mapping[str, str] | None = None):
     """Collisions, speed ratio, min clearance (5th percentile, share of runs below 2 m) and
     RMS jerk against ``key``, one line per scenario.
 
@@ -286,6 +323,8 @@ def study_figure(runs: pd.DataFrame, key: str):
     runs : DataFrame
         One store's runs, ``overrides`` of the form ``key=value``.
     key : str
+    fixed : mapping, optional
+        Other parameters the study held away from their defaults (named in the title).
     """
     from matplotlib.figure import Figure
 
@@ -318,7 +357,8 @@ def study_figure(runs: pd.DataFrame, key: str):
         ax.axvline(float(default), color="k", ls=":", lw=1)
         if label.startswith("min clearance"):
             ax.axhline(CLEARANCE_M, color="r", ls="--", lw=0.8)
-    axes[0].set_title(f"erpf parameter study: {key} (dotted: default {default}; "
+    held = "".join(f", {k} = {v}" for k, v in (fixed or {}).items())
+    axes[0].set_title(f"erpf parameter study: {key} (dotted: default {default}{held}; "
                       f"{ok['seed'].nunique()} seeds)", fontsize=9)
     axes[0].legend(fontsize=7, ncols=2)
     axes[-1].set_xlabel(key)
