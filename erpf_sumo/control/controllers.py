@@ -45,17 +45,21 @@ _GROUPS: dict[str, dict[str, type]] = {
 }
 
 
-#: Per-controller defaults from the tuning of docs/results.md (``bench/paper_run.py tune``);
-#: flat parameter names, applied under any explicit override.
+#: Per-controller defaults from the tuning of docs/results.md (``bench/paper_run.py tune``,
+#: session 3: with the clearance floor): every parameter the tuning varied for that
+#: controller, at its pick (``tune_choice.json``), so a later change of a shared dataclass
+#: default does not change a tuned controller; flat names, applied under any explicit
+#: override. erpf's pick is the dataclass defaults but for vy_max (docs/results.md).
 TUNED_DEFAULTS: dict[str, dict[str, object]] = {
-    "mpc": {"q_y": 2.0, "multi_start_lanes": "target"},
-    "rpf": {"gamma": 80.0, "distance": "clearance", "d_safe": 2.5, "headway": 0.5,
-            "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.2},
-    "erpf-basic": {"gamma": 40.0, "lam": 1.0, "distance": "clearance", "d_safe": 2.5,
-                   "headway": 0.5, "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.2},
-    "erpf": {"gamma": 40.0, "distance": "clearance", "d_safe": 2.5, "headway": 0.5,
-             "multi_start_lanes": "all", "vy_max": 3.0, "q_v": 0.2},
-    "cbf": {"kappa": 0.1, "d0_y": 1.5, "multi_start_lanes": "all", "vy_max": 3.0},
+    "mpc": {"q_y": 2.0, "multi_start_lanes": "target", "q_v": 0.05, "vy_max": 2.0},
+    "rpf": {"gamma": 40.0, "distance": "clearance", "d_safe": 2.5, "headway": 0.5,
+            "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.05},
+    "erpf-basic": {"gamma": 20.0, "lam": 2.0, "distance": "clearance", "d_safe": 2.5,
+                   "headway": 0.5, "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.05},
+    "erpf": {"gamma": 20.0, "distance": "footprint", "d_safe": 5.0, "headway": 0.0,
+             "multi_start_lanes": "all", "vy_max": 3.0, "q_v": 0.05, "ef_brake": 0.0,
+             "ef_shift": 0.0},
+    "cbf": {"kappa": 0.1, "d0_y": 1.5, "multi_start_lanes": "all", "vy_max": 3.0, "q_v": 0.05},
 }
 
 

@@ -31,11 +31,13 @@ def test_tuned_values_reach_the_parameter_objects() -> None:
             assert fields[key] == value, (name, key)
 
 
-def test_erpf_defaults_differ_from_the_shared_dataclass_defaults() -> None:
-    # the tuned erpf values are its own: the shared MPCParams / RiskParams keep theirs
-    ps = build_params("erpf", {})
-    assert ps["mpc"].gamma == TUNED_DEFAULTS["erpf"]["gamma"] != MPCParams().gamma
-    assert ps["risk"].d_safe == TUNED_DEFAULTS["erpf"]["d_safe"] != RiskParams().d_safe
+def test_tuned_values_do_not_leak_into_the_shared_dataclass_defaults() -> None:
+    # the tuned values are each controller's own: the shared MPCParams / RiskParams keep
+    # theirs (erpf's vy_max, rpf's clearance metric)
+    assert build_params("erpf", {})["mpc"].vy_max == 3.0 != MPCParams().vy_max
+    ps = build_params("rpf", {})
+    assert ps["risk"].distance == "clearance" != RiskParams().distance
+    assert ps["risk"].d_safe == 2.5 != RiskParams().d_safe
     assert controller_params("mpc")["gamma"] == TUNED_DEFAULTS["mpc"].get("gamma", 20.0)
 
 
