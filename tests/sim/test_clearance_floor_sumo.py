@@ -1,4 +1,4 @@
-"""The clearance floor in SUMO: the lane_change runs that passed HDV2 at 1.6-1.9 m."""
+"""The clearance floor in SUMO, with the tuned erpf (docs/results.md)."""
 
 from __future__ import annotations
 
@@ -10,22 +10,28 @@ from erpf_sumo.sim.runner import RunConfig, run_scenario
 pytestmark = pytest.mark.sumo
 
 
-def run(seed: int, **overrides: str) -> dict:
-    res = run_scenario(RunConfig(resolve_config("lane_change"), controller="erpf", seed=seed,
+def run(scenario: str, seed: int, **overrides: str) -> dict:
+    res = run_scenario(RunConfig(resolve_config(scenario), controller="erpf", seed=seed,
                                  overrides=overrides))
     assert res.summary["status"] == "completed", res.summary["error"]
     return res.summary
 
 
 @pytest.mark.parametrize("seed", [42, 17, 145, 129])
-def test_default_erpf_keeps_two_metres_where_session_2_did_not(seed: int) -> None:
-    # session 2's held-out runs below 2 m (1.60-1.88 m), all the same pass on the right
-    s = run(seed)
+def test_keeps_two_metres_where_session_2_did_not(seed: int) -> None:
+    # session 2's held-out lane_change runs below 2 m (1.60-1.88 m): passing HDV2 on the
+    # right at the road edge after it had drifted towards the ego
+    s = run("lane_change", seed)
     assert s["collisions"] == 0
     assert s["min_clearance_m"] >= 2.0
 
 
-def test_without_the_floor_the_soft_field_passes_closer() -> None:
-    s = run(42, clearance_floor="0")
-    assert s["collisions"] == 0
-    assert 1.3 < s["min_clearance_m"] < 2.0
+@pytest.mark.parametrize(("scenario", "seed", "collides"), [
+    ("uncertain_hdvs", 1, True), ("highway3", 2, False)])
+def test_the_floor_is_what_keeps_the_tuned_erpf_at_two_metres(scenario: str, seed: int,
+                                                               collides: bool) -> None:
+    on, off = run(scenario, seed), run(scenario, seed, clearance_floor="0")
+    assert on["collisions"] == 0 and on["min_clearance_m"] >= 2.0
+    # the same weights with the risk in the cost only: a collision, or a pass below 2 m
+    assert (off["collisions"] > 0) == collides
+    assert off["min_clearance_m"] < 2.0
