@@ -149,8 +149,7 @@ STUDY: dict[str, list[str]] = {
     "gamma": ["20", "40", "80", "160"],
     "n_history": ["1", "5", "10", "30"],
     "ef_threshold": ["1.8", "2.2", "2.6"],
-    "d_safe": ["2", "2.5", "3"],  # side clearance of the clearance metric
-    "headway": ["0", "0.5", "1"],  # its longitudinal reach d_safe + headway * v
+    "d_safe": ["2", "2.5", "3", "5", "7"],  # the RPF radius (footprint metric: 5 m tuned)
     "clearance_floor": ["0", "1", "2", "2.5"],  # 0: the paper's soft risk cost alone
     "ef_brake": ["0", "0.5", "1", "2"],  # the braking pulses at a critical EF
 }
