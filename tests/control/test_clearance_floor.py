@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from ctl_helpers import make_obs, neighbours
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
@@ -106,6 +108,32 @@ def test_plans_keep_the_floor_when_the_start_does() -> None:
         prob = ctrl.last_problem
         assert float(ctrl.shortfall(cmd.plan, prob)) <= 1e-3
         world.advance(cmd, 0.1)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    v0=st.floats(10.0, 35.0), y0=st.floats(1.0, 6.0), y_ref=st.sampled_from([1.75, 5.25]),
+    cars=st.lists(st.tuples(st.floats(-30, 60), st.floats(1.0, 6.0), st.floats(5.0, 35.0),
+                            st.floats(-1.0, 1.0)), min_size=1, max_size=4),
+)
+def test_the_sqp_never_deepens_the_shortfall_of_a_feasible_start(v0, y0, y_ref, cars) -> None:
+    nb = neighbours([[c[0], c[1]] for c in cars], [[c[2], c[3]] for c in cars])
+    ctrl = make_controller("erpf")
+    obs = make_obs(v=v0, y=y0, y_ref=y_ref, nb=nb)
+    for i in range(3):  # first step (no u_prev) and two warm-started ones
+        prob = ctrl.prepare(obs)
+        U0 = prob.U_init
+        S0 = ctrl.rollout(prob.s0, U0)
+        start = float(ctrl.shortfall(S0, prob))
+        res = ctrl.solve(prob)
+        if res["ok"] and ctrl.feasible(U0, S0, prob):
+            got = float(ctrl.shortfall(ctrl.rollout(prob.s0, res["U"]), prob))
+            assert got <= start + 1e-9
+        cmd = ctrl._finish(obs, prob, res, 0.0)
+        nb = neighbours([[c[0] + 0.1 * (i + 1) * c[2], c[1] + 0.1 * (i + 1) * c[3]]
+                         for c in cars], [[c[2], c[3]] for c in cars])
+        obs = make_obs(x=cmd.plan[1, 0], y=cmd.plan[1, 1], v=cmd.plan[1, 2], y_ref=y_ref,
+                       nb=nb, t=0.1 * (i + 1))
 
 
 def test_braking_candidates_meet_the_step_change_bound_after_accelerating() -> None:
