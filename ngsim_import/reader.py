@@ -283,33 +283,25 @@ def _filter_location(
 def _convert_block(
     info: SourceInfo, block: pa.RecordBatch | pa.Table, location: str | None, period: str | None
 ) -> pa.Table:
-    """Filter one block by location and period, rename to the raw frame and convert to SI."""
-    names = block.schema.names
-    block = _filter_location(block, location)
-    n = block.num_rows
+    """Filter one block by location and period, rename to the raw frame and convert to SI:
+    :func:`_block_arrays` as an Arrow table, with the file's own column types and missing
+    values as nulls (absent columns all null)."""
+    raw = _block_arrays(info, block, location, period, RENAME)
+    n = raw.num_rows
+    present = set(block.schema.names)
     cols: dict[str, pa.Array] = {}
     for ngsim, (name, scale) in RENAME.items():
-        if ngsim in names:
-            arr = block.column(ngsim)
-            if isinstance(arr, pa.ChunkedArray):
-                arr = arr.combine_chunks()
-            if scale != 1.0:
-                arr = pc.multiply(arr.cast(pa.float64()), scale)
+        if ngsim in present:
+            arr = pa.array(raw.cols[name], from_pandas=True)  # NaN (a null) -> null
+            if scale == 1.0:
+                arr = arr.cast(block.schema.field(ngsim).type)
             cols[name] = arr
         else:
-            typ = pa.int64() if ngsim in INT_COLUMNS else pa.float64()
-            cols[name] = pa.nulls(n, typ)
-    if info.period is not None:
-        codes, labels = np.zeros(n, dtype=np.int32), [info.period]
-    else:
-        codes, labels = period_codes(cols["t"].to_numpy(zero_copy_only=False))
+            cols[name] = pa.nulls(n, pa.int64() if ngsim in INT_COLUMNS else pa.float64())
     per = pa.DictionaryArray.from_arrays(
-        pa.array(codes, pa.int32()), pa.array(labels, pa.string())
+        pa.array(raw.codes, pa.int32()), pa.array(raw.labels, pa.string())
     ).cast(pa.string())
-    table = pa.table({"period": per, **cols})
-    if period is not None and n:
-        table = table.filter(pc.equal(table.column("period"), period))
-    return table
+    return pa.table({"period": per, **cols})
 
 
 @dataclass
@@ -343,8 +335,9 @@ def _block_arrays(
     period: str | None,
     wanted: Collection[str],
 ) -> RawBlock:
-    """:func:`_convert_block` into numpy arrays, for the NGSIM columns ``wanted`` only: the
-    same values (the same IEEE products), without building the string period column."""
+    """Filter one block by location and period, rename to the raw frame and convert to SI,
+    as numpy arrays, for the NGSIM columns ``wanted`` only (missing values NaN; absent
+    columns all NaN). :func:`_convert_block` is this as an Arrow table."""
     names = block.schema.names
     block = _filter_location(block, location)
     n = block.num_rows

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from ngsim_import.frame import LANE_WIDTH, Y_LEFT, lane_centre_y, lane_of_y, local_to_sumo
-from ngsim_import.reader import detect_layout, period_of_time, read_ngsim
+from ngsim_import.reader import detect_layout, iter_ngsim_arrays, period_of_time, read_ngsim
 from ngsim_import.schema import FT, TEXT_COLUMNS
 
 from .conftest import TRUCK
@@ -85,6 +85,25 @@ def test_portal_layout_extra_columns_location_filter(tmp_path: Path) -> None:
     assert set(tab.column("vehicle_id").to_pylist()) == {36}
     pd.testing.assert_frame_equal(_common(tab), _common(read_ngsim(TRUCK)), check_exact=True)
     assert read_ngsim(p, location="US-101").num_rows == 100
+
+
+def test_arrow_and_numpy_readers_agree_with_missing_values(tmp_path: Path) -> None:
+    """read_ngsim (Arrow, nulls) and iter_ngsim_arrays (numpy, NaN) are one converter."""
+    raw = pd.read_csv(TRUCK).head(300)
+    raw.loc[::5, "v_Acc"] = np.nan  # missing values in a float and in an integer column
+    raw.loc[::11, "Lane_ID"] = np.nan
+    raw["Location"] = np.where(np.arange(len(raw)) % 7 == 0, "us-101", "i-80")
+    p = tmp_path / "gaps.csv"
+    raw.to_csv(p, index=False, float_format="%.10g")
+    tab = read_ngsim(p, block_size=1 << 12)
+    assert tab.num_rows == 300 - len(range(0, 300, 7))
+    assert tab.schema.field("lane_id").type == "int64"  # the file's type, nulls kept
+    assert tab.column("a_raw").null_count == int(raw[raw.Location == "i-80"].v_Acc.isna().sum())
+    blocks = list(iter_ngsim_arrays(p, block_size=1 << 12))
+    for name in ("t", "local_x", "local_y", "v_raw", "a_raw", "lane_id", "vehicle_id", "frame"):
+        arrays = np.concatenate([b.cols[name] for b in blocks]).astype(float)
+        col = tab.column(name).to_numpy(zero_copy_only=False).astype(float)
+        np.testing.assert_array_equal(arrays, col, err_msg=name)  # NaN where null
 
 
 def test_units_and_frame_on_known_rows() -> None:
