@@ -78,6 +78,7 @@ class StepProblem:
     v_hi_k: FloatArray | None = None
     half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
+    # (half and pred_floor are set only where the floor is used: risk in the cost, floor > 0)
 
     def qp_inputs(self, **kw: Any) -> QPInputs:
         """The QP data of this step (bounds per step), plus ``kw`` (risk terms, pins...)."""
@@ -256,8 +257,8 @@ class RiskMPC:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m]: max(floor - the
         smallest footprint clearance to the predictions (lateral motion stopped at the lane
         centre each neighbour heads for) over the first ``clearance_floor_horizon``
-        seconds, 0); 0 when the
-        floor is off or nobody is predicted."""
+        seconds, 0); 0 when the floor is off, not used by this controller or nobody is
+        predicted."""
         floor = self.params.clearance_floor
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             return np.zeros(S.shape[:-2])
@@ -386,15 +387,17 @@ class RiskMPC:
             s0=s0, s_ref=s_ref,
             u_prev=None if self._u_applied is None else self._u_applied.copy(),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
-            half=0.5 * np.column_stack([obs.ego_length + np.asarray(nb.length, dtype=float),
-                                        obs.ego_width + np.asarray(nb.width, dtype=float)]),
         )
         prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi)
         if v1_cap is not None:
             prob.v_hi_k = prob.v_hi_k.copy()
             prob.v_hi_k[0] = min(prob.v_hi_k[0], v1_cap)
-        if p.clearance_floor > 0.0 and len(nb) > 0:
+        if p.clearance_floor > 0.0 and self.risk_in_cost and len(nb) > 0:
+            # only the SQP and its multi-start use the floor (not mpc's or cbf's nominal)
             prob.pred_floor = stop_at_lane_centre(pred, nb.y, nb.vy, obs.road.lane_centres)
+            prob.half = 0.5 * np.column_stack([
+                obs.ego_length + np.asarray(nb.length, dtype=float),
+                obs.ego_width + np.asarray(nb.width, dtype=float)])
         prob.extra["start"] = 0
         prob.extra["ef_response"] = ef_hit
         prob.extra["U_shift"] = prob.U_init
@@ -464,11 +467,9 @@ class RiskMPC:
         feas = self.feasible(U, S, prob)
         floor_on = p.clearance_floor > 0.0
         short = 0.0
-        if floor_on:
-            short = prob.extra.get("start_shortfall") if prob.U_init is prob.extra.get(
-                "start_U") else None
-            if short is None:
-                short = float(self.shortfall(S, prob))
+        if floor_on:  # the multi-start's value for its pick, unless the start was replaced
+            picked = prob.U_init is prob.extra.get("start_U")
+            short = prob.extra["start_shortfall"] if picked else float(self.shortfall(S, prob))
         short_new = short
         ok = False
         iters = 0
