@@ -107,8 +107,8 @@ def _stage5(c: str, pick: Mapping[str, str]) -> list[dict[str, list[str]]]:
 
 #: How many of the best sets of a stage go on to the next one (a beam search over the
 #: stages): with 1, a set that wins a stage by a little can lead the later stages away from
-#: a better combination (in session 3, the footprint metric won stage 1 and then lost
-#: stage 3's faster speed weight to low clearances, where the clearance metric kept it).
+#: a better combination. In session 3 beams of 1 and 2 gave the same picks; a set ranked
+#: 4th in stage 1 (erpf, clearance metric) would have been faster after stage 3.
 BEAM = 2
 
 #: The stages of ``tune``: (grids of a controller given its previous pick, keep the
@@ -221,7 +221,6 @@ def rank(table: pd.DataFrame) -> pd.DataFrame:
     return order.drop(columns=["_neg_speed", "_i"])
 
 
-
 def _parse(label: str) -> dict[str, str]:
     return dict(kv.split("=", 1) for kv in label.split(",") if kv)
 
@@ -237,25 +236,20 @@ def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[
     """
     from erpf_sumo.sweep import ResultStore, build_matrix
 
-    def grid(c: str, base: Mapping[str, str], grids: list[Mapping[str, list[str]]]) -> list:
-        specs: dict[str, object] = {}
-        for vary in grids:
-            for s in build_matrix(SCENARIOS, [c], TUNE_SEEDS, overrides=_scoped(c, base),
-                                  vary={f"{c}:{k}": v for k, v in vary.items()}):
-                specs.setdefault(s.key, s)
-        return list(specs.values())
-
     tables: list[pd.DataFrame] = []
     # per controller: the BEAM best sets so far, as (overrides label, parameters, run keys)
     beams: dict[str, list[tuple[str, dict[str, str], set[str]]]] = {
         c: [("", untuned_base(c), set())] for c in controllers}
     for i, (vary_of, keep_prev) in enumerate(STAGES, start=1):
         specs: dict[str, list] = {}
-        for c in controllers:
+        for c in controllers:  # every grid on top of every set of the beam, each run once
             merged: dict[str, object] = {}
             for _, params, _ in beams[c]:
-                for s in grid(c, params, vary_of(c, params)):
-                    merged.setdefault(s.key, s)
+                for vary in vary_of(c, params):
+                    for s in build_matrix(SCENARIOS, [c], TUNE_SEEDS,
+                                          overrides=_scoped(c, params),
+                                          vary={f"{c}:{k}": v for k, v in vary.items()}):
+                        merged.setdefault(s.key, s)
             specs[c] = list(merged.values())
         _sweep([s for c in controllers for s in specs[c]], out, workers)
         runs = ResultStore(out).load_runs()
