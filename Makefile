@@ -6,12 +6,13 @@ STAMP := $(VENV)/.installed
 SCENARIO ?= sumo_nets/highway3.sumocfg
 OUT ?= results
 
-.PHONY: help setup run test lint bench bench-risk sweep report paper nets figures clean
+.PHONY: help setup lock run test lint bench bench-risk sweep report paper nets figures clean
 
 help:
 	@echo "make run        set up .venv, run the default scenario ($(SCENARIO)) and print its summary"
 	@echo "make test       set up .venv and run the test suite"
 	@echo "make lint       ruff over the code"
+	@echo "make lock       re-resolve the dependencies into requirements.lock"
 	@echo "make bench      benchmarks (risk model, controllers, import, sweep); writes results/bench.json"
 	@echo "make bench-risk risk-model benchmark only"
 	@echo "make sweep      Monte-Carlo sweep: paper scenarios x controllers x 20 seeds -> results/sweep"
@@ -20,11 +21,27 @@ help:
 	@echo "make figures    risk-model figures (ellipse grid, ERPF vs RPF heatmap) into docs/img"
 	@echo "make nets       rebuild sumo_nets/*.net.xml from the plain node/edge files (netconvert)"
 
-$(STAMP): pyproject.toml
+# The environment is installed from requirements.lock (exact versions, what CI tests), then
+# the project itself in editable mode without resolving anything again.
+$(STAMP): pyproject.toml requirements.lock
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet --require-virtualenv -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(PY) -m pip check
 	@touch $(STAMP)
+
+# Re-resolve pyproject.toml's dependencies (with the test extra) in a scratch environment
+# and write their exact versions to requirements.lock.
+lock:
+	rm -rf .venv-lock
+	$(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/python -m pip install --quiet --upgrade pip setuptools wheel
+	.venv-lock/bin/python -m pip install --quiet '.[test]'
+	{ sed -n '1,3p' requirements.lock; \
+	  .venv-lock/bin/python -m pip freeze --all --exclude-editable | grep -v '^erpf-sumo=='; \
+	} > requirements.lock.new
+	mv requirements.lock.new requirements.lock
+	rm -rf .venv-lock
 
 setup: $(STAMP)
 
