@@ -37,16 +37,14 @@ from erpf_sumo.sim.params import ScenarioParams
 from erpf_sumo.sim.reference import LaneReference
 from erpf_sumo.sim.road import RoadFrame
 from erpf_sumo.sim.scenario import ScenarioFiles, read_scenario
+from erpf_sumo.sim.sumo_options import BASE_OPTIONS as _BASE_OPTIONS
+from erpf_sumo.sim.sumo_options import GUI_OPTIONS as _GUI_OPTIONS
+from erpf_sumo.sim.sumo_options import check_display as _check_display
+from erpf_sumo.sim.sumo_options import close as _close
+from erpf_sumo.sim.sumo_options import gui_binary as _gui_binary
+from erpf_sumo.sim.sumo_options import merge_options as _merge_options
+from erpf_sumo.sim.sumo_options import sumo_module as _sumo_module
 
-# SUMO options the coupling relies on; a user's extra arguments come after them.
-_BASE_OPTIONS = (
-    "--collision.action", "warn",
-    "--collision.mingap-factor", "0",
-    "--no-step-log", "true",
-    "--no-warnings", "true",
-    "--duration-log.disable", "true",
-)
-_GUI_OPTIONS = ("--start", "true", "--quit-on-end", "true")  # sumo-gui: run, then close
 _END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of the road edge
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
 
@@ -199,24 +197,6 @@ def _split_overrides(
     return scen, ctrl
 
 
-def _merge_options(ours: Sequence[str], extra: Sequence[str]) -> list[str]:
-    """Our (option, value) pairs, minus those the user's extra SUMO arguments set, then
-    the extra arguments (SUMO refuses an option given twice)."""
-    given = {a.split("=", 1)[0] for a in extra if a.startswith("-")}
-    if given & {"--seed", "--random"}:
-        raise UserError("set the seed with erpf-sumo's --seed N (it seeds SUMO and the HDV "
-                        "random accelerations together), not with a SUMO argument after --")
-    for bad in ("-c", "--configuration-file", "--remote-port"):
-        if bad in given:
-            raise UserError(f"the SUMO argument {bad} after -- conflicts with the runner; "
-                            "give the config as CONFIG instead")
-    out: list[str] = []
-    for i in range(0, len(ours), 2):
-        if ours[i] not in given:
-            out += [ours[i], ours[i + 1]]
-    return [*out, *extra]
-
-
 def _controller_param_names(controller: str) -> list[str]:
     """Parameter names the built-in controller module lists for ``controller`` ([] if none)."""
     try:
@@ -225,55 +205,6 @@ def _controller_param_names(controller: str) -> list[str]:
         return list(controller_params(controller))
     except (ImportError, ValueError):
         return []
-
-
-def _sumo_module(gui: bool) -> Any:
-    if not gui:
-        import libsumo
-
-        return libsumo
-    import os
-    import shutil
-    import sys
-
-    import traci
-
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
-                                                 or os.environ.get("WAYLAND_DISPLAY")):
-        raise UserError("--gui needs a graphical display, and DISPLAY is not set here; "
-                        "run without --gui (add `-- --fcd-output fcd.xml` to record "
-                        "trajectories) or run on a machine with a display")
-    if shutil.which("sumo-gui") is None:
-        try:
-            import sumo  # eclipse-sumo wheel
-
-            gui_bin = Path(sumo.SUMO_HOME) / "bin" / "sumo-gui"
-        except ImportError:
-            gui_bin = None
-        if gui_bin is None or not gui_bin.exists():
-            raise UserError("--gui needs sumo-gui, which is not installed here; "
-                            "install eclipse-sumo with its GUI or run without --gui")
-    return traci
-
-
-def _gui_binary() -> str:
-    import shutil
-
-    found = shutil.which("sumo-gui")
-    if found:
-        return found
-    import sumo
-
-    return str(Path(sumo.SUMO_HOME) / "bin" / "sumo-gui")
-
-
-def _close(tc: Any) -> None:
-    """Close the simulation if one is running (idempotent)."""
-    try:
-        if getattr(tc, "isLoaded", None) is None or tc.isLoaded():
-            tc.close()
-    except Exception:  # noqa: BLE001 - closing must never mask the original error
-        pass
 
 
 # ---------------------------------------------------------------------------- the logs
@@ -361,6 +292,8 @@ class _Run:
             raise UserError(f"the run ends at {self.end} s, before the ego departs at "
                             f"{self.files.ego_depart} s; raise --end")
         self.tc = _sumo_module(cfg.gui)
+        if cfg.gui:
+            _check_display()
         self.rng = np.random.default_rng(cfg.seed)
         self.constant_hdvs = self.params.hdv_model == "constant"
         self.hdv = RandomAccelerations(self.params.hdv_accel_rate, self.params.hdv_accel_max,

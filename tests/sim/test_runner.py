@@ -236,6 +236,7 @@ def test_gui_code_path_through_traci(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("DISPLAY", ":99")
     monkeypatch.setattr(runner, "_gui_binary", lambda: str(Path(sumo.SUMO_HOME) / "bin" / "sumo"))
     monkeypatch.setattr(runner, "_GUI_OPTIONS", ())
+    monkeypatch.setattr(runner, "_check_display", lambda: None)
     cfg = resolve_config("overtake")
     via_traci = run_scenario(RunConfig(cfg, controller="sim-test", end=3.0, gui=True))
     via_lib = run_scenario(RunConfig(cfg, controller="sim-test", end=3.0))
