@@ -1,23 +1,46 @@
-"""The import's output is frozen: every data file of the datasets built from a deliberately
-awkward input (two locations, two periods, duplicates, a spike, a gap, a lasting jump, a
-missing position, empty integer fields, a short track, vehicles spanning many read blocks),
-read in several block sizes, in both layouts and in time order (the sharded import), hashes
-to the values recorded with the reference implementation (commit 82fb8cf, before the
-throughput work).
+"""The import's output is frozen: the datasets built from a deliberately awkward input (two
+locations, two periods, duplicates, a spike, a gap, a lasting jump, a missing position,
+empty integer fields, a short track, vehicles spanning many read blocks), read in several
+block sizes, in both layouts and in time order (the sharded import), match a compact
+reference, ``fixtures/frozen_output.parquet``.
 
-A change to cleaning, smoothing, partitioning or column types shows up here as the list of
-(file, column) whose values changed. Refresh ``FROZEN`` only for an intended change:
-``python -m tests.ngsim.test_frozen_output``.
+What is compared, per case:
+
+- exactly: the data files (partition paths ``period=P/bucket=B/part-k.parquet``) and their
+  row counts, the cleaning report, the periods' row and vehicle counts, the column types,
+  every column's null count, and every integer column in full (sha256 of its values in the
+  canonical order ``period, vehicle_id, track, frame``);
+- within ``ATOL`` = 1e-6 in the column's SI unit (m, m/s, m/s^2, s): every float column's
+  minimum, maximum and mean, the periods' start and end times, and all values of the
+  sampled rows (the first and last row of every track and every ``STRIDE``-th row of a
+  track), integer and partition values of those rows exactly.
+
+Floats are compared with a tolerance because the smoother's last bits differ between CPUs
+and math-library builds. A change to cleaning, smoothing, partitioning or column types shows
+up as the list of differences.
+
+Refresh the reference only for an intended change of the output::
+
+    ERPF_REFRESH_FROZEN=1 .venv/bin/pytest tests/ngsim/test_frozen_output.py
+
+writes ``fixtures/frozen_output.parquet`` from the current code (the tests then compare
+against what was just written).
 """
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import json
+import os
+import zlib
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -26,7 +49,12 @@ from ngsim_import.dataset import META_NAME, convert
 from .conftest import DERIVED, TRUCK
 from .test_reader import write_text_layout
 
-FROZEN = Path(__file__).resolve().parent / "fixtures" / "frozen_output.json"
+FROZEN = Path(__file__).resolve().parent / "fixtures" / "frozen_output.parquet"
+REFRESH_ENV = "ERPF_REFRESH_FROZEN"
+ATOL = 1e-6  # [m], [m/s], [m/s^2], [s]: in each float column's own unit
+STRIDE = 50  # every STRIDE-th row of a track is sampled (besides its first and last)
+KEY = ["period", "vehicle_id", "track", "frame"]
+_META_KEY = b"erpf_frozen"
 
 
 def awkward_source(path: Path, time_major: bool = False) -> Path:
@@ -57,27 +85,6 @@ def awkward_source(path: Path, time_major: bool = False) -> Path:
     return path
 
 
-def dataset_digest(root: Path) -> dict[str, object]:
-    """sha256 per (data file, column) of the values (nulls included) and the summary."""
-    files: dict[str, dict[str, str]] = {}
-    for f in sorted(root.rglob("*.parquet")):
-        tab = pq.read_table(f, partitioning=None)
-        cols = {}
-        for name in tab.schema.names:
-            col = tab.column(name).combine_chunks()
-            h = hashlib.sha256(str(col.type).encode())
-            h.update(np.asarray(col.is_null().to_numpy(zero_copy_only=False)).tobytes())
-            h.update(np.ascontiguousarray(col.fill_null(0).to_numpy()).tobytes())
-            cols[name] = h.hexdigest()[:16]
-        files[f.relative_to(root).as_posix()] = cols
-    meta = json.loads((root / META_NAME).read_text())
-    return {
-        "files": files,
-        "periods": meta["periods"],
-        "clean_report": meta["clean_report"],
-    }
-
-
 CASES = {
     "csv-default": ("csv", {}),
     "csv-4k": ("csv", {"block_size": 1 << 12}),
@@ -88,9 +95,38 @@ CASES = {
 }
 
 
-def build(case: str, tmp: Path) -> dict[str, object]:
+@dataclass
+class Built:
+    """One case's dataset: its rows in canonical order (partition keys included), the data
+    files with their row counts, the column types and ``_ngsim.json``."""
+
+    table: pd.DataFrame
+    files: dict[str, int]
+    types: dict[str, str]
+    meta: dict[str, Any]
+
+
+def read_built(root: Path) -> Built:
+    parts, files = [], {}
+    types: dict[str, str] = {}
+    for f in sorted(root.rglob("*.parquet")):
+        rel = f.relative_to(root).as_posix()
+        tab = pq.read_table(f, partitioning=None)
+        files[rel] = tab.num_rows
+        types = {n: str(tab.schema.field(n).type) for n in tab.schema.names}
+        keys = dict(p.split("=", 1) for p in rel.split("/")[:-1])
+        df = tab.to_pandas(types_mapper={pa.int64(): pd.Int64Dtype()}.get)
+        df.insert(0, "bucket", int(keys["bucket"]))
+        df.insert(0, "period", keys["period"])
+        parts.append(df)
+    table = pd.concat(parts, ignore_index=True).sort_values(KEY, kind="stable")
+    meta = json.loads((root / META_NAME).read_text())
+    return Built(table.reset_index(drop=True), files, types, meta)
+
+
+def build(case: str, tmp: Path) -> Built:
     layout, kw = CASES[case]
-    src = awkward_source(tmp / "awkward.csv", time_major=layout == "csv-time-major")
+    src = awkward_source(tmp / f"awkward-{case}.csv", time_major=layout == "csv-time-major")
     if layout == "text":
         txt = tmp / "trajectories.txt"
         df = pd.read_csv(src)
@@ -99,29 +135,201 @@ def build(case: str, tmp: Path) -> dict[str, object]:
         src = txt
     out = tmp / f"ds-{case}"
     convert(src, out, **kw)
-    return dataset_digest(out)
+    return read_built(out)
+
+
+# ------------------------------------------------------------------------ the reference
+def _is_float(s: pd.Series) -> bool:
+    return pd.api.types.is_float_dtype(s.dtype)
+
+
+def _int_digest(s: pd.Series) -> str:
+    null = s.isna().to_numpy()
+    h = hashlib.sha256(null.tobytes())
+    h.update(s.fillna(0).to_numpy(np.int64).astype("<i8").tobytes())
+    return h.hexdigest()[:16]
+
+
+def summarise(b: Built) -> dict[str, Any]:
+    """Everything of a case compared over all rows (see the module docstring)."""
+    cols: dict[str, Any] = {}
+    for name in b.types:
+        s = b.table[name]
+        entry: dict[str, Any] = {"nulls": int(s.isna().sum())}
+        if _is_float(s):
+            v = s.dropna().to_numpy(float)
+            if v.size:  # a column absent from the source is all null
+                entry.update(min=float(v.min()), max=float(v.max()), mean=float(v.mean()))
+        else:
+            entry["sha256"] = _int_digest(s)
+        cols[name] = entry
+    return {
+        "files": b.files,
+        "types": b.types,
+        "clean_report": b.meta["clean_report"],
+        "periods": b.meta["periods"],
+        "columns": cols,
+    }
+
+
+def sample(b: Built) -> pd.DataFrame:
+    """First and last row of every track and every STRIDE-th row of a track."""
+    t = b.table
+    g = t.groupby(["period", "vehicle_id", "track"], sort=False)
+    k = g.cumcount()
+    last = k == g["frame"].transform("size") - 1
+    return t[(k % STRIDE == 0) | last].reset_index(drop=True)
+
+
+def _float_close(a: pd.Series, b: pd.Series) -> np.ndarray:
+    x, y = a.to_numpy(float, na_value=np.nan), b.to_numpy(float, na_value=np.nan)
+    return (np.isnan(x) & np.isnan(y)) | (np.abs(x - y) <= ATOL)
+
+
+def _same(a: pd.Series, b: pd.Series) -> np.ndarray:
+    if _is_float(a) or _is_float(b):
+        return _float_close(a, b)
+    return ((a.isna() & b.isna()) | (a == b).fillna(False)).to_numpy(bool)
+
+
+def write_reference(built: dict[str, Built], path: Path = FROZEN) -> None:
+    """One row per distinct sampled row (``cases`` lists the cases it belongs to); the
+    cases' summaries in the schema metadata."""
+    rows: list[pd.DataFrame] = []
+    for case in sorted(built):
+        s = sample(built[case])
+        for prev in rows:  # rows equal (within ATOL) to another case's are stored once
+            m = s.merge(prev, on=KEY, how="inner", suffixes=("", "_ref"))
+            ok = np.ones(len(m), bool)
+            for c in s.columns:
+                if c not in KEY:
+                    ok &= _same(m[c], m[f"{c}_ref"])
+            shared = m.loc[ok, KEY]
+            hit = prev.merge(shared.assign(_hit=True), on=KEY, how="left")["_hit"].eq(True)
+            prev.loc[hit.to_numpy(), "cases"] += f",{case}"
+            s = s.merge(shared.assign(_hit=True), on=KEY, how="left")
+            s = s[s.pop("_hit").ne(True)]
+        rows.append(s.assign(cases=case))
+    ref = pd.concat(rows, ignore_index=True)
+    tab = pa.Table.from_pandas(ref, preserve_index=False)
+    summaries = {case: summarise(b) for case, b in sorted(built.items())}
+    packed = base64.b64encode(zlib.compress(json.dumps(summaries, sort_keys=True).encode(), 9))
+    # Written as the file's key-value metadata, not the Arrow schema's (which Parquet would
+    # store twice); the column types are Parquet's own.
+    tab = tab.replace_schema_metadata(None)
+    with pq.ParquetWriter(
+        path, tab.schema, compression="zstd", compression_level=19, store_schema=False
+    ) as w:
+        w.write_table(tab)
+        w.add_key_value_metadata({_META_KEY: packed})
+
+
+def read_reference(path: Path = FROZEN) -> tuple[pd.DataFrame, dict[str, Any]]:
+    tab = pq.read_table(path)
+    packed = pq.ParquetFile(path).metadata.metadata[_META_KEY]
+    summaries = json.loads(zlib.decompress(base64.b64decode(packed)))
+    ref = tab.to_pandas(types_mapper={pa.int64(): pd.Int64Dtype()}.get)
+    return ref, summaries
+
+
+def _approx(a: Any, b: Any) -> bool:
+    """Equal, floats within ATOL, recursively."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_approx(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_approx(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) or isinstance(b, float):
+        return abs(float(a) - float(b)) <= ATOL
+    return a == b
+
+
+def differences(case: str, got: Built, ref: pd.DataFrame, summaries: dict[str, Any]) -> list[str]:
+    """What of ``got`` differs from the reference of ``case`` (empty: it matches)."""
+    want = summaries[case]
+    have = summarise(got)
+    out = [
+        f"{what}: {have[what]!r} != {want[what]!r}"
+        for what in ("files", "types", "clean_report", "periods")
+        if not _approx(have[what], want[what])
+    ]
+    for name, w in want["columns"].items():
+        h = have["columns"].get(name)
+        if h is None or not _approx(h, w):
+            out.append(f"column {name}: {h} != {w}")
+    rows = ref[ref["cases"].str.split(",").map(lambda cs: case in cs)].drop(columns="cases")
+    m = rows.merge(got.table, on=KEY, how="left", suffixes=("_ref", ""), indicator=True)
+    missing = m["_merge"] != "both"
+    if missing.any():
+        out.append(f"{int(missing.sum())} reference rows missing, e.g. "
+                   f"{m.loc[missing, KEY].head(3).to_dict('records')}")
+    m = m[~missing]
+    for c in rows.columns:
+        if c in KEY:
+            continue
+        bad = ~_same(m[c], m[f"{c}_ref"])
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            out.append(f"{c}: {int(bad.sum())} of {len(m)} sampled rows differ, e.g. "
+                       f"{m.iloc[i][KEY].to_dict()}: {m[c].iloc[i]!r} != "
+                       f"{m[f'{c}_ref'].iloc[i]!r}")
+    return out
+
+
+# ------------------------------------------------------------------------ the tests
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Built]:
+    tmp = tmp_path_factory.mktemp("frozen")
+    res = {case: build(case, tmp) for case in sorted(CASES)}
+    if os.environ.get(REFRESH_ENV) == "1":
+        write_reference(res)
+    return res
+
+
+@pytest.fixture(scope="module")
+def reference(built: dict[str, Built]) -> tuple[pd.DataFrame, dict[str, Any]]:
+    return read_reference()
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_output_matches_the_reference(tmp_path: Path, case: str) -> None:
-    want = json.loads(FROZEN.read_text())[case]
-    got = build(case, tmp_path)
-    assert got["clean_report"] == want["clean_report"]
-    assert got["periods"] == want["periods"]
-    assert sorted(got["files"]) == sorted(want["files"])
-    changed = [
-        (f, c)
-        for f, cols in want["files"].items()
-        for c, h in cols.items()
-        if got["files"][f].get(c) != h
+def test_output_matches_the_reference(
+    built: dict[str, Built], reference: tuple[pd.DataFrame, dict[str, Any]], case: str
+) -> None:
+    ref, summaries = reference
+    n_rows = int(ref["cases"].str.split(",").map(lambda cs: case in cs).sum())
+    assert n_rows >= 20  # every case has sampled rows to compare
+    assert differences(case, built[case], ref, summaries) == []
+
+
+def test_a_perturbed_value_is_reported(
+    built: dict[str, Built], reference: tuple[pd.DataFrame, dict[str, Any]]
+) -> None:
+    ref, summaries = reference
+    case = "csv-default"
+    got = built[case]
+    rows = ref[ref["cases"].str.contains(case)]
+    key = rows.iloc[len(rows) // 2][KEY]
+    at = (got.table[KEY] == key.to_numpy()).all(axis=1).to_numpy()
+    assert at.sum() == 1
+    for col, delta, unit_ok in (("x", 3 * ATOL, 0.5 * ATOL), ("vx", 3 * ATOL, 0.5 * ATOL)):
+        small = Built(got.table.copy(), got.files, got.types, got.meta)
+        small.table.loc[at, col] += unit_ok  # within the tolerance: no difference
+        assert differences(case, small, ref, summaries) == []
+        big = Built(got.table.copy(), got.files, got.types, got.meta)
+        big.table.loc[at, col] += delta
+        found = differences(case, big, ref, summaries)
+        assert len(found) == 1 and found[0].startswith(f"{col}: 1 of "), found
+    # An integer value off by one, a dropped data file and a changed count are all reported.
+    lane = Built(got.table.copy(), got.files, got.types, got.meta)
+    lane.table.loc[at, "lane_id"] += 1
+    found = differences(case, lane, ref, summaries)
+    assert [f.split(":")[0] for f in found] == ["column lane_id", "lane_id"]
+    files = dict(got.files)
+    files.pop(sorted(files)[-1])
+    fewer = Built(got.table, files, got.types, got.meta)
+    assert [f.split(":")[0] for f in differences(case, fewer, ref, summaries)] == ["files"]
+    meta = json.loads(json.dumps(got.meta))
+    meta["clean_report"]["spikes"] += 1
+    spikes = Built(got.table, got.files, got.types, meta)
+    assert [f.split(":")[0] for f in differences(case, spikes, ref, summaries)] == [
+        "clean_report"
     ]
-    assert changed == []
-
-
-if __name__ == "__main__":  # refresh the frozen digests (an intended change only)
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as d:
-        res = {case: build(case, Path(d)) for case in sorted(CASES)}
-    FROZEN.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {FROZEN}")
