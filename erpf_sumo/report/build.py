@@ -33,11 +33,15 @@ class ReportResult:
         Figure name -> PNG path, for every figure drawn.
     missing : dict
         Figure name -> why it could not be drawn (shown in report.md too).
+    skipped : dict
+        Store file (``runs/KEY.parquet``, ``steps/...``, ``neighbours/...``) -> why it could
+        not be read; such a file is left out of the report (listed in report.md too).
     """
 
     path: Path
     figures: dict[str, Path] = field(default_factory=dict)
     missing: dict[str, str] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
 
 
 def build_report(
@@ -60,10 +64,15 @@ def build_report(
     scenarios, controllers : sequence of str, optional
         Restrict and order the report; default: every one in the store.
 
+    Files of the store that cannot be read (truncated, or not matching their run) are
+    skipped and listed in :attr:`ReportResult.skipped` and in report.md: a run whose runs
+    file is unreadable is left out of the tables, a log that is unreadable out of the
+    figures.
+
     Raises
     ------
     UserError
-        The directory holds no runs.
+        The directory holds no readable runs, or cannot be written.
     """
     store = ResultStore(store_dir)
     root = store.root
@@ -72,7 +81,23 @@ def build_report(
             f"{root} holds no runs (no {store.runs_dir}/*.parquet); "
             f"run `erpf-sumo sweep --out {root}` first"
         )
+    if not os.access(root, os.W_OK | os.X_OK):
+        raise UserError(
+            f"{root} is not writable: the report writes report.md, stats.csv and figures/ "
+            "into the store; make it writable, or copy the store and report on the copy"
+        )
+    scan = store.scan()
+    result = ReportResult(path=root / "report.md")
+    result.skipped.update({_rel(root, p): why for p, why in scan.damaged.items()})
     runs = store.load_runs()
+    if runs.empty:
+        first = next(iter(result.skipped.items()), ("", ""))
+        raise UserError(
+            f"none of the {len(store.run_files())} runs files in {store.runs_dir} can be read "
+            f"(e.g. {first[0]}: {first[1]}); re-run the sweep that made them "
+            f"(`erpf-sumo sweep ... --out {root}` redoes unreadable runs)"
+        )
+    logs = _LogReader(store, scan.damaged, result.skipped)
     runs["overrides"] = runs["overrides"].fillna("") if "overrides" in runs else ""
     scen_order = _order(runs["scenario"].unique(), _paper_order(), scenarios, "scenario")
     ctrl_order = _order(runs["controller"].unique(), CONTROLLER_ORDER, controllers, "controller")
@@ -86,7 +111,6 @@ def build_report(
     fig_dir.mkdir(exist_ok=True)
     for stale in fig_dir.glob("*.png"):  # the report owns this folder: no stale figures
         stale.unlink()
-    result = ReportResult(path=root / "report.md")
     example = _example_runs(representative_runs(ok), seed)
     ex_seed = None if example.empty else int(example["seed"].iloc[0])
 
@@ -108,10 +132,10 @@ def build_report(
         ex = example[example["scenario"] == scen]
         draw(f"trajectories_{scen}",
              lambda scen=scen, ex=ex: F.trajectories(
-                 _logs(store, "steps", ex), f"{scen}, seed {ex_seed}", ctrl_order))
-        draw(f"ef_distance_{scen}", lambda scen=scen, ex=ex: _ef_figure(store, scen, ex, ok))
+                 logs.get("steps", ex), f"{scen}, seed {ex_seed}", ctrl_order))
+        draw(f"ef_distance_{scen}", lambda scen=scen, ex=ex: _ef_figure(logs, scen, ex))
     heat_scen = _heatmap_scenario(scen_order, example)
-    heat = _HeatmapSource(store, heat_scen, example)
+    heat = _HeatmapSource(logs, heat_scen, example)
     for i in (0, 1):
         draw(f"field_heatmap_{i + 1}", lambda i=i: heat.figure(i))
     draw("ellipse_grid", _ellipse_grid_figure)
@@ -189,17 +213,41 @@ def _example_runs(base: pd.DataFrame, seed: int | None) -> pd.DataFrame:
     return base[base["seed"] == pick]
 
 
-def _logs(store: ResultStore, kind: str, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    out = {}
-    for _, r in runs.iterrows():
-        path = store.root / kind / f"{r['run_key']}.parquet"
-        if path.exists():
-            out[str(r["controller"])] = pd.read_parquet(path)
-    return out
+def _rel(root: Path, path: Path) -> str:
+    try:
+        return str(path.relative_to(root))
+    except ValueError:
+        return str(path)
 
 
-def _ef_figure(store: ResultStore, scen: str, ex: pd.DataFrame, ok: pd.DataFrame):
-    logs = _logs(store, "neighbours", ex)
+class _LogReader:
+    """Reads the runs' logs, skipping (and recording in ``skipped``) what cannot be read."""
+
+    def __init__(self, store: ResultStore, damaged: dict[Path, str],
+                 skipped: dict[str, str]) -> None:
+        self.store = store
+        self.damaged = set(damaged)
+        self.skipped = skipped
+
+    def get(self, kind: str, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
+        """Controller -> the ``kind`` log of its run among ``runs``, for each readable log."""
+        out = {}
+        for _, r in runs.iterrows():
+            path = self.store.root / kind / f"{r['run_key']}.parquet"
+            if path in self.damaged or not path.exists():
+                continue
+            try:
+                out[str(r["controller"])] = pd.read_parquet(path)
+            except Exception as exc:  # a footer that reads but data that does not
+                self.damaged.add(path)
+                first = str(exc).splitlines()[0][:160] if str(exc) else ""
+                self.skipped[_rel(self.store.root, path)] = (
+                    f"not readable ({type(exc).__name__}: {first})")
+        return out
+
+
+def _ef_figure(reader: _LogReader, scen: str, ex: pd.DataFrame):
+    logs = reader.get("neighbours", ex)
     with_ef = [c for c, df in logs.items() if "ef" in df.columns and df["ef"].notna().any()]
     if not with_ef:
         raise F.MissingData(f"no neighbour log with EF values for {scen} (seed of the examples)")
@@ -229,7 +277,7 @@ def _heatmap_scenario(scen_order: Sequence[str], example: pd.DataFrame) -> str |
 class _HeatmapSource:
     """The run whose logs feed the two field heatmaps (an erpf run, else an rpf one)."""
 
-    def __init__(self, store: ResultStore, scen: str | None, example: pd.DataFrame) -> None:
+    def __init__(self, reader: _LogReader, scen: str | None, example: pd.DataFrame) -> None:
         self.scen = scen
         self.error: str | None = None
         self.instants: list[float] = []
@@ -237,8 +285,8 @@ class _HeatmapSource:
             self.error = "no erpf or rpf run to take a traffic scene from"
             return
         ex = example[example["scenario"] == scen]
-        self.steps = _logs(store, "steps", ex)
-        self.nbs = _logs(store, "neighbours", ex)
+        self.steps = reader.get("steps", ex)
+        self.nbs = reader.get("neighbours", ex)
         self.ctrl = "erpf" if "erpf" in self.nbs else ("rpf" if "rpf" in self.nbs else None)
         if self.ctrl is None:
             self.error = f"no neighbour log of an erpf or rpf run in {scen}"
@@ -326,6 +374,11 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
         f"seeds: {_seed_text(seeds)}. Generated "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `erpf-sumo report`.",
         "",
+    ]
+    if result.skipped:
+        lines += [f"> **Warning**: {len(result.skipped)} unreadable file(s) of the store were "
+                  "skipped (listed under *Unreadable files* below).", ""]
+    lines += [
         "## Results per scenario and controller",
         "",
         "Our numbers come from SUMO traffic, which reacts to the ego; the paper's (last column) "
@@ -371,6 +424,7 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
             lines += _figure_md(f"param_{_safe(key)}", f"Parameter {key}", result,
                                 f"Collisions, mean speed and RMS jerk against {key}, "
                                 "one line per scenario and controller.")
+    lines += _skipped_md(result.skipped)
     failed = runs[runs["run_status"] != "ok"]
     if len(failed):
         lines += ["## Failed runs", "",
@@ -384,6 +438,22 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
             lines.append(f"| … | {len(failed) - 30} more |")
         lines.append("")
     return "\n".join(lines)
+
+
+def _skipped_md(skipped: dict[str, str]) -> list[str]:
+    if not skipped:
+        return []
+    lines = ["## Unreadable files", "",
+             "These files of the store could not be read and were skipped: a run whose "
+             "`runs/` file is unreadable is not in the tables; an unreadable log is not in the "
+             "figures (its run's row still counts in the tables). Re-running the sweep that "
+             "made them redoes those runs.", "",
+             "| file | problem |", "|---|---|"]
+    for path, why in sorted(skipped.items())[:50]:
+        lines.append(f"| `{path}` | {why.replace('|', chr(92) + '|')} |")
+    if len(skipped) > 50:
+        lines.append(f"| … | {len(skipped) - 50} more |")
+    return lines + [""]
 
 
 def _figure_md(name: str, heading: str, result: ReportResult, caption: str = "") -> list[str]:

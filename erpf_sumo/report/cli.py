@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
+
+from erpf_sumo.outputs import seed_arg
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -17,7 +20,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("dir", metavar="DIR", help="the sweep's result directory")
-    p.add_argument("--seed", type=int, help="seed of the example runs (default 0)")
+    p.add_argument("--seed", type=seed_arg, help="seed of the example runs (default 0)")
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="only these, in this order")
     p.add_argument("--controllers", nargs="+", metavar="NAME", help="only these, in this order")
     p.set_defaults(func=handle)
@@ -31,4 +34,12 @@ def handle(args: argparse.Namespace) -> int:
     print(f"report: {res.path} with {len(res.figures)} figure(s)")
     for name, why in res.missing.items():
         print(f"report: figure {name} not drawn: {why}")
+    if res.skipped:
+        print(f"report: skipped {len(res.skipped)} unreadable file(s) of the store (listed in "
+              f"{res.path.name}); re-running the sweep that made them redoes those runs:",
+              file=sys.stderr)
+        for path, why in list(res.skipped.items())[:5]:
+            print(f"  {path}: {why}", file=sys.stderr)
+        if len(res.skipped) > 5:
+            print(f"  ... and {len(res.skipped) - 5} more", file=sys.stderr)
     return 0

@@ -6,6 +6,7 @@ import argparse
 import os
 
 from erpf_sumo.errors import UserError
+from erpf_sumo.outputs import SEED_MAX, check_out_dir
 
 DEFAULT_SEEDS = 20
 DEFAULT_OUT = "results/sweep"
@@ -63,6 +64,7 @@ def handle(args: argparse.Namespace) -> int:
     from erpf_sumo.sweep.spec import build_matrix, parse_overrides, parse_seed_range, parse_vary
     from erpf_sumo.sweep.store import ResultStore
 
+    check_out_dir(args.out)
     run_fn = _load_runner(args.runner) if args.runner else None
     if run_fn is not None and args.scenarios and args.controllers:
         # A custom run function defines its own scenarios and controllers.
@@ -74,8 +76,9 @@ def handle(args: argparse.Namespace) -> int:
         seeds = parse_seed_range(args.seed_range)
     else:
         n = DEFAULT_SEEDS if args.seeds is None else args.seeds
-        if n < 1:
-            raise UserError(f"--seeds must be at least 1, got {n}")
+        if not 1 <= n <= SEED_MAX:
+            raise UserError(f"--seeds {n}: give a number of seeds from 1 to {SEED_MAX} "
+                            f"(seeds 0..N-1; a seed must be below {SEED_MAX})")
         seeds = range(n)
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers must be at least 1, got {args.workers}")
@@ -99,15 +102,18 @@ def handle(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(str(exc)) from None
     if args.dry_run:
-        status = ResultStore(args.out).statuses()
+        scan = ResultStore(args.out).scan()
+        status = scan.statuses
         keys = list(dict.fromkeys(s.key for s in specs))
         ok = sum(status.get(k) == "ok" for k in keys)
         bad = sum(status.get(k) == "failed" for k in keys)
+        damaged = len(scan.damaged_keys & set(keys))
         todo = len(keys) - ok - (0 if args.retry_failed else bad)
         print(f"sweep (dry run): {len(keys)} runs ({len(scenarios)} scenarios x "
               f"{len(controllers)} controllers x {len(seeds)} seeds"
               f"{' x parameter sets' if vary else ''}): {ok} stored, {bad} stored as failed, "
-              f"{todo} to run -> {args.out}")
+              + (f"{damaged} stored with unreadable files (run again), " if damaged else "")
+              + f"{todo} to run -> {args.out}")
         return 0
     try:
         summary = run_sweep(
@@ -122,6 +128,7 @@ def handle(args: argparse.Namespace) -> int:
               "command again to resume", file=sys.stderr)
         raise
     _warn_mixed_code(args.out, specs)
+    _say_damaged(summary.damaged)
     where = summary.scheduler or f"{summary.workers} local worker(s)"
     print(
         f"sweep: {summary.total} runs: {summary.skipped} already stored, {summary.done} done, "
@@ -140,6 +147,20 @@ def handle(args: argparse.Namespace) -> int:
               f"{os.path.join(args.out, 'runs')}; re-run with --retry-failed to retry them")
         return 1
     return 0
+
+
+def _say_damaged(damaged: dict[str, str]) -> None:
+    """Name the stored runs that were run again because their files could not be read."""
+    import sys
+
+    if not damaged:
+        return
+    print(f"sweep: {len(damaged)} stored run(s) had unreadable files and were run again:",
+          file=sys.stderr)
+    for reason in list(damaged.values())[:5]:
+        print(f"  {reason}", file=sys.stderr)
+    if len(damaged) > 5:
+        print(f"  ... and {len(damaged) - 5} more", file=sys.stderr)
 
 
 def _warn_mixed_code(out: str, specs) -> None:

@@ -34,11 +34,12 @@ from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from erpf_sumo.errors import UserError
+from erpf_sumo.outputs import check_out_dir
 from erpf_sumo.sweep.execute import FAILED, RunFn, RunOutcome, execute_run, key_columns
 from erpf_sumo.sweep.spec import RunSpec
 from erpf_sumo.sweep.store import ResultStore
@@ -61,6 +62,10 @@ class SweepSummary:
     failed : int
         Runs executed now that failed (recorded with error and traceback).
     failed_keys : tuple of str
+    damaged : dict
+        ``run_key -> reason`` of the runs of ``specs`` that were stored but whose files
+        could not be read (see :meth:`ResultStore.scan`); they were run again and are
+        counted in ``done`` or ``failed``.
     elapsed_s : float [s]
         Wall time of the whole call.
     workers : int or None
@@ -77,6 +82,7 @@ class SweepSummary:
     elapsed_s: float
     workers: int | None
     scheduler: str | None
+    damaged: dict[str, str] = field(default_factory=dict)
 
     @property
     def executed(self) -> int:
@@ -148,13 +154,19 @@ def run_sweep(
                 f"the run function {run_fn!r} cannot be sent to worker processes ({exc}); "
                 "define it at the top level of an importable module"
             ) from exc
+    check_out_dir(out)
     store = ResultStore(out).open()
     with _exclusive(store.root):
-        status = store.statuses()
+        scan = store.scan()
+        status = scan.statuses
         pending = [
             s for s in unique.values()
             if status.get(s.key) is None or (retry_failed and status[s.key] == FAILED)
         ]
+        damaged = {}
+        for path, reason in scan.damaged.items():
+            if path.stem in unique:
+                damaged.setdefault(path.stem, f"{path.parent.name}/{path.name}: {reason}")
         counts = {"done": 0, "failed": 0}
         failed_keys: list[str] = []
         client, own_client = (_connect(scheduler) if scheduler is not None and pending
@@ -201,6 +213,7 @@ def run_sweep(
         elapsed_s=time.perf_counter() - t0,
         workers=None if scheduler is not None else (workers or os.cpu_count()),
         scheduler=sched_name,
+        damaged=damaged,
     )
 
 

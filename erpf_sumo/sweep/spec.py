@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from itertools import product
 
 from erpf_sumo.errors import UserError
+from erpf_sumo.outputs import SEED_MAX, check_seed
 
 # File-name-safe characters for the parts of a run key.
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
@@ -67,8 +68,10 @@ class RunSpec:
                     f"RunSpec.{name} must be a non-empty name of letters, digits and _.+- "
                     f"(it names files), got {val!r}"
                 )
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"RunSpec.seed must be an integer >= 0, got {self.seed!r}")
+        if (isinstance(self.seed, bool) or not isinstance(self.seed, int)
+                or not 0 <= self.seed < SEED_MAX):
+            raise ValueError(f"RunSpec.seed must be an integer from 0 to {SEED_MAX - 1} "
+                             f"(SUMO's --seed is a 32-bit signed integer), got {self.seed!r}")
         if self.end is not None and not (math.isfinite(self.end) and self.end > 0):
             raise ValueError(f"RunSpec.end must be a positive number of seconds, got {self.end!r}")
         ov = tuple((str(k), str(v)) for k, v in self.overrides)
@@ -193,7 +196,11 @@ def parse_seed_range(text: str) -> range:
     a, b = int(m.group(1)), int(m.group(2))
     if b <= a:
         raise UserError(f"--seed-range {text!r} is empty: B must be larger than A (B excluded)")
-    return range(a, b)
+    if b > SEED_MAX:
+        raise UserError(f"--seed-range {text!r}: B can be at most {SEED_MAX} (B excluded), since "
+                        f"a seed must be from 0 to {SEED_MAX - 1} (SUMO's --seed is a 32-bit "
+                        "signed integer)")
+    return range(check_seed(a, "--seed-range A"), b)
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, str]:

@@ -16,6 +16,11 @@ renamed over the final name with :func:`os.replace`, which is atomic on POSIX fi
 systems: a killed sweep leaves complete files or no file, never half a file. A run's
 logs are written before its ``runs/`` row, so a row present means the run is complete.
 Leftover temporaries from a killed sweep are removed when the next sweep opens the store.
+
+The row records the logs it was written with (``logs``: ``steps=ROWS;neighbours=ROWS``),
+so :meth:`ResultStore.scan` can tell a stored run from a damaged one (a file truncated or
+overwritten outside the sweep, a log deleted) by reading only Parquet footers. A sweep
+runs a damaged run of its matrix again; the report skips damaged files and names them.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from __future__ import annotations
 import io
 import os
 from collections.abc import Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,11 +40,12 @@ if TYPE_CHECKING:
     import pyarrow as pa
 
 SUBDIRS = ("runs", "steps", "neighbours")
+LOG_KINDS = ("steps", "neighbours")
 
 # Columns first in every runs file, in this order; the run summary fields follow, then TAIL.
 HEAD = ("run_key", "scenario", "controller", "seed", "param_hash", "overrides", "run_status",
         "error")
-TAIL = ("traceback", "elapsed_s", "host", "code")
+TAIL = ("traceback", "elapsed_s", "host", "code", "logs")
 
 # Columns that measure wall time, hence differ between two runs of one seed.
 TIMING_MARKERS = ("solve_time", "elapsed", "wall", "host")
@@ -47,6 +54,30 @@ TIMING_MARKERS = ("solve_time", "elapsed", "wall", "host")
 def is_timing_column(name: str) -> bool:
     """True for columns that legitimately differ between repeated runs (wall times, host)."""
     return any(m in name for m in TIMING_MARKERS)
+
+
+@dataclass(frozen=True)
+class StoreScan:
+    """What :meth:`ResultStore.scan` found: the stored runs and the damaged files.
+
+    Attributes
+    ----------
+    statuses : dict
+        ``run_key -> run_status`` ("ok" or "failed") of every run whose files are all
+        readable and complete.
+    damaged : dict
+        ``path -> reason`` (one line) of every file that cannot be read: a runs file or a
+        log that is truncated, not Parquet, has other rows than its run recorded, or is
+        missing though its run recorded it. The run key of a path is its stem.
+    """
+
+    statuses: dict[str, str] = field(default_factory=dict)
+    damaged: dict[Path, str] = field(default_factory=dict)
+
+    @property
+    def damaged_keys(self) -> set[str]:
+        """Run keys with at least one damaged file."""
+        return {p.stem for p in self.damaged}
 
 
 class ResultStore:
@@ -95,32 +126,53 @@ class ResultStore:
         return sorted(p for p in self.runs_dir.glob("*.parquet") if not p.name.startswith("."))
 
     def statuses(self) -> dict[str, str]:
-        """``run_key -> run_status`` ("ok" or "failed") of every stored run."""
+        """``run_key -> run_status`` ("ok" or "failed") of every intact stored run."""
+        return self.scan().statuses
+
+    def scan(self) -> StoreScan:
+        """Check every stored run's files by their Parquet footers (cheap: no data read).
+
+        A run is stored when its runs file is readable and each log its row records is
+        present with the recorded number of rows (logs present but not recorded, as in
+        stores written before rows recorded their logs, need only be readable).
+        """
         import pyarrow.parquet as pq
 
-        out: dict[str, str] = {}
+        scan = StoreScan()
         for p in self.run_files():
             try:
-                t = pq.read_table(p, columns=["run_status"])
-                out[p.stem] = str(t.column("run_status")[0].as_py())
+                names = pq.read_schema(p).names
+                cols = ["run_status"] + (["logs"] if "logs" in names else [])
+                t = pq.read_table(p, columns=cols)
+                status = str(t.column("run_status")[0].as_py())
+                logs = t.column("logs")[0].as_py() if "logs" in names else None
             except Exception as exc:
-                raise UserError(
-                    f"{p} is not a readable run file ({type(exc).__name__}: {exc}); "
-                    "delete it and re-run the sweep to redo that run"
-                ) from exc
-        return out
+                scan.damaged[p] = _unreadable(exc)
+                continue
+            recorded = _parse_logs(logs)
+            bad = False
+            for kind in LOG_KINDS:
+                reason = _check_log(self.root / kind / p.name, recorded)
+                if reason is not None:
+                    scan.damaged[self.root / kind / p.name] = reason
+                    bad = True
+            if not bad:
+                scan.statuses[p.stem] = status
+        return scan
 
     # ----------------------------------------------------------------- writing
     def write(self, outcome: RunOutcome) -> None:
         """Store one run: logs first, then its row (each file atomically)."""
         key = outcome.spec.key
-        for d, blob in ((self.steps_dir, outcome.steps), (self.neighbours_dir, outcome.neighbours)):
-            path = d / f"{key}.parquet"
+        written = []
+        for kind, blob in (("steps", outcome.steps), ("neighbours", outcome.neighbours)):
+            path = self.root / kind / f"{key}.parquet"
             if blob is None:
                 path.unlink(missing_ok=True)  # no stale log from an earlier attempt
             else:
+                written.append(f"{kind}={_blob_rows(blob)}")
                 _atomic_write(path, blob)
-        table = self._row_table(outcome.row)
+        table = self._row_table({**outcome.row, "logs": ";".join(written)})
         import pyarrow.parquet as pq
 
         buf = io.BytesIO()
@@ -129,11 +181,9 @@ class ResultStore:
 
     def _known_schema(self) -> pa.Schema | None:
         if self._schema is None:
-            import pyarrow.parquet as pq
-
-            files = self.run_files()[:50]  # enough to see every summary column
-            if files:
-                self._schema = _unify([pq.read_schema(p) for p in files])
+            schemas = _schemas(self.run_files()[:50])  # enough to see every summary column
+            if schemas:
+                self._schema = _unify(list(schemas.values()))
         return self._schema
 
     def _row_table(self, row: dict[str, Any]) -> pa.Table:
@@ -176,13 +226,12 @@ class ResultStore:
         """
         import pyarrow.parquet as pq
 
-        files = self.run_files()
-        if not files:
+        schemas = _schemas(self.run_files())  # an unreadable file is left as it is
+        if not schemas:
             return 0
-        schemas = [pq.read_schema(p) for p in files]
-        target = _order(_unify(schemas))
+        target = _order(_unify(list(schemas.values())))
         n = 0
-        for p, s in zip(files, schemas, strict=True):
+        for p, s in schemas.items():
             if s.remove_metadata().equals(target):
                 continue
             table = _conform(pq.read_table(p), target)
@@ -195,14 +244,18 @@ class ResultStore:
 
     # ----------------------------------------------------------------- reading
     def load_runs(self) -> pd.DataFrame:
-        """All runs, one row each, whatever state the store is in (schemas unified)."""
+        """All readable runs files, one row each (schemas unified).
+
+        Runs files that cannot be read are left out; :meth:`scan` names them.
+        """
         import pandas as pd
         import pyarrow.parquet as pq
 
-        files = self.run_files()
+        schemas = _schemas(self.run_files())
+        files = list(schemas)
         if not files:
             return pd.DataFrame(columns=list(HEAD + TAIL))
-        target = _order(_unify([pq.read_schema(p) for p in files]))
+        target = _order(_unify(list(schemas.values())))
         import pyarrow as pa
         import pyarrow.dataset as ds
 
@@ -228,9 +281,80 @@ class ResultStore:
             files = [p for p in files if p.exists()]
         if not files:
             return pd.DataFrame()
-        tables = [pq.read_table(p) for p in files]
+        tables = []
+        for p in files:
+            try:
+                tables.append(pq.read_table(p))
+            except Exception as exc:
+                raise UserError(f"{p}: {_unreadable(exc)}; re-run the sweep to redo that "
+                                "run") from None
         target = _unify([t.schema for t in tables])
         return pa.concat_tables([_conform(t, target) for t in tables]).to_pandas()
+
+
+def _unreadable(exc: BaseException) -> str:
+    """One line saying why a Parquet file cannot be read."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    if "magic bytes" in text or "size is 0" in text or "too small" in text:
+        return "not a complete Parquet file (truncated or overwritten)"
+    return f"not readable ({type(exc).__name__}: {text[:160]})"
+
+
+def _schemas(files: Iterable[Path]) -> dict[Path, pa.Schema]:
+    """The schema of each readable file among ``files`` (footer only)."""
+    import pyarrow.parquet as pq
+
+    out = {}
+    for p in files:
+        try:
+            out[p] = pq.read_schema(p)
+        except Exception:  # reported by scan(); readers skip it
+            continue
+    return out
+
+
+def _blob_rows(blob: bytes) -> int:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    return int(pq.read_metadata(pa.BufferReader(blob)).num_rows)
+
+
+def _parse_logs(text: str | None) -> dict[str, int] | None:
+    """``"steps=40;neighbours=80"`` -> ``{"steps": 40, "neighbours": 80}``.
+
+    None: a row written before rows recorded their logs (each log need only be readable).
+    """
+    if text is None:
+        return None
+    out: dict[str, int] = {}
+    for part in filter(None, str(text).split(";")):
+        kind, _, rows = part.partition("=")
+        out[kind] = int(rows) if rows.isdigit() else -1
+    return out
+
+
+def _check_log(path: Path, recorded: dict[str, int] | None) -> str | None:
+    """Why the log at ``path`` does not belong to its run as stored (None when it does).
+
+    ``recorded``: the logs the run's row records (kind -> rows), None when unknown.
+    """
+    import pyarrow.parquet as pq
+
+    kind = path.parent.name
+    exists = path.exists()
+    expected = None if recorded is None else recorded.get(kind)
+    if recorded is not None and expected is None:
+        return "not written with its run (left by an interrupted write)" if exists else None
+    if not exists:
+        return None if expected is None else f"missing (its run recorded {expected} rows)"
+    try:
+        n = pq.read_metadata(path).num_rows
+    except Exception as exc:
+        return _unreadable(exc)
+    if expected is not None and n != expected:
+        return f"has {n} rows, its run recorded {expected}"
+    return None
 
 
 def _atomic_write(path: Path, blob: bytes) -> None:
@@ -272,4 +396,4 @@ def _conform(table: pa.Table, target: pa.Schema) -> pa.Table:
     return pa.Table.from_arrays(cols, schema=target)
 
 
-__all__ = ["FAILED", "OK", "ResultStore", "is_timing_column"]
+__all__ = ["FAILED", "OK", "ResultStore", "StoreScan", "is_timing_column"]
