@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 
@@ -57,22 +57,96 @@ class Neighbours:
 
 
 @dataclass(frozen=True)
+class RoadAhead:
+    """The road along x as piecewise-constant tables: row k holds for x in [x[k], x[k+1]).
+
+    Where the road changes along x (lanes added or dropped, a speed limit per edge), the
+    controllers bound each step of their horizon by the row at its predicted x. Before
+    ``x[0]`` the first row holds, after the last knot the last row.
+
+    Attributes
+    ----------
+    x : (K,) float [m]
+        Increasing knots in the road frame.
+    y_min, y_max : (K,) float [m]
+        Right and left road edges.
+    v_max : (K,) float [m/s]
+        Speed bound (the speed limit the ego keeps to; +inf for none).
+    """
+
+    x: FloatArray
+    y_min: FloatArray
+    y_max: FloatArray
+    v_max: FloatArray
+
+    def __post_init__(self) -> None:
+        k = np.asarray(self.x).shape
+        if len(k) != 1 or k[0] == 0:
+            raise ValueError(f"RoadAhead.x must be a non-empty 1-D array, got shape {k}")
+        for name in ("y_min", "y_max", "v_max"):
+            if np.asarray(getattr(self, name)).shape != k:
+                raise ValueError(f"RoadAhead.{name} must have the shape of x, {k}")
+        if np.any(np.diff(self.x) <= 0):
+            raise ValueError("RoadAhead.x must be strictly increasing")
+
+    def rows(self, x: ArrayLike) -> NDArray[np.intp]:
+        """Row index for each road-frame ``x`` (any shape)."""
+        i = np.searchsorted(self.x, np.asarray(x, dtype=float), side="right") - 1
+        return np.clip(i, 0, len(self.x) - 1)
+
+    def at(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(y_min, y_max, v_max) at each ``x``."""
+        i = self.rows(x)
+        return self.y_min[i], self.y_max[i], self.v_max[i]
+
+    def speed_bound(self, x: ArrayLike, decel: float) -> FloatArray:
+        """The speed bound at each ``x`` that meets every lower limit ahead in time.
+
+        min(v_max(x), min over knots x_j > x of sqrt(v_max_j^2 + 2 decel (x_j - x))): a
+        vehicle at this bound, braking at ``decel`` [m/s^2], is at each limit where it
+        starts (as SUMO's drivers are), however far beyond a horizon it lies.
+        """
+        xq = np.asarray(x, dtype=float)
+        flat = xq.reshape(-1)
+        i = self.rows(flat)
+        out = self.v_max[i].astype(float)
+        ahead = self.x[None, :] > flat[:, None]  # (n, K)
+        if ahead.any():
+            room = np.where(ahead, self.x[None, :] - flat[:, None], np.inf)
+            reach = np.sqrt(self.v_max[None, :] ** 2 + 2.0 * decel * room)
+            out = np.minimum(out, reach.min(axis=1))
+        return out.reshape(xq.shape)
+
+
+@dataclass(frozen=True)
 class Road:
-    """Straight road in the road frame.
+    """The road in the road frame, as the controllers see it.
 
     Attributes
     ----------
     y_min, y_max : float [m]
-        Right and left road edges.
+        Right and left road edges at the ego.
     lane_centres : (L,) float [m]
-        Lane centre lines, increasing (rightmost lane first).
+        Centre lines of the lanes at the ego, increasing (rightmost lane first).
     lane_width : float [m]
+    ahead : RoadAhead or None
+        How the edges and the speed bound change along the road; None: a road that stays
+        as it is at the ego (no speed limit beyond the controller's own ``v_max``).
     """
 
     y_min: float
     y_max: float
     lane_centres: FloatArray
     lane_width: float
+    ahead: RoadAhead | None = None
+
+    def bounds_at(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(y_min, y_max, v_max) at each road-frame ``x`` (arrays of its shape)."""
+        if self.ahead is not None:
+            return self.ahead.at(x)
+        shape = np.shape(x)
+        return (np.full(shape, float(self.y_min)), np.full(shape, float(self.y_max)),
+                np.full(shape, np.inf))
 
 
 @dataclass(frozen=True)

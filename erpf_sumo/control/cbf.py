@@ -132,13 +132,14 @@ class CBFController:
         # v_y (a) back to 0 before the road edge (v = 0 / v_max): otherwise the re-plan with
         # u_0 pinned would be infeasible.
         bo = p.bound_backoff
+        v_cap = p.v_max if prob.v_cap_k is None else float(prob.v_cap_k[0])
         dmax = np.array([p.da_max, p.dvy_max]) - bo
         lo = np.array([
             max(p.a_min, -_stop_limit(s0[2], dt, dmax[0])),
             max(-p.vy_max, -_stop_limit(s0[1] - prob.y_lo - bo, dt, dmax[1])),
         ])
         hi = np.array([
-            min(p.a_max, _stop_limit(p.v_max - bo - s0[2], dt, dmax[0])),
+            min(p.a_max, _stop_limit(v_cap - bo - s0[2], dt, dmax[0])),
             min(p.vy_max, _stop_limit(prob.y_hi - bo - s0[1], dt, dmax[1])),
         ])
         if prob.u_prev is not None:

@@ -76,6 +76,7 @@ class StepProblem:
     y_lo_k: FloatArray | None = None  # (N,) reachable road bounds (see RiskMPC.reachable)
     y_hi_k: FloatArray | None = None
     v_hi_k: FloatArray | None = None
+    v_cap_k: FloatArray | None = None  # (N,) the plain speed bound, min(v_max, road's limit)
     half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
     # (half and pred_floor are set only where the floor is used: risk in the cost, floor > 0)
@@ -140,22 +141,57 @@ class RiskMPC:
         half = 0.5 * obs.ego_width + self.params.y_margin
         return float(obs.road.y_min + half), float(obs.road.y_max - half)
 
-    def reachable(self, s0: FloatArray, y_lo: float, y_hi: float
+    def reachable(self, s0: FloatArray, y_lo: float, y_hi: float,
+                  v_cap: float | FloatArray | None = None,
+                  ahead: tuple[FloatArray, FloatArray] | None = None,
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per-step bounds (N,) on y_k and v_k that the inputs can actually meet.
 
-        Inside the road and below v_max these are the plain bounds. A state outside them
-        (a hand-over from the simulator above v_max, an ego placed beyond a road edge) would
-        make the QP infeasible for good; instead the bound approaches the true one at half
-        the fastest possible rate (vy_max / dvy_max and a_min / da_max ramps), so the plan
-        steers back and the QP stays feasible.
+        ``y_lo``, ``y_hi`` are the road edges at the ego (less half its width), ``v_cap``
+        (default ``v_max``) the speed bound, a scalar or (N,) per step, and ``ahead`` the
+        road edges along the horizon, (N,) each (:meth:`road_bounds`). Inside them these are
+        returned unchanged. A state outside the bounds at the ego (a hand-over from the
+        simulator above the speed bound, an ego placed beyond a road edge) would make the QP
+        infeasible for good; instead the bound approaches the true one at half the fastest
+        possible rate (vy_max / dvy_max and a_min / da_max ramps), so the plan steers back
+        and the QP stays feasible. An edge ahead that the ego cannot reach in time (a lane
+        that ends sooner than the ego can leave it) is moved out only as far as needed at
+        0.9 of the fastest rate, so the plan leaves the lane as fast as it can.
         """
         p = self.params
         y0, v0 = float(s0[1]), float(s0[2])
         y_lo_k = np.minimum(y_lo, y0 + self._reach_y)
         y_hi_k = np.maximum(y_hi, y0 - self._reach_y)
-        v_hi_k = np.maximum(p.v_max, v0 - self._reach_v)
+        if ahead is not None:
+            y_lo_k = np.maximum(y_lo_k, np.minimum(ahead[0], y0 + self._reach_y_fast))
+            y_hi_k = np.minimum(y_hi_k, np.maximum(ahead[1], y0 - self._reach_y_fast))
+        v_hi_k = np.maximum(p.v_max if v_cap is None else v_cap, v0 - self._reach_v)
         return y_lo_k, y_hi_k, v_hi_k
+
+    def road_bounds(self, obs: Observation, s0: FloatArray, U: FloatArray
+                    ) -> tuple[tuple[FloatArray, FloatArray] | None, FloatArray]:
+        """The road edges along the horizon (less half the ego's width and ``y_margin``),
+        (N,) each, or None where the road does not change ahead (``obs.road.ahead`` None);
+        and the speed bound (N,): min(v_max, the road's) at the x each step reaches.
+
+        Each step takes the tighter of the rows at two predictions of its x: the rollout of
+        ``U`` and constant speed, so that a plan that speeds up still meets a narrowing or a
+        lower limit in time; a lower limit ahead lowers the bound before it at
+        ``limit_decel`` (:meth:`RoadAhead.speed_bound`).
+        """
+        p = self.params
+        N = p.N
+        ahead = obs.road.ahead
+        if ahead is None:
+            return None, np.full(N, p.v_max)
+        half = 0.5 * obs.ego_width + p.y_margin
+        x_plan = self.rollout(s0, U)[1:, 0]
+        x_cv = s0[0] + s0[2] * self._t_k[0, 1:]
+        lo_a, hi_a, _ = ahead.at(x_plan)
+        lo_b, hi_b, _ = ahead.at(x_cv)
+        v_lim = ahead.speed_bound(np.concatenate([x_plan, x_cv]), p.limit_decel)
+        edges = (np.maximum(lo_a, lo_b) + half, np.minimum(hi_a, hi_b) - half)
+        return edges, np.minimum(p.v_max, np.minimum(v_lim[:N], v_lim[N:]))
 
     def _initial_guess(self) -> FloatArray:
         if self._U_prev is None:
@@ -286,6 +322,7 @@ class RiskMPC:
         self._brake_targets = np.array([[0.5 * p.a_min], [p.a_min]])
         j = np.arange(1, N + 1, dtype=float)
         self._reach_y = 0.5 * p.dt * np.cumsum(np.minimum(p.vy_max, j * p.dvy_max))
+        self._reach_y_fast = 0.9 * p.dt * np.cumsum(np.minimum(p.vy_max, j * p.dvy_max))
         self._reach_v = 0.5 * p.dt * np.cumsum(np.minimum(-p.a_min, j * p.da_max))
         self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
@@ -388,7 +425,9 @@ class RiskMPC:
             u_prev=None if self._u_applied is None else self._u_applied.copy(),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
         )
-        prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi)
+        edges, prob.v_cap_k = self.road_bounds(obs, s0, prob.U_init)
+        prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi, prob.v_cap_k,
+                                                               edges)
         if v1_cap is not None:
             prob.v_hi_k = prob.v_hi_k.copy()
             prob.v_hi_k[0] = min(prob.v_hi_k[0], v1_cap)

@@ -64,6 +64,9 @@ class MPCParams:
     """Upper speed bound [m/s] (the lower bound is 0)."""
     a_min: float = -6.0
     """Lower acceleration bound, i.e. the hardest braking [m/s^2]."""
+    limit_decel: float = 1.5
+    """Deceleration at which the speed bound falls towards a lower speed limit ahead, so
+    that the ego is at the limit where it starts [m/s^2]."""
     a_max: float = 3.0
     """Upper acceleration bound [m/s^2]."""
     vy_max: float = 2.0
@@ -160,7 +163,7 @@ class MPCParams:
     def __post_init__(self) -> None:
         if self.N < 2:
             raise ValueError(f"parameter 'N' must be >= 2, got {self.N!r}")
-        positive(self, "dt", "v_max", "vy_max", "da_max", "dvy_max", "a_max")
+        positive(self, "dt", "v_max", "limit_decel", "vy_max", "da_max", "dvy_max", "a_max")
         non_negative(
             self, "q_x", "q_y", "q_v", "qN_x", "qN_y", "qN_v", "r_da", "r_dvy", "gamma",
             "y_margin", "collision_margin_x", "collision_margin_y", "bound_backoff",
