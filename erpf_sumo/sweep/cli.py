@@ -66,6 +66,11 @@ def handle(args: argparse.Namespace) -> int:
 
     check_out_dir(args.out)
     run_fn = _load_runner(args.runner) if args.runner else None
+    sumo_args = tuple(getattr(args, "sumo_args", ()) or ())
+    if sumo_args and run_fn is None:  # a custom run function reads them its own way
+        from erpf_sumo.sim.sumo_options import check_user_args
+
+        check_user_args(sumo_args)
     if run_fn is not None and args.scenarios and args.controllers:
         # A custom run function defines its own scenarios and controllers.
         scenarios, configs, controllers = list(args.scenarios), {}, list(args.controllers)
@@ -97,7 +102,7 @@ def handle(args: argparse.Namespace) -> int:
     try:
         specs = build_matrix(
             scenarios, controllers, seeds, overrides=overrides, vary=vary, end=args.end,
-            sumo_args=tuple(getattr(args, "sumo_args", ()) or ()), configs=configs,
+            sumo_args=sumo_args, configs=configs,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
