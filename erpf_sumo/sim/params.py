@@ -54,6 +54,12 @@ class ScenarioParams:
     """[m] A target lane is free if no vehicle's bumper gap ahead of the ego is below this."""
     free_gap_rear: float = 10.0
     """[m] ... nor behind it below this (plus headway x closing speed of a faster follower)."""
+    lane_end_time: float = 8.0
+    """[s] A lane that ends ahead (a lane drop, the end of an acceleration lane, a lane the
+    route leaves) is left for the nearest lane that continues once its end is within
+    max(lane_end_distance, v_ego x this)."""
+    lane_end_distance: float = 80.0
+    """[m] ... and at the latest at this distance before its end."""
     control_period: float = 0.1
     """[s] Controller period; a whole multiple of the SUMO step length."""
     sensing_radius: float = 100.0
@@ -100,6 +106,7 @@ class ScenarioParams:
         if not (math.isnan(self.v_ref) or (math.isfinite(self.v_ref) and self.v_ref >= 0)):
             raise ValueError(f"scenario parameter 'v_ref' must be >= 0, got {self.v_ref!r}")
         positive(self, "control_period", "sensing_radius", "hdv_accel_duration",
+                 "lane_end_time", "lane_end_distance",
                  "ttc_threshold", "lane_tolerance", "lateral_resolution", "block_headway",
                  label=_label)
         non_negative(self, "return_gap", "block_speed_margin", "free_gap_front",

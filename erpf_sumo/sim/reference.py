@@ -21,9 +21,18 @@ Policies (scenario parameter ``lane_policy``):
     the ego (so the overtaken vehicle is passed by that gap) and no blocking leader ahead.
 
 A vehicle *occupies* a lane when its footprint reaches more than 0.3 m into it.
+
+On a road whose lanes change along it (:class:`LaneState`), a lane is *usable* when it is
+there at the ego and continues for at least max(``lane_end_distance``, v_ego x
+``lane_end_time``) along the route. A home or target lane that is not usable is left for
+the nearest usable lane (the strategic lane change of SUMO's drivers before a lane drop,
+the end of an acceleration lane or a diverge the route does not take), and only usable
+lanes are candidates for overtaking.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +41,24 @@ from erpf_sumo.control.base import Neighbours, Road
 from erpf_sumo.sim.params import ScenarioParams
 
 _INTRUSION = 0.3  # [m] a footprint reaching this far into a lane occupies it
+
+
+@dataclass(frozen=True)
+class LaneState:
+    """The lanes at the ego on a road whose lanes change along it. Arrays are (L,), one
+    entry per lane of the road (``Road.lane_centres``).
+
+    Attributes
+    ----------
+    present : bool
+        The lane is there at the ego's position.
+    room : float [m]
+        Distance from the ego to where the lane stops continuing along the route (+inf:
+        to the end of the route).
+    """
+
+    present: NDArray[np.bool_]
+    room: NDArray[np.float64]
 
 
 class LaneReference:
@@ -92,8 +119,17 @@ class LaneReference:
             return lead
         return None
 
+    def _nearest_usable(self, lane: int, usable: NDArray[np.bool_]) -> int:
+        """The usable lane nearest to ``lane`` (``lane`` itself if usable or none is)."""
+        if usable[lane] or not usable.any():
+            return lane
+        c = np.asarray(self.road.lane_centres, dtype=float)
+        cand = np.flatnonzero(usable)
+        return int(cand[np.argmin(np.abs(c[cand] - c[lane]))])
+
     # ------------------------------------------------------------------ the policy
-    def update(self, x: float, v: float, ego_length: float, nb: Neighbours) -> int:
+    def update(self, x: float, v: float, ego_length: float, nb: Neighbours,
+               lanes: LaneState | None = None) -> int:
         """Update and return the target lane from the ego state and the sensed vehicles.
 
         Parameters
@@ -102,8 +138,18 @@ class LaneReference:
             Ego centre position along the road and speed.
         ego_length : float [m]
         nb : Neighbours
+        lanes : LaneState, optional
+            Which lanes are there and how far each continues; None: every lane, to the end.
         """
         p = self.params
+        usable = None
+        if lanes is not None:
+            need = max(p.lane_end_distance, v * p.lane_end_time)
+            usable = np.asarray(lanes.present, dtype=bool) & (np.asarray(lanes.room) > need)
+            self.home_lane = self._nearest_usable(self.home_lane, usable)
+            if not usable[self.target]:
+                self.target = self._nearest_usable(self.target, usable)
+                return self.target
         if p.lane_policy != "overtake" or len(nb) == 0:
             if p.lane_policy == "overtake" and self.target != self.home_lane:
                 self.target = self.home_lane  # nobody sensed: the home lane is free
@@ -119,7 +165,7 @@ class LaneReference:
                 return self.target
             n_lanes = len(self.road.lane_centres)
             for lane in (home + 1, home - 1):
-                if not 0 <= lane < n_lanes:
+                if not 0 <= lane < n_lanes or (usable is not None and not usable[lane]):
                     continue
                 in_lane = occ[:, lane]
                 closing_rear = np.maximum(nb.vx - v, 0.0)

@@ -90,3 +90,39 @@ def test_fixed_and_keep() -> None:
 def test_lane_outside_the_road_is_rejected() -> None:
     with pytest.raises(ValueError, match="target_lane.*lanes 0..2"):
         LaneReference(ScenarioParams(lane_policy="fixed", target_lane=3), ROAD3, home_lane=0)
+
+
+# ---------------------------------------------------------------- lanes that end
+def lanes(present=(True, True, True), room=(np.inf, np.inf, np.inf)):
+    from erpf_sumo.sim.reference import LaneState
+
+    return LaneState(np.array(present), np.array(room, dtype=float))
+
+
+def test_a_home_lane_that_ends_is_left_in_time() -> None:
+    """The left lane ends 300 m ahead: at 30 m/s the lookahead is max(80 m, 8 s x 30 m/s)
+    = 240 m, so the ego stays until its end is 240 m away, then moves to the middle lane,
+    which becomes its home."""
+    ref = LaneReference(ScenarioParams(v_ref=30.0, lane_policy="keep"), ROAD3, home_lane=2)
+    assert ref.update(0.0, 30.0, 5.0, nb(), lanes(room=(np.inf, np.inf, 241.0))) == 2
+    assert ref.update(1.0, 30.0, 5.0, nb(), lanes(room=(np.inf, np.inf, 239.0))) == 1
+    assert ref.home_lane == 1
+    assert ref.y_ref == 5.25
+    # At 5 m/s the lookahead is the 80 m floor.
+    ref = LaneReference(ScenarioParams(v_ref=5.0, lane_policy="keep"), ROAD3, home_lane=2)
+    assert ref.update(0.0, 5.0, 5.0, nb(), lanes(room=(np.inf, np.inf, 81.0))) == 2
+    assert ref.update(0.0, 5.0, 5.0, nb(), lanes(room=(np.inf, np.inf, 79.0))) == 1
+
+
+def test_an_ending_or_absent_lane_is_no_overtaking_lane() -> None:
+    """Blocked in the middle lane: the left lane ends within the lookahead, so the ego
+    overtakes on the right; with the right lane not there either, it stays."""
+    ref = policy()
+    lv = ("lv", 40.0, 5.25, 15.0)
+    assert ref.update(0.0, 30.0, 5.0, nb(lv), lanes(room=(np.inf, np.inf, 100.0))) == 0
+    ref = policy()
+    state = lanes(present=(False, True, True), room=(np.inf, np.inf, 100.0))
+    assert ref.update(0.0, 30.0, 5.0, nb(lv), state) == 1
+    # and with every lane continuing, the left lane as before
+    ref = policy()
+    assert ref.update(0.0, 30.0, 5.0, nb(lv), lanes()) == 2
