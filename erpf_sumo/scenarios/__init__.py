@@ -22,6 +22,10 @@ PAPER_SCENARIOS: tuple[str, ...] = (
 
 DEFAULT_SCENARIO = "highway3"
 
+REPLAY_NETS: tuple[str, ...] = ("i80",)
+"""Bundled networks without a ``.sumocfg``: their traffic is an NGSIM recording
+(``erpf-sumo replay``), so they are no ``erpf-sumo run`` scenario."""
+
 
 def repo_root() -> Path:
     """The checkout holding ``sumo_nets/`` and ``routes/``."""
@@ -58,6 +62,12 @@ def resolve_config(name_or_path: str | Path) -> Path:
         tried.append(cand)
         if cand.is_file():
             return cand
+        if name in REPLAY_NETS and (nets_dir() / f"{name}.net.xml").is_file():
+            raise UserError(
+                f"{name!r} is the NGSIM network sumo_nets/{name}.net.xml, driven by recorded "
+                f"traffic: replay it with `erpf-sumo replay DATASET --leader ID` (see "
+                f"`erpf-sumo replay --help`); `erpf-sumo run` takes one of: {', '.join(bundled())}"
+            )
     raise UserError(
         f"scenario {str(name_or_path)!r} not found (tried {', '.join(map(str, tried))}); "
         f"give a .sumocfg path or one of the bundled scenarios: {', '.join(bundled())}"

@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+from erpf_sumo.outputs import seed_arg
+
 _EXIT_SIMULATION_ERROR = 3
 
 
@@ -24,9 +26,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--controller", default="erpf",
                    help="controller name (mpc, rpf, cbf, erpf-basic, erpf; default erpf)")
     p.add_argument("--ego", default="ego", help="the ego's vehicle id (default ego)")
-    p.add_argument("--seed", type=int, default=0, help="SUMO and HDV random seed (default 0)")
-    p.add_argument("--end", type=float, default=None, metavar="SECONDS",
-                   help="simulation end [s] (default: the scenario's own)")
+    p.add_argument("--seed", type=seed_arg, default=0,
+                   help="SUMO and HDV random seed, 0 to 2147483647 (default 0)")
+    p.add_argument("--end", type=_end_arg, default=None, metavar="SECONDS",
+                   help="simulation end [s] (default: the scenario's own); inf: until the "
+                        "ego reaches the end of its road")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write summary.json, steps.parquet and neighbours.parquet here")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -36,6 +40,18 @@ def register(subparsers: Any) -> None:
     p.add_argument("--list-params", action="store_true",
                    help="list the scenario parameters and those of --controller, then exit")
     p.set_defaults(func=_run)
+
+
+def _end_arg(text: str) -> float:
+    """argparse ``type=`` for --end: a number of seconds > 0, or inf."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds (or inf)") \
+            from None
+    if not value > 0:  # nan and <= 0
+        raise argparse.ArgumentTypeError(f"{text!r}: must be > 0 seconds (or inf)")
+    return value
 
 
 def parse_sets(items: list[str]) -> dict[str, str]:
@@ -90,12 +106,31 @@ def list_params(controller: str) -> str:
     return "\n".join(lines)
 
 
-def _run(args: argparse.Namespace) -> int:
-    from pathlib import Path
+def print_warnings(command: str, warnings: list[str]) -> None:
+    """A run's warnings on stderr, one line each."""
+    for text in warnings:
+        print(f"erpf-sumo {command}: warning: {text}", file=sys.stderr)
 
+
+def save(result: Any, out: Any, what: str) -> None:
+    """``write_outputs`` with a full disk or a vanished folder worded as one line."""
     from erpf_sumo.errors import UserError
+    from erpf_sumo.sim.runner import write_outputs
+
+    try:
+        write_outputs(result, out)
+    except OSError as exc:
+        raise UserError(f"--out {str(out)!r}: writing the {what} failed ({exc}); the folder "
+                        "keeps its previous files; free some space or choose another "
+                        "folder") from None
+
+
+def _run(args: argparse.Namespace) -> int:
+    from erpf_sumo.errors import UserError
+    from erpf_sumo.outputs import check_out_dir
     from erpf_sumo.scenarios import resolve_config
-    from erpf_sumo.sim.runner import RunConfig, SimulationError, run_scenario, write_outputs
+    from erpf_sumo.sim.runner import RunConfig, SimulationError, run_scenario
+    from erpf_sumo.sim.sumo_options import check_user_args
 
     if args.list_params:
         print(list_params(args.controller))
@@ -103,8 +138,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.config is None:
         raise UserError("CONFIG is missing: give a .sumocfg, nets/NAME.sumocfg or a bundled "
                         "scenario name (e.g. highway3)")
-    if args.end is not None and not args.end > 0:
-        raise UserError(f"--end {args.end}: must be > 0 seconds")
+    out = check_out_dir(args.out) if args.out else None
+    sumo_args = tuple(getattr(args, "sumo_args", ()) or ())
+    check_user_args(sumo_args)
     cfg = RunConfig(
         config=resolve_config(args.config),
         controller=args.controller,
@@ -112,20 +148,23 @@ def _run(args: argparse.Namespace) -> int:
         seed=args.seed,
         end=args.end,
         overrides=parse_sets(args.overrides),
-        sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
+        sumo_args=sumo_args,
         gui=args.gui,
     )
     progress = not args.no_progress and sys.stderr.isatty()
     try:
         result = run_scenario(cfg, progress=progress)
     except SimulationError as exc:
-        if exc.partial is not None and args.out:
-            write_outputs(exc.partial, Path(args.out))
-            print(f"partial logs written to {args.out}", file=sys.stderr)
+        if exc.partial is not None:
+            print_warnings("run", exc.partial.warnings)
+            if out is not None:
+                save(exc.partial, out, "partial logs")
+                print(f"partial logs written to {out}", file=sys.stderr)
         print(f"erpf-sumo run: simulation error: {exc}", file=sys.stderr)
         return _EXIT_SIMULATION_ERROR
+    print_warnings("run", result.warnings)
     print(format_summary(result.summary))
-    if args.out:
-        write_outputs(result, Path(args.out))
-        print(f"\nwrote {Path(args.out) / 'summary.json'}, steps.parquet, neighbours.parquet")
+    if out is not None:
+        save(result, out, "results")
+        print(f"\nwrote {out / 'summary.json'}, steps.parquet, neighbours.parquet")
     return 0

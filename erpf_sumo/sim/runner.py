@@ -30,6 +30,7 @@ import numpy as np
 
 from erpf_sumo.control.base import Command, Neighbours, Observation
 from erpf_sumo.errors import UserError
+from erpf_sumo.outputs import atomic_dir, check_seed
 from erpf_sumo.sim import geometry
 from erpf_sumo.sim.hdv import RandomAccelerations, hold_constant
 from erpf_sumo.sim.metrics import summarise
@@ -44,6 +45,7 @@ from erpf_sumo.sim.sumo_options import close as _close
 from erpf_sumo.sim.sumo_options import gui_binary as _gui_binary
 from erpf_sumo.sim.sumo_options import merge_options as _merge_options
 from erpf_sumo.sim.sumo_options import sumo_module as _sumo_module
+from erpf_sumo.sim.sumo_options import user_option
 
 _END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of the road edge
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
@@ -62,14 +64,17 @@ class RunConfig:
     ego_id : str
         The ego's vehicle id in the route files.
     seed : int
-        SUMO's ``--seed`` and the seed of the HDV random-acceleration generator.
+        SUMO's ``--seed`` and the seed of the HDV random-acceleration generator,
+        0 <= seed < 2**31.
     end : float | None [s]
-        Simulation end; None: the config's ``<end>`` (20 s if it has none).
+        Simulation end; None: the config's ``<end>`` (20 s if it has none); ``math.inf``:
+        until the ego reaches the end of its road edge (the run then completes).
     overrides : Mapping[str, str]
         ``--set KEY=VALUE``: scenario parameters (:class:`ScenarioParams`) or controller /
         risk parameters by name.
     sumo_args : tuple[str, ...]
-        Passed to SUMO unchanged, after the coupling's own options.
+        Passed to SUMO after the coupling's own options (checked by
+        :func:`erpf_sumo.sim.sumo_options.check_user_args`).
     gui : bool
         Run sumo-gui through traci instead of libsumo.
     """
@@ -87,7 +92,8 @@ class RunConfig:
         object.__setattr__(self, "config", Path(self.config))
         object.__setattr__(self, "overrides", MappingProxyType(dict(self.overrides)))
         object.__setattr__(self, "sumo_args", tuple(self.sumo_args))
-        if self.end is not None and not (math.isfinite(self.end) and self.end > 0):
+        object.__setattr__(self, "seed", check_seed(self.seed, "seed"))
+        if self.end is not None and not self.end > 0:  # nan and <= 0 fail; inf is allowed
             raise ValueError(f"RunConfig.end must be > 0 seconds, got {self.end!r}")
         if not self.ego_id:
             raise ValueError("RunConfig.ego_id must not be empty")
@@ -107,11 +113,16 @@ class RunResult:
         One row per control step.
     neighbours : pandas.DataFrame
         One row per control step and sensed neighbour.
+    warnings : list[str]
+        What the user should know about the run although it ran: the ego starting on top
+        of another vehicle, no traffic at all, SUMO's warnings (counted in the summary's
+        ``sumo_warnings``, the first one quoted; SUMO prints them all to stderr itself).
     """
 
     summary: dict[str, Any]
     steps: Any
     neighbours: Any
+    warnings: list[str] = field(default_factory=list)
 
 
 class SimulationError(Exception):
@@ -209,32 +220,56 @@ def _controller_param_names(controller: str) -> list[str]:
 
 # ---------------------------------------------------------------------------- the logs
 class _Logs:
-    """Preallocated per-control-step and per-SUMO-step arrays (no pandas in the loop)."""
+    """Per-control-step and per-SUMO-step numpy arrays that grow with the run (capacity
+    doubled when full, so the memory follows the steps taken, not the requested end; no
+    pandas in the loop)."""
 
-    def __init__(self, n_ctrl: int, n_fine: int) -> None:
-        f = lambda n: np.full(n, np.nan)  # noqa: E731
-        self.k = 0
-        self.t, self.x, self.y, self.v, self.psi = f(n_ctrl), f(n_ctrl), f(n_ctrl), \
-            f(n_ctrl), f(n_ctrl)
-        self.accel, self.v_lat, self.y_ref = f(n_ctrl), f(n_ctrl), f(n_ctrl)
-        self.solve_time_s, self.min_clearance, self.min_ttc = f(n_ctrl), f(n_ctrl), f(n_ctrl)
-        self.pos_err = np.zeros(n_ctrl)
-        self.target_lane = np.full(n_ctrl, -1, dtype=np.int64)
-        self.lane = np.full(n_ctrl, -1, dtype=np.int64)
-        self.iterations = np.zeros(n_ctrl, dtype=np.int64)
-        self.n_nb = np.zeros(n_ctrl, dtype=np.int64)
-        self.collision_onsets = np.zeros(n_ctrl, dtype=np.int64)
-        self.sumo_collision_onsets = np.zeros(n_ctrl, dtype=np.int64)
-        self.fallback = np.zeros(n_ctrl, dtype=bool)
-        self.status = np.empty(n_ctrl, dtype=object)
-        self.j = 0
-        self.fine_t, self.fine_clear, self.fine_ttc = f(n_fine), f(n_fine), f(n_fine)
+    # name -> (dtype, fill)
+    _CTRL: dict[str, tuple[Any, Any]] = {
+        **{n: (float, np.nan) for n in ("t", "x", "y", "v", "psi", "accel", "v_lat", "y_ref",
+                                        "solve_time_s", "min_clearance", "min_ttc")},
+        "pos_err": (float, 0.0),
+        "target_lane": (np.int64, -1), "lane": (np.int64, -1),
+        **{n: (np.int64, 0) for n in ("iterations", "n_nb", "collision_onsets",
+                                      "sumo_collision_onsets")},
+        "fallback": (bool, False), "status": (object, None),
+    }
+    _FINE: dict[str, tuple[Any, Any]] = {n: (float, np.nan)
+                                         for n in ("fine_t", "fine_clear", "fine_ttc")}
+
+    def __init__(self, capacity: int = 256) -> None:
+        self.k = 0  # control steps logged
+        self.j = 0  # SUMO steps logged
+        for names in (self._CTRL, self._FINE):
+            for name, (dtype, fill) in names.items():
+                setattr(self, name, np.full(capacity, fill, dtype=dtype))
         self.nb_chunks: list[dict[str, np.ndarray]] = []
 
+    @property
+    def capacity(self) -> int:
+        """Allocated control steps."""
+        return len(self.t)
+
+    @staticmethod
+    def _grow(obj: Any, names: dict[str, tuple[Any, Any]], need: int) -> None:
+        first = getattr(obj, next(iter(names)))
+        if need <= len(first):
+            return
+        size = max(need, 2 * len(first))
+        for name, (dtype, fill) in names.items():
+            old = getattr(obj, name)
+            new = np.full(size, fill, dtype=dtype)
+            new[: len(old)] = old
+            setattr(obj, name, new)
+
+    def reserve(self, n_ctrl: int) -> None:
+        """Room for control steps 0..n_ctrl-1."""
+        self._grow(self, self._CTRL, n_ctrl)
+
     def add_fine(self, t: float, clear: float, ttc: float) -> None:
-        if self.j < len(self.fine_t):
-            self.fine_t[self.j], self.fine_clear[self.j], self.fine_ttc[self.j] = t, clear, ttc
-            self.j += 1
+        self._grow(self, self._FINE, self.j + 1)
+        self.fine_t[self.j], self.fine_clear[self.j], self.fine_ttc[self.j] = t, clear, ttc
+        self.j += 1
 
 
 @dataclass
@@ -309,6 +344,12 @@ class _Run:
         self.sumo_collisions = 0
         self._overlapping: set[str] = set()
         self._sumo_colliding: set[str] = set()
+        self.initial_overlaps: tuple[str, ...] = ()
+        self.departed = 0  # vehicles SUMO inserted (the ego included)
+        self.reached_road_end = False
+        self.warnings: list[str] = []
+        self._logdir: Any = None  # TemporaryDirectory of SUMO's error log
+        self.error_log: Path | None = None
         self.t_wall0 = time.perf_counter()
 
     # ------------------------------------------------------------------ SUMO start
@@ -320,6 +361,16 @@ class _Run:
         routes = self._randomised_routes()
         if routes:
             ours = ("--route-files", ",".join(map(str, routes)), *ours)
+        # SUMO's warnings (it also prints them to stderr) are read back from its error log.
+        user_log = user_option(cfg.sumo_args, "error-log")
+        if user_log is None:
+            import tempfile
+
+            self._logdir = tempfile.TemporaryDirectory(prefix="erpf_sumo_log_")
+            self.error_log = Path(self._logdir.name) / "sumo_errors.log"
+            ours = (*ours, "--error-log", str(self.error_log))
+        else:
+            self.error_log = Path(user_log)
         cmd = [binary, "-c", str(cfg.config), "--seed", str(int(cfg.seed)),
                *_merge_options(ours, cfg.sumo_args)]
         if cfg.gui:
@@ -376,16 +427,42 @@ class _Run:
         return paths
 
     def cleanup(self) -> None:
-        """Delete the randomised route files (idempotent)."""
+        """Delete the randomised route files and SUMO's error log (idempotent)."""
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
+        if self._logdir is not None:
+            self._logdir.cleanup()
+            self._logdir = None
+
+    def add_sumo_messages(self, result: RunResult) -> None:
+        """After SUMO closed (it writes its error log then): SUMO's warnings, the absence of
+        traffic, into ``result``'s summary and warnings."""
+        lines: list[str] = []
+        if self.error_log is not None and self.error_log.is_file():
+            text = self.error_log.read_text(errors="replace")
+            lines = [ln.strip() for ln in text.splitlines() if ln.startswith("Warning:")]
+        result.summary["sumo_warnings"] = len(lines)
+        result.summary["hdvs_inserted"] = max(self.departed - 1, 0) if self.logs else 0
+        if lines:
+            result.warnings.append(f"SUMO gave {len(lines)} warning(s), the first: {lines[0]}")
+        if self.logs is not None and self.departed <= 1:
+            result.warnings.append(
+                f"no HDV was ever inserted: {self.cfg.config.stem} ran with no traffic at all "
+                "(see SUMO's warnings; e.g. a route file not sorted by depart time)")
 
     def insert_ego(self) -> None:
         tc, ego = self.tc, self.cfg.ego_id
         # Step until the ego's depart time has passed; it must then be on the road.
         while tc.simulation.getTime() < self.files.ego_depart + 0.5 * self.dt:
-            tc.simulationStep()
+            try:
+                tc.simulationStep()
+            except (tc.TraCIException, tc.FatalTraCIError) as exc:
+                msg = str(exc).strip()
+                if "depart" in msg and repr(ego) in msg:
+                    raise UserError(self._placement_message(msg)) from None
+                raise
+            self.departed += tc.simulation.getDepartedNumber()
         if ego not in tc.vehicle.getIDList():
             pending = ego in tc.simulation.getPendingVehicles()
             why = ("SUMO could not insert it (insertion blocked; set insertionChecks=\"none\" "
@@ -396,6 +473,7 @@ class _Run:
                 f"after its depart time {self.files.ego_depart} s: {why}",
                 None,
             )
+        self._check_depart_pos()
         tc.vehicle.setSpeedMode(ego, 0)
         tc.vehicle.setLaneChangeMode(ego, 0)
         c = tc.constants
@@ -428,10 +506,46 @@ class _Run:
             raise UserError(f"{self.cfg.config}: {exc}") from None
         self.road_view = self.road.as_road()
         self.ctx = SimContext(tc, self.road, float(tc.simulation.getTime()), self.dt, ego, p)
-        n_ctrl = int(math.ceil((self.end - self.ctx.time) / p.control_period + 1e-9)) + 1
-        self.logs = _Logs(n_ctrl, n_ctrl * self.n_sub + 1)
+        self.logs = _Logs()
         self.sensed = self._sense()
+        s = self.sensed
+        self.initial_overlaps = tuple(i for i, o in zip(s.ids, s.overlap, strict=True) if o)
+        if self.initial_overlaps:
+            self.warnings.append(
+                f"the ego {ego!r} starts overlapping {', '.join(self.initial_overlaps)} at "
+                f"t={self.ctx.time:.2f} s: that collision is the scenario's placement, not the "
+                f"controller's (move the ego's departPos/departLane in {self.files.ego_file})")
         self._record_fine()
+
+    def _placement_message(self, sumo_msg: str) -> str:
+        """UserError text for an ego SUMO cannot place (departLane/departPos off the road)."""
+        a, tc = self.files.ego_attrs, self.tc
+        where = ""
+        try:
+            edge = tc.route.getEdges(a["route"])[0]
+            where = (f"; its first edge {edge!r} has lanes 0..{tc.edge.getLaneNumber(edge) - 1}"
+                     f" and is {tc.lane.getLength(edge + '_0'):.1f} m long")
+        except (KeyError, IndexError, tc.TraCIException, tc.FatalTraCIError):
+            pass
+        return (f"{self.files.ego_file}: ego {self.cfg.ego_id!r} cannot be placed "
+                f"(departLane={a.get('departLane', '-')!r}, departPos={a.get('departPos', '-')!r})"
+                f"{where}; SUMO said: {sumo_msg}")
+
+    def _check_depart_pos(self) -> None:
+        """A numeric departPos beyond the ego's first edge (SUMO only warns and puts the ego
+        at the lane end) is bad input."""
+        raw = self.files.ego_attrs.get("departPos", "")
+        try:
+            pos = float(raw)
+        except ValueError:
+            return
+        tc = self.tc
+        length = tc.lane.getLength(tc.vehicle.getLaneID(self.cfg.ego_id))
+        if not -length <= pos <= length:
+            raise UserError(
+                f"{self.files.ego_file}: ego {self.cfg.ego_id!r} has departPos={raw!r}, beyond "
+                f"its edge {tc.vehicle.getRoadID(self.cfg.ego_id)!r} ({length:.1f} m long); "
+                f"give a departPos from 0 to {length:.1f}")
 
     # ------------------------------------------------------------------ sensing
     def _sense(self) -> _Sensed:
@@ -473,7 +587,8 @@ class _Run:
         self._sumo_colliding = sumo_now
         self.collisions += onsets
         self.sumo_collisions += sumo_onsets
-        k = min(logs.k, len(logs.t) - 1)
+        k = logs.k  # onsets after control step k-1 are logged on the next step's row
+        logs.reserve(k + 1)
         logs.collision_onsets[k] += onsets
         logs.sumo_collision_onsets[k] += sumo_onsets
         logs.add_fine(self.ctx.time,
@@ -507,6 +622,7 @@ class _Run:
                 f"(accel={cmd.accel}, v_lat={cmd.v_lat}) at t={self.ctx.time:.2f} s"
             )
         k = logs.k
+        logs.reserve(k + 1)
         logs.t[k], logs.x[k], logs.y[k], logs.v[k], logs.psi[k] = \
             self.ctx.time, self.x, self.y, self.v, self.psi
         logs.accel[k], logs.v_lat[k], logs.y_ref[k] = cmd.accel, cmd.v_lat, obs.y_ref
@@ -557,11 +673,14 @@ class _Run:
             # Exact for a constant acceleration until the speed reaches zero.
             t_move = dt if cmd.accel >= 0 or self.v + cmd.accel * dt >= 0 else \
                 self.v / -cmd.accel
-            self.x += self.v * t_move + 0.5 * cmd.accel * t_move**2
-            self.y += cmd.v_lat * dt
-            self.psi = math.atan2(cmd.v_lat, v_new) if v_new > 0 or cmd.v_lat != 0 else 0.0
-            self.v = v_new
-            fx, fy = road.centre_to_front(self.x, self.y, self.psi, self.ego_len)
+            x_new = self.x + self.v * t_move + 0.5 * cmd.accel * t_move**2
+            y_new = self.y + cmd.v_lat * dt
+            psi_new = math.atan2(cmd.v_lat, v_new) if v_new > 0 or cmd.v_lat != 0 else 0.0
+            fx, fy = road.centre_to_front(x_new, y_new, psi_new, self.ego_len)
+            if float(fx) > road.x_end - _END_MARGIN and math.isinf(self.end):
+                self.reached_road_end = True  # "until the ego leaves the road": done
+                return
+            self.x, self.y, self.psi, self.v = x_new, y_new, psi_new, v_new
             if float(fx) > road.x_end - _END_MARGIN:
                 raise SimulationError(
                     f"ego {ego!r} reached the end of road edge {road.edge_id!r} at "
@@ -577,6 +696,7 @@ class _Run:
             tc.vehicle.setSpeed(ego, self.v)
             tc.vehicle.setPreviousSpeed(ego, self.v)
             tc.simulationStep()
+            self.departed += tc.simulation.getDepartedNumber()
             self.ctx.time = float(tc.simulation.getTime())
             res = tc.vehicle.getSubscriptionResults(ego)
             if not res:
@@ -613,7 +733,9 @@ class _Run:
                 ttc_threshold=p.ttc_threshold, lane_tolerance=p.lane_tolerance,
             )
             empty["v_ref_mps"] = None if math.isnan(p.v_ref) else p.v_ref
-            return RunResult({**base, **empty}, pd.DataFrame(), pd.DataFrame())
+            empty["initial_overlaps"] = 0
+            return RunResult({**base, **empty}, pd.DataFrame(), pd.DataFrame(),
+                             list(self.warnings))
         k, j = logs.k, logs.j
         p = self.params
         summary = summarise(
@@ -642,7 +764,9 @@ class _Run:
                    "init_layout": self.init_layout,
                    "init_pos_jitter_m": p.init_pos_jitter,
                    "init_speed_jitter_mps": p.init_speed_jitter,
-                   "lane_policy": p.lane_policy, "home_lane": p.home_lane}
+                   "lane_policy": p.lane_policy, "home_lane": p.home_lane,
+                   "initial_overlaps": len(self.initial_overlaps),
+                   "ended_at_road_end": self.reached_road_end}
         steps = pd.DataFrame({
             "t": logs.t[:k], "x": logs.x[:k], "y": logs.y[:k], "v": logs.v[:k],
             "psi": logs.psi[:k], "accel": logs.accel[:k], "v_lat": logs.v_lat[:k],
@@ -668,7 +792,7 @@ class _Run:
             neighbours = pd.DataFrame({c: [] for c in (
                 "step", "t", "id", "x", "y", "vx", "vy", "length", "width", "distance_m",
                 "clearance_m", "overlap", "ttc_s")})
-        return RunResult(summary, steps, neighbours)
+        return RunResult(summary, steps, neighbours, list(self.warnings))
 
 
 def run_scenario(
@@ -700,54 +824,73 @@ def run_scenario(
     run = _Run(cfg, hooks, progress)
     tc = run.tc
     try:
-        run.start()
         try:
-            run.insert_ego()
-            for hook in run.hooks:
-                hook.on_start(run.ctx)
-            run.controller.reset()
-            n = len(run.logs.t) if run.logs is not None else 0
-            bar = None
-            if progress:
-                from tqdm import tqdm
-
-                bar = tqdm(total=n, unit="step", desc=cfg.config.stem, leave=False)
-            eps = 1e-6
-            while run.ctx.time < run.end - eps and run.logs.k < n:
-                cmd = run.control()
-                run.advance(cmd)
-                if bar is not None:
-                    bar.update(1)
-            if bar is not None:
-                bar.close()
+            result = _drive(run, progress)
         except SimulationError as exc:
-            run.error = str(exc)
-            exc.partial = run.result("error")
+            _close(tc)  # SUMO writes its error log on closing
+            if exc.partial is not None:
+                run.add_sumo_messages(exc.partial)
             raise
-        except (tc.TraCIException, tc.FatalTraCIError) as exc:
-            t_now = run.ctx.time if hasattr(run, "ctx") else 0.0
-            run.error = f"SUMO raised at t={t_now:.2f} s: {str(exc).strip()}"
-            try:
-                gone = cfg.ego_id not in tc.vehicle.getIDList()
-            except (tc.TraCIException, tc.FatalTraCIError):
-                gone = False
-            if gone:
-                run.error = (f"ego {cfg.ego_id!r} was removed from the simulation at "
-                             f"t={t_now:.2f} s (it left the network, or something removed it; "
-                             f"SUMO said: {str(exc).strip()})")
-            raise SimulationError(run.error, run.result("error")) from None
-        return run.result("completed")
+        _close(tc)
+        run.add_sumo_messages(result)
+        return result
     finally:
         _close(tc)
         run.cleanup()
 
 
-def write_outputs(result: RunResult, out_dir: Path) -> None:
-    """Write ``summary.json``, ``steps.parquet`` and ``neighbours.parquet`` into ``out_dir``."""
-    import json
+def _drive(run: _Run, progress: bool) -> RunResult:
+    """Start SUMO, insert the ego and run the loop; SimulationError carries partial logs."""
+    cfg, tc = run.cfg, run.tc
+    run.start()
+    try:
+        run.insert_ego()
+        for hook in run.hooks:
+            hook.on_start(run.ctx)
+        run.controller.reset()
+        bar = None
+        if progress:
+            from tqdm import tqdm
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+            period = run.params.control_period
+            total = None if math.isinf(run.end) else \
+                int(math.ceil((run.end - run.ctx.time) / period - 1e-6))
+            bar = tqdm(total=total, unit="step", desc=cfg.config.stem, leave=False)
+        eps = 1e-6
+        while run.ctx.time < run.end - eps and not run.reached_road_end:
+            cmd = run.control()
+            run.advance(cmd)
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+    except SimulationError as exc:
+        run.error = str(exc)
+        exc.partial = run.result("error")
+        raise
+    except (tc.TraCIException, tc.FatalTraCIError) as exc:
+        t_now = run.ctx.time if hasattr(run, "ctx") else 0.0
+        run.error = f"SUMO raised at t={t_now:.2f} s: {str(exc).strip()}"
+        try:
+            gone = cfg.ego_id not in tc.vehicle.getIDList()
+        except (tc.TraCIException, tc.FatalTraCIError):
+            gone = False
+        if gone:
+            run.error = (f"ego {cfg.ego_id!r} was removed from the simulation at "
+                         f"t={t_now:.2f} s (it left the network, or something removed it; "
+                         f"SUMO said: {str(exc).strip()})")
+        raise SimulationError(run.error, run.result("error")) from None
+    return run.result("completed")
+
+
+def write_outputs(result: RunResult, out_dir: Path) -> None:
+    """Write ``summary.json``, ``steps.parquet`` and ``neighbours.parquet`` into ``out_dir``.
+
+    The three files are written into a temporary sibling folder and moved in place only when
+    all are complete (:func:`erpf_sumo.outputs.atomic_dir`): an error while writing (a full
+    disk) leaves ``out_dir`` as it was. Other files in ``out_dir`` are kept.
+    """
+    import json
 
     def clean(v: Any) -> Any:
         if isinstance(v, float) and not math.isfinite(v):
@@ -757,6 +900,8 @@ def write_outputs(result: RunResult, out_dir: Path) -> None:
         return v
 
     summary = {k: clean(v) for k, v in result.summary.items()}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    result.steps.to_parquet(out / "steps.parquet", index=False)
-    result.neighbours.to_parquet(out / "neighbours.parquet", index=False)
+    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    with atomic_dir(out_dir) as tmp:
+        result.steps.to_parquet(tmp / "steps.parquet", index=False)
+        result.neighbours.to_parquet(tmp / "neighbours.parquet", index=False)
+        (tmp / "summary.json").write_text(text)

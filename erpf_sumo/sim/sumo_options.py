@@ -19,9 +19,10 @@ argument                                  handling
 ``--begin``, ``--end``                    refused: the runner's loop ends at erpf-sumo's
                                           ``--end`` (the config's ``<end>`` otherwise) and
                                           starts at the config's ``<begin>``
-``--collision.action`` other than warn    refused: a SUMO that removes or teleports a
-                                          struck vehicle would hide it from our own
-                                          collision check
+``--collision.action`` other than         refused: a SUMO that removes or teleports a
+warn or none                              struck vehicle would hide it from our own
+                                          collision check (none: honoured, only
+                                          ``sumo_collisions`` is then 0)
 an option of SUMO's that takes a value,   refused (SUMO would take ``true`` as the value,
 given without one                         e.g. write ``--fcd-output`` to a file ``true``)
 an option SUMO does not have              refused, naming it
@@ -163,11 +164,10 @@ def check_user_args(args: Sequence[str]) -> None:
         if name == "begin":
             raise UserError("the SUMO argument --begin after -- is not supported: the run "
                             "starts at the config's <begin>; change it there")
-        if name == "collision.action" and (value or "").strip() != "warn":
-            raise UserError(f"--collision.action {value} after --: the runner counts "
-                            "collisions with SUMO's action warn (remove and teleport take the "
-                            "struck vehicle away before our own check, none hides collisions "
-                            "from SUMO's count); drop the option")
+        if name == "collision.action" and (value or "").strip() not in ("warn", "none"):
+            raise UserError(f"--collision.action {value} after --: SUMO would take the struck "
+                            "vehicle away before the runner's own collision check sees it; use "
+                            "warn (the default) or none (SUMO's own count off)")
 
 
 def merge_options(ours: Sequence[str], extra: Sequence[str]) -> list[str]:
