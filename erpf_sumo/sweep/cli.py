@@ -87,8 +87,11 @@ def handle(args: argparse.Namespace) -> int:
         seeds = range(n)
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers must be at least 1, got {args.workers}")
-    if args.end is not None and not args.end > 0:
-        raise UserError(f"--end must be a positive number of seconds, got {args.end}")
+    if args.timeout is not None and not args.timeout > 0:
+        raise UserError(f"--timeout must be a positive number of seconds, got {args.timeout}")
+    if args.end is not None and not 0 < args.end < float("inf"):
+        raise UserError(f"--end {args.end}: give a positive, finite number of seconds (the "
+                        "simulation end of every run)")
     overrides = parse_overrides(args.overrides)
     vary = parse_vary(args.vary)
     both = sorted(set(overrides) & set(vary))

@@ -105,6 +105,21 @@ def test_runspec_refuses_a_seed_sumo_cannot_take() -> None:
         RunSpec("lane_change", "mpc", 2**31)
 
 
+@pytest.mark.parametrize(("args", "message"), [
+    (["--end", "inf"], "--end inf: give a positive, finite number of seconds"),
+    (["--end", "nan"], "--end nan: give a positive, finite number of seconds"),
+    (["--end", "-1"], "--end -1.0: give a positive, finite number of seconds"),
+    (["--workers", "0"], "--workers must be at least 1, got 0"),
+    (["--timeout", "0"], "--timeout must be a positive number of seconds, got 0.0"),
+])
+def test_bad_numbers_are_refused_up_front(tmp_path, capsys, args, message) -> None:
+    out = tmp_path / "store"
+    code = cli_main(["sweep", *FAKE, "--seeds", "2", *args, "--out", str(out)])
+    assert code == 2
+    assert message in _error_line(capsys.readouterr().err)
+    assert not out.exists()
+
+
 # ---------------------------------------------------------------------- SUMO arguments
 @pytest.mark.parametrize(("extra", "message"), [
     (["--collision.action", "remove"], "--collision.action remove after --: the runner counts "
