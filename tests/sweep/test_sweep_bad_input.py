@@ -1,8 +1,8 @@
 """Bad input to ``sweep`` and ``report`` and damaged stores: exit codes, messages, files kept.
 
 Most cases use the deterministic fake run function of ``sweep_fakes`` through the real CLI
-(the checks under test happen before or after the runs, not in them); the last test
-drives the SUMO runner.
+(the checks under test happen before or after the runs, not in them); one test (marked
+``sumo``) drives the SUMO runner.
 """
 
 from __future__ import annotations
@@ -311,3 +311,14 @@ def test_real_sweep_redoes_a_truncated_steps_log(tmp_path, capsys) -> None:
     assert "2 runs: 1 already stored, 1 done, 0 failed" in cap.out
     assert f"steps/{key}.parquet: not a complete Parquet file" in cap.err
     assert len(pd.read_parquet(log)) == rows
+
+
+@pytest.mark.parametrize("kind", ["missing", "file"])
+def test_report_on_a_folder_without_runs_is_one_line(tmp_path, capsys, kind) -> None:
+    target = tmp_path / "store"
+    if kind == "file":
+        target.write_text("not a store\n")
+    assert cli_main(["report", str(target)]) == 2
+    line = _error_line(capsys.readouterr().err, "report")
+    assert f"{target} holds no runs (no {target}/runs/*.parquet)" in line
+    assert (target.read_text() == "not a store\n") if kind == "file" else not target.exists()
