@@ -294,6 +294,8 @@ def clean_arrays(
         n = t.size
         same_veh = _same_vehicle(per_code, veh)
         dts = None
+        if n == 0:  # every row a duplicate or without a finite time and position
+            return _empty_like(cols), rep
     # Sampling period per period: the median positive step within vehicles.
     if dts is None:
         dts = np.diff(t)

@@ -6,10 +6,15 @@ Only argparse is imported here; the handlers import the library lazily.
 from __future__ import annotations
 
 import argparse
+import math
+from pathlib import Path
+from typing import Any
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``ngsim`` command (``convert``, ``segments``) and the ``replay`` command."""
+    from erpf_sumo.outputs import seed_arg
+
     ng = subparsers.add_parser(
         "ngsim",
         help="import NGSIM I-80 trajectories and find overtaking segments",
@@ -101,7 +106,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="recorded vehicles other than the leader are SUMO-driven (they react)",
     )
-    rp.add_argument("--seed", type=int, default=0, help="SUMO seed (default 0)")
+    rp.add_argument("--seed", type=seed_arg, default=0, help="SUMO seed (default 0)")
     rp.add_argument(
         "--end",
         type=float,
@@ -123,28 +128,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="output directory (default results/replay)",
     )
+    rp.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     rp.set_defaults(func=_replay)
 
 
 def _convert(args: argparse.Namespace) -> int:
+    from erpf_sumo.errors import UserError
     from ngsim_import.dataset import convert
 
+    if not (math.isfinite(args.block_mb) and 1 / 16 <= args.block_mb <= 1024):
+        raise UserError(f"--block-mb {args.block_mb}: give a block size from 0.0625 to 1024 MiB")
     rep = convert(
         args.src,
         args.out,
         location=args.location,
         period=args.period,
         overwrite=args.overwrite,
-        block_size=max(1 << 16, int(args.block_mb * (1 << 20))),
+        block_size=int(args.block_mb * (1 << 20)),
     )
-    c = rep.clean
-    print(
-        f"{rep.source} ({rep.layout}): {rep.rows_read} rows read, {c['rows_out']} kept "
-        f"({c['duplicates']} duplicates, {c['spikes']} spikes and {c['jumps']} jumps rejected, "
-        f"{c['gaps']} gaps, {c['short_track_rows']} rows in too-short tracks), "
-        f"{c['vehicles']} vehicles in {c['tracks']} tracks"
-    )
-    for g in c["gap_examples"][:5]:
+    print(convert_line(rep))
+    for g in rep.clean["gap_examples"][:5]:
         print(f"  gap: period {g[0]} vehicle {g[1]}: {g[3] - g[2]:.1f} s at t={g[2]:.1f}")
     for per, p in sorted(rep.periods.items()):
         print(
@@ -155,13 +158,45 @@ def _convert(args: argparse.Namespace) -> int:
     return 0
 
 
+def convert_line(rep: Any) -> str:
+    """The first printed line of ``ngsim convert``: every row read is kept or counted once
+    (read = kept + duplicates + non-finite + rows in too-short tracks)."""
+    c = rep.clean
+    return (
+        f"{rep.source} ({rep.layout}): {rep.rows_read} rows read, {c['rows_out']} kept; "
+        f"dropped {c['duplicates']} duplicates, {c['non_finite']} with a missing or "
+        f"non-finite time or position, {c['short_track_rows']} in too-short tracks; "
+        f"{c['spikes']} spikes smoothed over, {c['jumps']} jumps and {c['gaps']} gaps split "
+        f"tracks; {c['vehicles']} vehicles in {c['tracks']} tracks"
+    )
+
+
+_SEGMENT_FLAGS = {"min_dv": "--min-dv", "radius": "--radius", "min_duration": "--min-duration"}
+
+
 def _segments(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from erpf_sumo.errors import UserError
     from ngsim_import.segments import SegmentParams, dataset_segments
 
+    for name, flag in _SEGMENT_FLAGS.items():
+        v = getattr(args, name)
+        if not (math.isfinite(v) and (v >= 0 if name == "min_dv" else v > 0)):
+            raise UserError(f"{flag} {v}: must be a finite number "
+                            f"{'>= 0' if name == 'min_dv' else '> 0'}")
+    if args.top < 1:
+        raise UserError(f"--top {args.top}: must be at least 1")
+    csv = Path(args.csv) if args.csv else None
+    if csv is not None:
+        _check_csv(csv)
     prm = SegmentParams(min_dv=args.min_dv, radius=args.radius, min_duration=args.min_duration)
     seg = dataset_segments(args.dataset, args.period, prm)
-    if args.csv:
-        seg.to_csv(args.csv, index=False)
+    if csv is not None:
+        try:
+            seg.to_csv(csv, index=False)
+        except OSError as exc:
+            raise UserError(f"--csv {str(csv)!r}: {exc.strerror or exc}") from None
     if seg.empty:
         print("no candidate segments with these criteria (try a smaller --min-dv/--min-duration)")
         return 0
@@ -172,6 +207,21 @@ def _segments(args: argparse.Namespace) -> int:
         f"--leader {int(seg.vehicle_id[0])} --window {seg.t_start[0]:.0f}:{seg.t_end[0]:.0f}"
     )
     return 0
+
+
+def _check_csv(csv: Path) -> None:
+    """Refuse a ``--csv`` that cannot be written, before the search."""
+    import os
+
+    from erpf_sumo.errors import UserError
+
+    if csv.is_dir():
+        raise UserError(f"--csv {str(csv)!r} is a folder; give a file name, e.g. seg.csv")
+    parent = csv.parent if str(csv.parent) else Path(".")
+    if not parent.is_dir():
+        raise UserError(f"--csv {str(csv)!r}: folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK) or (csv.exists() and not os.access(csv, os.W_OK)):
+        raise UserError(f"--csv {str(csv)!r} cannot be written; choose a file you can write")
 
 
 def _replay(args: argparse.Namespace) -> int:

@@ -201,14 +201,20 @@ def convert(
         Bad input (naming file, line, column), an empty selection, or ``out`` existing.
     """
     t_start = time.perf_counter()
-    src_p, out_p = Path(src), Path(out)
+    src_p = Path(src)
     info = detect_layout(src_p)
-    if out_p.exists() and not overwrite:
-        raise UserError(f"{out_p}: already exists; remove it or pass --overwrite")
+    _check_location(info, location)
+    if not 1 <= block_size < 2**31:
+        raise UserError(f"block size {block_size} B: must be from 1 B to 2 GiB")
+    out_p = _check_target(src_p, Path(out), overwrite)
     prm = params or CleanParams()
-    report = ConvertReport(source=str(src_p), out=str(out_p), layout=info.layout)
-    out_p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_p.name}.tmp-", dir=out_p.parent))
+    report = ConvertReport(source=str(src_p), out=str(out), layout=info.layout)
+    try:
+        out_p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out_p.name}.tmp-", dir=out_p.parent))
+    except OSError as exc:
+        raise UserError(f"--out {str(out)!r}: cannot create the dataset there "
+                        f"({exc.strerror}); choose a folder you can write to") from None
     try:
         periods = _PeriodCodes()
 
@@ -252,8 +258,10 @@ def convert(
         if total.rows_out == 0:
             raise UserError(
                 f"{src_p}: no rows left after cleaning ({total.rows_in} read: "
-                f"{total.duplicates} duplicates, {total.short_track_rows} in tracks shorter "
-                f"than {prm.min_track_samples} samples)"
+                f"{total.duplicates} duplicates, {total.non_finite} with a missing or "
+                f"non-finite time or position, {total.short_track_rows} in tracks shorter "
+                f"than {prm.min_track_samples} samples); check the file's Local_X, Local_Y "
+                "and Global_Time columns"
             )
         report.clean = total.as_dict()
         report.periods = periods
@@ -271,18 +279,92 @@ def convert(
             "clean_report": report.clean,
         }
         (tmp / META_NAME).write_text(json.dumps(meta, indent=2))
-        if out_p.exists():
-            old = out_p.with_name(f".{out_p.name}.old-{os.getpid()}")
-            out_p.rename(old)
-            tmp.rename(out_p)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out_p)
-    except BaseException:
+        _install(tmp, out_p)
+    except OSError as exc:
+        raise UserError(f"{exc.filename or src_p}: {exc.strerror or exc}; nothing was "
+                        f"written to --out {str(out)!r}") from None
+    finally:
         shutil.rmtree(tmp, ignore_errors=True)
-        raise
     report.elapsed_s = time.perf_counter() - t_start
     return report
+
+
+def is_dataset_dir(path: Path) -> bool:
+    """Whether ``path`` is a folder holding only what :func:`convert` writes (its
+    ``_ngsim.json`` and ``period=*`` partition folders)."""
+    if not path.is_dir() or not (path / META_NAME).is_file():
+        return False
+    return all(
+        p.name == META_NAME or (p.name.startswith("period=") and p.is_dir() and
+                                not p.is_symlink())
+        for p in path.iterdir()
+    )
+
+
+def _check_location(info: Any, location: str | None) -> None:
+    """A file without a ``Location`` column is I-80 (the original text files): asking for
+    another location would silently keep every row."""
+    if location is None or "Location" in info.columns:
+        return
+    if location.strip().lower() != "i-80":
+        raise UserError(
+            f"{info.path}: --location {location!r}, but the file has no Location column "
+            "(its rows are I-80); drop --location or give a data-portal CSV"
+        )
+
+
+def _check_target(src: Path, out: Path, overwrite: bool) -> Path:
+    """The resolved dataset folder to write, after refusing any ``out`` whose replacement
+    could cost a file that is not a dataset of this tool.
+
+    ``out`` may be missing, an empty folder, or (with ``overwrite``) a dataset folder
+    (:func:`is_dataset_dir`). Nothing is created or removed here.
+    """
+    from erpf_sumo.outputs import check_out_dir
+
+    check_out_dir(out)
+    target = out.resolve()
+    cwd = Path.cwd().resolve()
+    if target == cwd or target in cwd.parents or target.parent == target:
+        raise UserError(
+            f"--out {str(out)!r} is {'the current folder' if target == cwd else 'above it'}; "
+            "give a new folder for the dataset, e.g. --out results/i80_0400"
+        )
+    if target == src.resolve().parent or target in src.resolve().parents:
+        raise UserError(
+            f"--out {str(out)!r} holds the source file {str(src)!r}; give a folder outside it"
+        )
+    if not os.access(target.parent, os.W_OK | os.X_OK) and target.parent.exists():
+        raise UserError(f"--out {str(out)!r}: {str(target.parent)!r} is not writable; choose "
+                        "a folder you can write to")
+    if target.is_dir() and any(target.iterdir()):
+        if not is_dataset_dir(target):
+            raise UserError(
+                f"--out {str(out)!r} is a folder that is not an NGSIM dataset (no "
+                f"{META_NAME}, or files besides it); it is never replaced: give a new folder"
+            )
+        if not overwrite:
+            raise UserError(f"{out}: already exists; remove it or pass --overwrite")
+    return target
+
+
+def _install(tmp: Path, target: Path) -> None:
+    """Move the finished dataset ``tmp`` to ``target``, replacing a dataset there; the
+    previous one comes back if the move fails, and no copy of it is left behind."""
+    if target.is_dir() and not any(target.iterdir()):
+        target.rmdir()
+    if not target.exists():
+        tmp.rename(target)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+    old.rmdir()
+    target.rename(old)
+    try:
+        tmp.rename(target)
+    except BaseException:
+        old.rename(target)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 class _NotGrouped(Exception):
@@ -574,8 +656,17 @@ def open_dataset(path: str | Path) -> DatasetInfo:
             else ""
         )
         raise UserError(f"{p}: not an NGSIM dataset (no {META_NAME}){hint}")
-    meta = json.loads(meta_p.read_text())
-    return DatasetInfo(p, meta["periods"], meta)
+    try:
+        meta = json.loads(meta_p.read_text())
+        periods = meta["periods"]
+        for entry in periods.values():
+            float(entry["t_start"]), float(entry["t_end"])
+    except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
+        raise UserError(
+            f"{meta_p}: damaged dataset summary ({type(exc).__name__}: {exc}); convert the "
+            "NGSIM file again (`erpf-sumo ngsim convert SRC --out DATASET --overwrite`)"
+        ) from None
+    return DatasetInfo(p, periods, meta)
 
 
 def resolve_period(info: DatasetInfo, period: str | None) -> str:
@@ -623,7 +714,6 @@ def load_window(
     hi = t0p + end if end is not None else t1p
     if hi < lo:
         raise UserError(f"window {start}:{end} is empty (END before START)")
-    dset = ds.dataset(info.path, format="parquet", partitioning=_partitioning())
     flt = (
         (ds.field("period") == per)
         & (ds.field("bucket") >= math.floor(lo / BUCKET_S))
@@ -631,7 +721,15 @@ def load_window(
         & (ds.field("t") >= lo - 1e-6)
         & (ds.field("t") <= hi + 1e-6)
     )
-    tab = dset.to_table(columns=columns, filter=flt)
+    try:
+        dset = ds.dataset(info.path, format="parquet", partitioning=_partitioning())
+        tab = dset.to_table(columns=columns, filter=flt)
+    except (pa.ArrowException, OSError) as exc:
+        raise UserError(
+            f"{info.path}: a data file of the dataset cannot be read ({str(exc).splitlines()[0]}"
+            "); convert the NGSIM file again (`erpf-sumo ngsim convert SRC --out DATASET "
+            "--overwrite`)"
+        ) from None
     if tab.num_rows == 0:
         raise UserError(
             f"{info.path}: window {start}:{end} s of period {per} has no rows "

@@ -146,6 +146,9 @@ def period_codes(t: np.ndarray) -> tuple[np.ndarray, list[str]]:
     labels : list of str
     """
     slot = np.floor((np.asarray(t, dtype=np.float64) + PERIOD_LEAD_S + PDT_OFFSET_S) / 900.0)
+    ok = np.isfinite(slot)
+    if not ok.all():  # a missing time: its row is dropped in cleaning, any period will do
+        slot = np.where(ok, slot, slot[ok][0] if ok.any() else 0.0)
     slot_i = slot.astype(np.int64)
     lo = int(slot_i.min()) if slot_i.size else 0
     hi = int(slot_i.max()) if slot_i.size else 0

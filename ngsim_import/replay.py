@@ -649,57 +649,78 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
 
 
 def write_replay(res: ReplayResult, out: Path) -> None:
-    """The runner's outputs plus ``replay_trace.parquet`` and ``replay.json``."""
+    """The runner's outputs plus ``replay_trace.parquet`` and ``replay.json``, all moved into
+    ``out`` only once every file is written (:func:`erpf_sumo.outputs.atomic_dir`)."""
+    from erpf_sumo.outputs import atomic_dir
     from erpf_sumo.sim.runner import write_outputs
 
-    write_outputs(res.run, out)
-    res.trace.to_parquet(out / "replay_trace.parquet", index=False)
-    (out / "replay.json").write_text(json.dumps(res.info, indent=2, default=str) + "\n")
+    with atomic_dir(out) as tmp:
+        write_outputs(res.run, tmp)
+        res.trace.to_parquet(tmp / "replay_trace.parquet", index=False)
+        (tmp / "replay.json").write_text(json.dumps(res.info, indent=2, default=str) + "\n")
 
 
 def replay_cli(args: Any) -> int:
-    """Handler of ``erpf-sumo replay``."""
+    """Handler of ``erpf-sumo replay``: ``--out`` is checked before anything is imported or
+    simulated; a raw NGSIM file is imported into a temporary dataset under ``OUT/tmp``,
+    removed afterwards."""
+    import shutil
     import sys
     import tempfile
 
+    from erpf_sumo.outputs import check_out_dir, check_seed
     from erpf_sumo.sim.cli import parse_sets
     from erpf_sumo.sim.runner import SimulationError
 
-    out = Path(args.out)
+    out = check_out_dir(args.out)
+    out_existed = out.exists()
+    seed = check_seed(args.seed)
+    overrides = parse_sets(args.overrides)
+    window = parse_window(args.window)
     data = Path(args.data)
-    if data.is_file():  # a raw NGSIM file: import it first
-        from ngsim_import.dataset import convert
-
-        ds_dir = Path(tempfile.mkdtemp(prefix="ngsim-", dir=_mk(out / "tmp"))) / "dataset"
-        convert(data, ds_dir)
-        data = ds_dir
-    cfg = ReplayConfig(
-        data=data,
-        out=out,
-        period=args.period,
-        window=parse_window(args.window),
-        leader=args.leader,
-        replace=args.replace,
-        controller=args.controller,
-        side=args.side,
-        gap=args.gap,
-        v_ref=args.v_ref,
-        sumo_traffic=args.sumo_traffic,
-        seed=args.seed,
-        end=args.end,
-        overrides=parse_sets(args.overrides),
-        sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
-    )
+    imported: Path | None = None
     try:
-        res = run_replay(cfg, progress=sys.stderr.isatty())
-    except SimulationError as exc:
-        if exc.partial is not None:
-            from erpf_sumo.sim.runner import write_outputs
+        if data.is_file():  # a raw NGSIM file: import it first
+            from ngsim_import.dataset import convert
 
-            write_outputs(exc.partial, out)
-            print(f"partial logs written to {out}", file=sys.stderr)
-        print(f"erpf-sumo replay: simulation error: {exc}", file=sys.stderr)
-        return 3
+            imported = Path(tempfile.mkdtemp(prefix="ngsim-", dir=_mk(out / "tmp")))
+            convert(data, imported / "dataset")
+            data = imported / "dataset"
+        cfg = ReplayConfig(
+            data=data,
+            out=out,
+            period=args.period,
+            window=window,
+            leader=args.leader,
+            replace=args.replace,
+            controller=args.controller,
+            side=args.side,
+            gap=args.gap,
+            v_ref=args.v_ref,
+            sumo_traffic=args.sumo_traffic,
+            seed=seed,
+            end=args.end,
+            overrides=overrides,
+            sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
+        )
+        progress = not getattr(args, "no_progress", False) and sys.stderr.isatty()
+        try:
+            res = run_replay(cfg, progress=progress)
+        except SimulationError as exc:
+            if exc.partial is not None:
+                from erpf_sumo.sim.runner import write_outputs
+
+                write_outputs(exc.partial, out)
+                print(f"partial logs written to {out}", file=sys.stderr)
+            print(f"erpf-sumo replay: simulation error: {exc}", file=sys.stderr)
+            return 3
+    except UserError:
+        if not out_existed:  # bad input: leave no trace of an --out that was not there
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        if imported is not None:
+            shutil.rmtree(imported, ignore_errors=True)
     write_replay(res, out)
     from erpf_sumo.sim.cli import format_summary
 
