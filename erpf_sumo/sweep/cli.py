@@ -45,7 +45,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="parameter study: one parameter set per value (repeatable: every "
                    "combination); KEY may be scoped as CONTROLLER:KEY")
     p.add_argument("--end", type=float, metavar="SECONDS",
-                   help="simulation end time of every run (default: the scenario's)")
+                   help="simulation end time of every run (default: the scenario's); inf: "
+                   "until the ego reaches the end of its road")
     p.add_argument("--timeout", type=float, metavar="SECONDS",
                    help="per-run wall-time limit on the local pool: a run over it is stored "
                    "as failed (default: none)")
@@ -89,9 +90,9 @@ def handle(args: argparse.Namespace) -> int:
         raise UserError(f"--workers must be at least 1, got {args.workers}")
     if args.timeout is not None and not args.timeout > 0:
         raise UserError(f"--timeout must be a positive number of seconds, got {args.timeout}")
-    if args.end is not None and not 0 < args.end < float("inf"):
-        raise UserError(f"--end {args.end}: give a positive, finite number of seconds (the "
-                        "simulation end of every run)")
+    if args.end is not None and not args.end > 0:  # nan and <= 0; inf is allowed
+        raise UserError(f"--end {args.end}: give a positive number of seconds (the simulation "
+                        "end of every run), or inf: until the ego reaches the end of its road")
     overrides = parse_overrides(args.overrides)
     vary = parse_vary(args.vary)
     both = sorted(set(overrides) & set(vary))

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -41,7 +40,8 @@ class RunSpec:
     overrides : tuple of (str, str)
         ``--set KEY=VALUE`` pairs, sorted by key, passed to the runner unchanged.
     end : float or None [s]
-        Simulation end time; None: the scenario's own.
+        Simulation end time; None: the scenario's own; ``math.inf``: until the ego reaches
+        the end of its road.
     sumo_args : tuple of str
         Extra SUMO command-line arguments (what follows ``--`` on the CLI).
     config : str or None
@@ -72,8 +72,9 @@ class RunSpec:
                 or not 0 <= self.seed < SEED_MAX):
             raise ValueError(f"RunSpec.seed must be an integer from 0 to {SEED_MAX - 1} "
                              f"(SUMO's --seed is a 32-bit signed integer), got {self.seed!r}")
-        if self.end is not None and not (math.isfinite(self.end) and self.end > 0):
-            raise ValueError(f"RunSpec.end must be a positive number of seconds, got {self.end!r}")
+        if self.end is not None and not self.end > 0:  # nan and <= 0; inf: to the road's end
+            raise ValueError(f"RunSpec.end must be a positive number of seconds or inf, got "
+                             f"{self.end!r}")
         ov = tuple((str(k), str(v)) for k, v in self.overrides)
         keys = [k for k, _ in ov]
         if len(set(keys)) != len(keys):

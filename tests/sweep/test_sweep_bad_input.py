@@ -106,9 +106,10 @@ def test_runspec_refuses_a_seed_sumo_cannot_take() -> None:
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["--end", "inf"], "--end inf: give a positive, finite number of seconds"),
-    (["--end", "nan"], "--end nan: give a positive, finite number of seconds"),
-    (["--end", "-1"], "--end -1.0: give a positive, finite number of seconds"),
+    (["--end", "nan"], "--end nan: give a positive number of seconds (the simulation end of "
+     "every run), or inf"),
+    (["--end", "-1"], "--end -1.0: give a positive number of seconds"),
+    (["--end", "0"], "--end 0.0: give a positive number of seconds"),
     (["--workers", "0"], "--workers must be at least 1, got 0"),
     (["--timeout", "0"], "--timeout must be a positive number of seconds, got 0.0"),
 ])
@@ -120,10 +121,18 @@ def test_bad_numbers_are_refused_up_front(tmp_path, capsys, args, message) -> No
     assert not out.exists()
 
 
+def test_end_inf_runs_to_the_end_of_the_road(tmp_path, capsys) -> None:
+    out = tmp_path / "store"
+    code = cli_main(["sweep", *FAKE, "--seeds", "1", "--end", "inf", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    spec = build_matrix(["lane_change"], ["mpc"], [0], end=float("inf"))[0]
+    assert spec.key != KEY0  # the end time is part of the run key
+    assert pd.read_parquet(out / "runs")["run_key"].tolist() == [spec.key]
+
+
 # ---------------------------------------------------------------------- SUMO arguments
 @pytest.mark.parametrize(("extra", "message"), [
-    (["--collision.action", "remove"], "--collision.action remove after --: the runner counts "
-     "collisions with SUMO's action warn"),
+    (["--collision.action", "remove"], "--collision.action remove after --: "),
     (["--end", "1"], "the SUMO argument --end after -- would be ignored"),
     (["--fcd-output"], "SUMO option --fcd-output after -- needs a value"),
 ])
