@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 
-<!-- generated on 2026-12-17T07:25:00.480117+00:00 by Eclipse SUMO netconvert 1.28.0
+<!-- generated on 2026-12-17T07:27:49.079429+00:00 by Eclipse SUMO netconvert 1.28.0
 <netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
 
     <input>
@@ -10,6 +10,7 @@
     </input>
 
     <output>
+        <precision value="4"/>
         <output-file value="../roads_merge.net.xml"/>
     </output>
 
@@ -24,58 +25,58 @@
 </netconvertConfiguration>
 -->
 
-<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="5.50" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
+<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="5.5000" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
 
-    <location netOffset="0.00,0.00" convBoundary="0.00,-51.60,1250.00,9.60" origBoundary="0.00,-51.60,1250.00,9.60" projParameter="!"/>
+    <location netOffset="0.0000,0.0000" convBoundary="0.0000,-51.6000,1250.0000,9.6000" origBoundary="0.0000,-51.6000,1250.0000,9.6000" projParameter="!"/>
 
     <edge id=":m1_0" function="internal">
-        <lane id=":m1_0_0" index="0" speed="29.16" length="3.00" width="3.20" shape="498.50,-1.61 501.50,-1.60"/>
+        <lane id=":m1_0_0" index="0" speed="29.1650" length="3.0000" width="3.2000" shape="498.4996,-1.6084 501.4996,-1.6000"/>
     </edge>
     <edge id=":m1_1" function="internal">
-        <lane id=":m1_1_0" index="0" speed="33.33" length="3.00" width="3.20" shape="498.50,1.60 501.50,1.60"/>
-        <lane id=":m1_1_1" index="1" speed="33.33" length="3.00" width="3.20" shape="498.50,4.80 501.50,4.80"/>
-        <lane id=":m1_1_2" index="2" speed="33.33" length="3.00" width="3.20" shape="498.50,8.00 501.50,8.00"/>
+        <lane id=":m1_1_0" index="0" speed="33.3300" length="3.0000" width="3.2000" shape="498.4996,1.6000 501.4996,1.6000"/>
+        <lane id=":m1_1_1" index="1" speed="33.3300" length="3.0000" width="3.2000" shape="498.4996,4.8000 501.4996,4.8000"/>
+        <lane id=":m1_1_2" index="2" speed="33.3300" length="3.0000" width="3.2000" shape="498.4996,8.0000 501.4996,8.0000"/>
     </edge>
     <edge id=":m2_0" function="internal">
-        <lane id=":m2_0_0" index="0" speed="33.33" length="8.00" width="3.20" shape="746.00,1.60 754.00,1.60"/>
-        <lane id=":m2_0_1" index="1" speed="33.33" length="8.00" width="3.20" shape="746.00,4.80 754.00,4.80"/>
-        <lane id=":m2_0_2" index="2" speed="33.33" length="8.00" width="3.20" shape="746.00,8.00 754.00,8.00"/>
+        <lane id=":m2_0_0" index="0" speed="33.3300" length="8.0000" width="3.2000" shape="746.0000,1.6000 754.0000,1.6000"/>
+        <lane id=":m2_0_1" index="1" speed="33.3300" length="8.0000" width="3.2000" shape="746.0000,4.8000 754.0000,4.8000"/>
+        <lane id=":m2_0_2" index="2" speed="33.3300" length="8.0000" width="3.2000" shape="746.0000,8.0000 754.0000,8.0000"/>
     </edge>
 
     <edge id="acc" from="m1" to="m2" priority="-1">
-        <lane id="acc_0" index="0" speed="33.33" length="244.50" width="3.20" acceleration="1" shape="501.50,-1.60 746.00,-1.60"/>
-        <lane id="acc_1" index="1" speed="33.33" length="244.50" width="3.20" shape="501.50,1.60 746.00,1.60"/>
-        <lane id="acc_2" index="2" speed="33.33" length="244.50" width="3.20" shape="501.50,4.80 746.00,4.80"/>
-        <lane id="acc_3" index="3" speed="33.33" length="244.50" width="3.20" shape="501.50,8.00 746.00,8.00"/>
+        <lane id="acc_0" index="0" speed="33.3300" length="244.5004" width="3.2000" acceleration="1" shape="501.4996,-1.6000 746.0000,-1.6000"/>
+        <lane id="acc_1" index="1" speed="33.3300" length="244.5004" width="3.2000" shape="501.4996,1.6000 746.0000,1.6000"/>
+        <lane id="acc_2" index="2" speed="33.3300" length="244.5004" width="3.2000" shape="501.4996,4.8000 746.0000,4.8000"/>
+        <lane id="acc_3" index="3" speed="33.3300" length="244.5004" width="3.2000" shape="501.4996,8.0000 746.0000,8.0000"/>
     </edge>
     <edge id="down" from="m2" to="m3" priority="-1">
-        <lane id="down_0" index="0" speed="33.33" length="496.00" width="3.20" shape="754.00,1.60 1250.00,1.60"/>
-        <lane id="down_1" index="1" speed="33.33" length="496.00" width="3.20" shape="754.00,4.80 1250.00,4.80"/>
-        <lane id="down_2" index="2" speed="33.33" length="496.00" width="3.20" shape="754.00,8.00 1250.00,8.00"/>
+        <lane id="down_0" index="0" speed="33.3300" length="496.0000" width="3.2000" shape="754.0000,1.6000 1250.0000,1.6000"/>
+        <lane id="down_1" index="1" speed="33.3300" length="496.0000" width="3.2000" shape="754.0000,4.8000 1250.0000,4.8000"/>
+        <lane id="down_2" index="2" speed="33.3300" length="496.0000" width="3.2000" shape="754.0000,8.0000 1250.0000,8.0000"/>
     </edge>
-    <edge id="ramp" from="r0" to="m1" priority="-1" spreadType="center" shape="200.00,-51.60 210.00,-48.32 220.00,-45.16 230.00,-42.10 240.00,-39.16 250.00,-36.32 260.00,-33.60 270.00,-30.99 280.00,-28.49 290.00,-26.10 300.00,-23.82 310.00,-21.66 320.00,-19.60 330.00,-17.66 340.00,-15.82 350.00,-14.10 360.00,-12.49 370.00,-10.99 380.00,-9.60 390.00,-8.32 400.00,-7.16 410.00,-6.10 420.00,-5.16 430.00,-4.32 440.00,-3.60 450.00,-2.99 460.00,-2.49 470.00,-2.10 480.00,-1.82 490.00,-1.66 500.00,-1.60">
-        <lane id="ramp_0" index="0" speed="25.00" length="303.96" width="3.20" shape="200.00,-51.60 210.00,-48.32 220.00,-45.16 230.00,-42.10 240.00,-39.16 250.00,-36.32 260.00,-33.60 270.00,-30.99 280.00,-28.49 290.00,-26.10 300.00,-23.82 310.00,-21.66 320.00,-19.60 330.00,-17.66 340.00,-15.82 350.00,-14.10 360.00,-12.49 370.00,-10.99 380.00,-9.60 390.00,-8.32 400.00,-7.16 410.00,-6.10 420.00,-5.16 430.00,-4.32 440.00,-3.60 450.00,-2.99 460.00,-2.49 470.00,-2.10 480.00,-1.82 490.00,-1.66 498.50,-1.61"/>
+    <edge id="ramp" from="r0" to="m1" priority="-1" spreadType="center" shape="200.0000,-51.6000 210.0000,-48.3220 220.0000,-45.1560 230.0000,-42.1000 240.0000,-39.1560 250.0000,-36.3220 260.0000,-33.6000 270.0000,-30.9890 280.0000,-28.4890 290.0000,-26.1000 300.0000,-23.8220 310.0000,-21.6560 320.0000,-19.6000 330.0000,-17.6560 340.0000,-15.8220 350.0000,-14.1000 360.0000,-12.4890 370.0000,-10.9890 380.0000,-9.6000 390.0000,-8.3220 400.0000,-7.1560 410.0000,-6.1000 420.0000,-5.1560 430.0000,-4.3220 440.0000,-3.6000 450.0000,-2.9890 460.0000,-2.4890 470.0000,-2.1000 480.0000,-1.8220 490.0000,-1.6560 500.0000,-1.6000">
+        <lane id="ramp_0" index="0" speed="25.0000" length="303.9646" width="3.2000" shape="200.0000,-51.6000 210.0000,-48.3220 220.0000,-45.1560 230.0000,-42.1000 240.0000,-39.1560 250.0000,-36.3220 260.0000,-33.6000 270.0000,-30.9890 280.0000,-28.4890 290.0000,-26.1000 300.0000,-23.8220 310.0000,-21.6560 320.0000,-19.6000 330.0000,-17.6560 340.0000,-15.8220 350.0000,-14.1000 360.0000,-12.4890 370.0000,-10.9890 380.0000,-9.6000 390.0000,-8.3220 400.0000,-7.1560 410.0000,-6.1000 420.0000,-5.1560 430.0000,-4.3220 440.0000,-3.6000 450.0000,-2.9890 460.0000,-2.4890 470.0000,-2.1000 480.0000,-1.8220 490.0000,-1.6560 498.4996,-1.6084"/>
     </edge>
     <edge id="up" from="m0" to="m1" priority="-1">
-        <lane id="up_0" index="0" speed="33.33" length="498.50" width="3.20" shape="0.00,1.60 498.50,1.60"/>
-        <lane id="up_1" index="1" speed="33.33" length="498.50" width="3.20" shape="0.00,4.80 498.50,4.80"/>
-        <lane id="up_2" index="2" speed="33.33" length="498.50" width="3.20" shape="0.00,8.00 498.50,8.00"/>
+        <lane id="up_0" index="0" speed="33.3300" length="498.4996" width="3.2000" shape="0.0000,1.6000 498.4996,1.6000"/>
+        <lane id="up_1" index="1" speed="33.3300" length="498.4996" width="3.2000" shape="0.0000,4.8000 498.4996,4.8000"/>
+        <lane id="up_2" index="2" speed="33.3300" length="498.4996" width="3.2000" shape="0.0000,8.0000 498.4996,8.0000"/>
     </edge>
 
-    <junction id="m0" type="dead_end" x="0.00" y="9.60" incLanes="" intLanes="" shape="0.00,9.60 0.00,-0.00"/>
-    <junction id="m1" type="priority" x="500.00" y="9.60" incLanes="ramp_0 up_0 up_1 up_2" intLanes=":m1_0_0 :m1_1_0 :m1_1_1 :m1_1_2" shape="501.50,9.60 501.50,-3.20 498.50,-3.21 498.50,9.60">
+    <junction id="m0" type="dead_end" x="0.0000" y="9.6000" incLanes="" intLanes="" shape="0.0000,9.6000 0.0000,-0.0000"/>
+    <junction id="m1" type="priority" x="500.0000" y="9.6000" incLanes="ramp_0 up_0 up_1 up_2" intLanes=":m1_0_0 :m1_1_0 :m1_1_1 :m1_1_2" shape="501.4996,9.6000 501.4996,-3.2000 498.4996,-3.2084 498.4996,9.6000">
         <request index="0" response="0000" foes="0000" cont="0"/>
         <request index="1" response="0000" foes="0000" cont="0"/>
         <request index="2" response="0000" foes="0000" cont="0"/>
         <request index="3" response="0000" foes="0000" cont="0"/>
     </junction>
-    <junction id="m2" type="priority" x="750.00" y="9.60" incLanes="acc_0 acc_1 acc_2 acc_3" intLanes=":m2_0_0 :m2_0_1 :m2_0_2" shape="754.00,9.60 754.00,-0.00 750.97,-0.83 749.03,-2.37 747.79,-2.96 746.00,-3.20 746.00,9.60">
+    <junction id="m2" type="priority" x="750.0000" y="9.6000" incLanes="acc_0 acc_1 acc_2 acc_3" intLanes=":m2_0_0 :m2_0_1 :m2_0_2" shape="754.0000,9.6000 754.0000,-0.0000 750.9686,-0.8296 749.0314,-2.3704 747.7893,-2.9630 746.0000,-3.2000 746.0000,9.6000">
         <request index="0" response="000" foes="000" cont="0"/>
         <request index="1" response="000" foes="000" cont="0"/>
         <request index="2" response="000" foes="000" cont="0"/>
     </junction>
-    <junction id="m3" type="dead_end" x="1250.00" y="9.60" incLanes="down_0 down_1 down_2" intLanes="" shape="1250.00,-0.00 1250.00,9.60"/>
-    <junction id="r0" type="dead_end" x="200.00" y="-51.60" incLanes="" intLanes="" shape="199.50,-50.08 200.50,-53.12"/>
+    <junction id="m3" type="dead_end" x="1250.0000" y="9.6000" incLanes="down_0 down_1 down_2" intLanes="" shape="1250.0000,-0.0000 1250.0000,9.6000"/>
+    <junction id="r0" type="dead_end" x="200.0000" y="-51.6000" incLanes="" intLanes="" shape="199.5016,-50.0796 200.4984,-53.1204"/>
 
     <connection from="acc" to="down" fromLane="1" toLane="0" via=":m2_0_0" dir="s" state="M"/>
     <connection from="acc" to="down" fromLane="2" toLane="1" via=":m2_0_1" dir="s" state="M"/>
