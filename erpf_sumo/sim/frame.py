@@ -26,6 +26,12 @@ edge (an offset polyline of the same shape) has constant d. Of the segments whos
 with the smallest |d|. The heading of the reference, :meth:`RouteFrame.tangent_angle`, is
 continuous: linear in s between the bisector headings at the vertices.
 
+Cost: a point first tries the four segments around its nearest vertex (all segments at once
+on references of up to 16 segments), and all segments only if none of those holds it.
+:meth:`RouteFrame.to_frame` of 12 points takes about 80 us on the bundled curves (139
+segments) and 45 us on the merge net (5 segments), best of repeated calls on a shared 2-core
+machine (2 to 3 times that while the other core is busy).
+
 The point-mass model in (s, d)
 ------------------------------
 The controllers predict s = s0 + v t, d = d0, which neglects the curvature kappa of the
