@@ -314,6 +314,11 @@ class RouteFrame:
         return float(self._sk[-1]) - self._x_origin
 
     @property
+    def d_ref(self) -> float:
+        """[m] frame d of the reference line itself (the centre of the lane it follows)."""
+        return self._d_offset
+
+    @property
     def x_origin(self) -> float:
         """[m] arc length of the reference line at s = 0."""
         return self._x_origin
