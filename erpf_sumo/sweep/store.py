@@ -19,7 +19,7 @@ Leftover temporaries from a killed sweep are removed when the next sweep opens t
 
 The row records the logs it was written with (``logs``: ``steps=ROWS;neighbours=ROWS``),
 so :meth:`ResultStore.scan` can tell a stored run from a damaged one (a file truncated or
-overwritten outside the sweep, a log deleted) by reading only Parquet footers. A sweep
+overwritten outside the sweep, a log from another attempt) by reading only Parquet footers. A sweep
 runs a damaged run of its matrix again; the report skips damaged files and names them.
 """
 
@@ -67,8 +67,8 @@ class StoreScan:
         readable and complete.
     damaged : dict
         ``path -> reason`` (one line) of every file that cannot be read: a runs file or a
-        log that is truncated, not Parquet, has other rows than its run recorded, or is
-        missing though its run recorded it. The run key of a path is its stem.
+        log that is truncated or not Parquet, a log with other rows than its run recorded,
+        or one its run did not write. The run key of a path is its stem.
     """
 
     statuses: dict[str, str] = field(default_factory=dict)
@@ -133,8 +133,9 @@ class ResultStore:
         """Check every stored run's files by their Parquet footers (cheap: no data read).
 
         A run is stored when its runs file is readable and each log its row records is
-        present with the recorded number of rows (logs present but not recorded, as in
-        stores written before rows recorded their logs, need only be readable).
+        readable with the recorded number of rows where it is present (a log that is absent
+        is not damage: a store may be copied without its logs). Logs of rows written before
+        rows recorded their logs need only be readable.
         """
         import pyarrow.parquet as pq
 
@@ -346,8 +347,8 @@ def _check_log(path: Path, recorded: dict[str, int] | None) -> str | None:
     expected = None if recorded is None else recorded.get(kind)
     if recorded is not None and expected is None:
         return "not written with its run (left by an interrupted write)" if exists else None
-    if not exists:
-        return None if expected is None else f"missing (its run recorded {expected} rows)"
+    if not exists:  # logs left out on purpose (a store copied without them) are no damage
+        return None
     try:
         n = pq.read_metadata(path).num_rows
     except Exception as exc:

@@ -150,8 +150,8 @@ def test_sumo_arguments_the_runner_cannot_honour_are_refused(tmp_path, capsys, e
 def _damage(store: Path, how: str) -> Path:
     kind, _, action = how.partition(":")
     path = store / kind / f"{KEY1}.parquet"
-    if action == "delete":
-        path.unlink()
+    if action == "other":  # another run's log in its place
+        path.write_bytes((store / "neighbours" / f"{KEY0}.parquet").read_bytes())
     else:
         _truncate(path)
     return path
@@ -161,7 +161,7 @@ def _damage(store: Path, how: str) -> Path:
     ("runs", "not a complete Parquet file (truncated or overwritten)"),
     ("steps", "not a complete Parquet file (truncated or overwritten)"),
     ("neighbours", "not a complete Parquet file (truncated or overwritten)"),
-    ("steps:delete", f"missing (its run recorded {N_STEPS} rows)"),
+    ("steps:other", f"has {2 * N_STEPS} rows, its run recorded {N_STEPS}"),
 ])
 def test_resume_redoes_a_run_whose_files_are_damaged(tmp_path, capsys, how, reason) -> None:
     store = tmp_path / "store"
@@ -189,6 +189,17 @@ def test_resume_redoes_a_run_whose_files_are_damaged(tmp_path, capsys, how, reas
     assert abs(runs.at[KEY1, "min_clearance_m"] - want["min_clearance_m"]) < 1e-12
     assert len(pd.read_parquet(store / "steps" / f"{KEY1}.parquet")) == N_STEPS
     assert len(pd.read_parquet(store / "neighbours" / f"{KEY1}.parquet")) == 2 * N_STEPS
+
+
+def test_a_store_copied_without_its_logs_keeps_its_runs(tmp_path, capsys) -> None:
+    store = tmp_path / "store"
+    assert _sweep(capsys, store)[0] == 0
+    for log in store.glob("steps/*.parquet"):
+        log.unlink()
+    assert ResultStore(store).scan().statuses == {KEY0: "ok", KEY1: "ok"}
+    code, out, err = _sweep(capsys, store)
+    assert code == 0 and "2 runs: 2 already stored, 0 done" in out
+    assert "unreadable" not in err
 
 
 def test_scan_finds_a_log_left_by_an_interrupted_retry(tmp_path) -> None:
