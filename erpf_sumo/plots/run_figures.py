@@ -157,7 +157,16 @@ class RoadLanes:
 
 
 def _read_lanes(path: Path) -> RoadLanes:
-    df = _read_parquet(path)
+    return lanes_from_frame(_read_parquet(path), path)
+
+
+def lanes_from_frame(df: Any, path: str | Path = "lanes.parquet") -> RoadLanes:
+    """:class:`RoadLanes` from a DataFrame with the columns of ``lanes.parquet``.
+
+    ``path`` names the source in the error messages. Raises UserError for missing or
+    misnamed columns, no rows, non-numeric values, an s that is not strictly increasing,
+    or no lane at all.
+    """
     missing = [c for c in LANE_COLUMNS if c not in df.columns]
     slots = sorted((c for c in df.columns if c.startswith("centre_")),
                    key=lambda c: _slot_index(c, path))
@@ -186,7 +195,7 @@ def _read_lanes(path: Path) -> RoadLanes:
     return RoadLanes(s, y_min, y_max, centre, width)
 
 
-def _slot_index(col: str, path: Path) -> int:
+def _slot_index(col: str, path: str | Path) -> int:
     tail = col[len("centre_"):]
     if not tail.isdigit():
         raise UserError(f"{path}: column {col!r} is not centre_<number>")
@@ -472,10 +481,24 @@ def trajectory_figure(logs: RunLogs, strip_length: float = 80.0, max_strips: int
     t = st["t"].to_numpy(float)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.1
     period = _mark_period(float(t[-1] - t[0]))
-    marks = np.flatnonzero(np.abs(np.mod(t - t[0] + 0.5 * dt, period) - 0.5 * dt) < 0.5 * dt)
+    on_mark = np.abs(t - period * np.round(t / period)) < 0.5 * dt
+    on_mark[0] = True  # the first step, wherever it falls
+    marks = np.flatnonzero(on_mark)
     psi = st["psi"].to_numpy(float) if "psi" in st else np.zeros(len(st))
     steps_index = st["step"].to_numpy() if "step" in st else np.arange(len(st))
     by_id = {vid: rows for vid, rows in nb.groupby("id", sort=False)} if len(nb) else {}
+    # (x, y, psi, length, width, colour, t) of every footprint drawn
+    prints = []
+    for k in marks:
+        prints.append((float(st["x"].iat[k]), float(st["y"].iat[k]), float(psi[k]),
+                       logs.ego_length, logs.ego_width, EGO_COLOUR, float(t[k])))
+        if len(nb):
+            rows = nb[nb["step"] == steps_index[k]]
+            lengths, widths = _sizes(rows)
+            prints += [(float(xn), float(yn), float(h), float(ln), float(wd), logs.colours[vid],
+                        float(t[k])) for vid, xn, yn, h, ln, wd in zip(
+                            rows["id"], rows["x"], rows["y"], neighbour_heading(rows), lengths,
+                            widths, strict=True)]
 
     for i, ax in enumerate(axes):
         lo = x_lo + i * strip
@@ -484,23 +507,13 @@ def trajectory_figure(logs: RunLogs, strip_length: float = 80.0, max_strips: int
             xs, ys = _track(rows, "y", key="x")
             ax.plot(xs, ys, color=logs.colours[vid], lw=1.3, zorder=2)
         ax.plot(st["x"], st["y"], color=EGO_COLOUR, lw=2.0, zorder=3)
-        for k in marks:
-            corners = footprint(float(st["x"].iat[k]), float(st["y"].iat[k]), float(psi[k]),
-                                logs.ego_length, logs.ego_width)
-            ax.add_patch(Polygon(corners, closed=True, fc=EGO_COLOUR, ec="black", lw=0.5,
-                                 alpha=0.85, zorder=5))
-            _time_label(ax, corners, t[k], EGO_COLOUR)
-            if len(nb):
-                rows = nb[nb["step"] == steps_index[k]]
-                headings = neighbour_heading(rows)
-                lengths, widths = _sizes(rows)
-                for j, (vid, xn, yn) in enumerate(zip(rows["id"], rows["x"], rows["y"],
-                                                      strict=True)):
-                    c = footprint(float(xn), float(yn), float(headings[j]), float(lengths[j]),
-                                  float(widths[j]))
-                    ax.add_patch(Polygon(c, closed=True, fc=logs.colours[vid], ec="black",
-                                         lw=0.5, alpha=0.85, zorder=4))
-                    _time_label(ax, c, t[k], logs.colours[vid])
+        for x, y, h, length, width, colour, tk in prints:
+            if not lo - 0.5 * length <= x <= lo + strip + 0.5 * length:
+                continue  # not in this strip
+            corners = footprint(x, y, h, length, width)
+            ax.add_patch(Polygon(corners, closed=True, fc=colour, ec="black", lw=0.5,
+                                 alpha=0.85, zorder=5 if colour == EGO_COLOUR else 4))
+            _time_label(ax, corners, tk, colour)
         ax.set_xlim(lo, lo + strip)
         ax.set_ylim(y_lo, y_hi)
         ax.set_aspect("equal", adjustable="box")
@@ -519,7 +532,8 @@ def trajectory_figure(logs: RunLogs, strip_length: float = 80.0, max_strips: int
 
 
 def _time_label(ax: Any, corners: FloatArray, t: float, colour: Any) -> None:
-    ax.text(float(corners[:, 0].mean()), float(corners[:, 1].max()) + 0.25, f"{t:.0f}",
+    text = f"{t:.1f}".rstrip("0").rstrip(".")
+    ax.text(float(corners[:, 0].mean()), float(corners[:, 1].max()) + 0.25, text,
             ha="center", va="bottom", fontsize=6, color=colour, zorder=6, clip_on=True)
 
 
