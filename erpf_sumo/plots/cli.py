@@ -62,9 +62,13 @@ neighbours.parquet; optionally lanes.parquet). Written into --out (default RUN_D
 
 x is along the road and y across it (road frame, metres). The road is drawn from
 RUN_DIR/lanes.parquet (columns s, y_min, y_max, centre_0 ... centre_{L-1}, one row per
-knot along the road); without it no road is drawn and the titles say so. Controllers that
-log no EF or ellipse axes (mpc) get those panels marked as such. Files already in --out
-other than these are kept; these are replaced only when all were written.
+knot along the road); without it no road is drawn and the titles say so. The ego is drawn
+5 x 2 m unless summary.json gives ego_length_m and ego_width_m. A controller that logs no
+EF or ellipse axes gets those panels marked as such. Files already in --out other than
+these are kept; these are replaced only when all of them were written.
+
+From Python: erpf_sumo.plots.run_figures.load_run(RUN_DIR), then write_run_figures(logs,
+DIR) and write_animation(logs, PATH), or one figure at a time from FIGURES.
 """
 
 

@@ -26,7 +26,8 @@ def _steps(n: int = N_STEPS) -> pd.DataFrame:
     y = np.clip(1.75 + 0.3 * np.maximum(k - 5, 0), 1.75, 5.25)
     return pd.DataFrame({
         "t": DT * (k + 1), "x": 3.0 * k, "y": y, "v": 30.0 - 0.05 * k, "psi": np.zeros(n),
-        "accel": np.full(n, -0.5), "v_lat": np.gradient(y, DT), "y_ref": np.full(n, 5.25),
+        "accel": np.full(n, -0.5), "v_lat": np.diff(y, prepend=y[:1]) / DT,
+        "y_ref": np.full(n, 5.25),
         "target_lane": np.ones(n, dtype=np.int64), "lane": (y > 3.5).astype(np.int64),
         "solve_time_s": 1e-3 * (1.0 + 0.1 * k), "status": ["solved"] * n,
         "fallback": k == 7, "min_clearance_m": 30.0 - 0.5 * k, "min_ttc_s": np.full(n, 4.0),
@@ -152,6 +153,29 @@ def test_controller_without_diagnostics(tmp_path, capsys):
     assert "controller mpc logged no EF" in texts
     assert len(fig.axes[1].lines) == 0  # no EF curves drawn
     assert len(fig.axes[0].lines) == 2  # the distances of lv and lf
+
+
+def test_ego_size_from_the_summary(tmp_path):
+    run = make_run(tmp_path / "run")
+    summary = json.loads((run / "summary.json").read_text())
+    summary.update(ego_length_m=4.2, ego_width_m=1.8)
+    (run / "summary.json").write_text(json.dumps(summary))
+    logs = rf.load_run(run)
+    assert (logs.ego_length, logs.ego_width, logs.ego_size_logged) == (4.2, 1.8, True)
+    view = rf.BirdsEye(logs)
+    xy = view.ego.get_xy()
+    assert (np.ptp(xy[:, 0]), np.ptp(xy[:, 1])) == pytest.approx((4.2, 1.8), abs=1e-9)
+    assert "ego size" not in view.title.get_text()
+    assert rf.BirdsEye(rf.load_run(make_run(tmp_path / "other"))).title.get_text().count(
+        "ego size not logged: 5 x 2 m assumed") == 1
+
+
+def test_a_run_of_one_step(tmp_path, capsys):
+    run = make_run(tmp_path / "run", n=1)
+    assert main(["plot", str(run), "--animation", "--no-progress"]) == 0
+    with Image.open(run / "plots" / "birdseye.gif") as gif:
+        assert gif.n_frames == 1
+    assert len(list((run / "plots").glob("*.png"))) == len(PNGS)
 
 
 # ----------------------------------------------------------------------------- lanes
