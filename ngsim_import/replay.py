@@ -560,7 +560,6 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
         "v_ref": f"{v_ref:.4f}",
         "home_lane": str(home),
         "x_origin": "0",
-        "road_edge": MAIN_EDGE,
         "control_period": "0.1",
         "sensing_radius": "100",
     }

@@ -5,9 +5,10 @@ The simulation loop builds an :class:`Observation` each control period, calls
 kind of controller it holds.
 
 Frames and units: all positions are in the *road frame* (x along the road in the
-direction of travel, y to the left, metres, origin at the right road edge of the section),
-speeds in m/s, times in s. The SUMO-xy to road-frame mapping lives in
-:mod:`erpf_sumo.sim.road` only.
+direction of travel, y to the left, metres, y = 0 on the right road edge where the ego's
+route starts; on a curved road x is the arc length along it and y the offset across it),
+speeds in m/s, times in s. The SUMO x-y to road-frame mapping lives in
+:mod:`erpf_sumo.sim.frame` only.
 """
 
 from __future__ import annotations

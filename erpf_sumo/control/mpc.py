@@ -174,10 +174,11 @@ class RiskMPC:
         (N,) each, or None where the road does not change ahead (``obs.road.ahead`` None);
         and the speed bound (N,): min(v_max, the road's) at the x each step reaches.
 
-        Each step takes the tighter of the rows at two predictions of its x: the rollout of
-        ``U`` and constant speed, so that a plan that speeds up still meets a narrowing or a
-        lower limit in time; a lower limit ahead lowers the bound before it at
-        ``limit_decel`` (:meth:`RoadAhead.speed_bound`).
+        Each step takes the tightest of the rows under the footprint's front and rear
+        (x +- half the ego's length) at two predictions of its x: the rollout of ``U`` and
+        constant speed, so that the whole car is inside the road and a plan that speeds up
+        still meets a narrowing or a lower limit in time; a lower limit ahead lowers the
+        bound before it at ``limit_decel`` (:meth:`RoadAhead.speed_bound`).
         """
         p = self.params
         N = p.N
@@ -185,13 +186,15 @@ class RiskMPC:
         if ahead is None:
             return None, np.full(N, p.v_max)
         half = 0.5 * obs.ego_width + p.y_margin
+        reach = 0.5 * obs.ego_length
         x_plan = self.rollout(s0, U)[1:, 0]
         x_cv = s0[0] + s0[2] * self._t_k[0, 1:]
-        lo_a, hi_a, _ = ahead.at(x_plan)
-        lo_b, hi_b, _ = ahead.at(x_cv)
-        v_lim = ahead.speed_bound(np.concatenate([x_plan, x_cv]), p.limit_decel)
-        edges = (np.maximum(lo_a, lo_b) + half, np.minimum(hi_a, hi_b) - half)
-        return edges, np.minimum(p.v_max, np.minimum(v_lim[:N], v_lim[N:]))
+        # rows under the footprint's front and rear, for both predictions: (4, N)
+        x = np.stack([x_plan + reach, x_plan - reach, x_cv + reach, x_cv - reach])
+        lo, hi, _ = ahead.at(x)
+        v_lim = ahead.speed_bound(x, p.limit_decel).min(axis=0)
+        edges = (lo.max(axis=0) + half, hi.min(axis=0) - half)
+        return edges, np.minimum(p.v_max, v_lim)
 
     def _initial_guess(self) -> FloatArray:
         if self._U_prev is None:

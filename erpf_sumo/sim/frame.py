@@ -5,8 +5,8 @@ route's first edge and follows the net's lane connections, through the junction-
 lanes, to the end of the route (never lane indices: SUMO renumbers the lanes of an edge when a
 lane is added on the right). s is the arc length along the reference line minus ``x_origin``;
 d is the signed lateral offset (left positive) plus the constant that puts d = 0 on the right
-road edge of the route's first edge at its start. On one straight edge this is the affine map
-of :class:`erpf_sumo.sim.road.RoadFrame` (x along the road, y from the right road edge).
+road edge of the route's first edge at its start. On one straight edge this is an affine map
+(x along the road, y from the right road edge).
 
 Geometry
 --------

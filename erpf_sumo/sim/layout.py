@@ -37,8 +37,10 @@ from __future__ import annotations
 import functools
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.special import ndtr, ndtri
@@ -318,3 +320,37 @@ def write_randomised_routes(route_files: tuple[Path, ...], net_file: Path, ego_i
         ET.ElementTree(root).write(dst, encoding="UTF-8", xml_declaration=True)
         paths.append(dst)
     return paths, layout, jit
+
+
+def randomised_route_files(files: Any, params: Any, seed: int, sumo_args: Sequence[str],
+                           rng: np.random.Generator, out_dir: Path
+                           ) -> tuple[list[Path], Layout | None, Jitter | None]:
+    """Route-file copies in ``out_dir`` with this seed's layout, or ``[]`` when the run uses
+    the scenario's files as they are (seed 0, no jitter and no ``hdv_sigma``).
+
+    ``files`` is the scenario's :class:`~erpf_sumo.sim.scenario.ScenarioFiles`, ``params``
+    its :class:`~erpf_sumo.sim.params.ScenarioParams`; ``rng`` is drawn from only when the
+    layout is randomised.
+
+    Raises
+    ------
+    UserError
+        Route files given after ``--`` (they cannot be randomised), or no ``<net-file>``.
+    """
+    randomise = seed > 0 and params.randomises_layout
+    if not randomise and math.isnan(params.hdv_sigma):
+        return [], None, None
+    given = {a.split("=", 1)[0] for a in sumo_args if a.startswith("-")}
+    if given & {"-r", "--route-files"}:
+        raise UserError("route files given after -- cannot be randomised: put them in the "
+                        "config's <route-files>, or --set init_pos_jitter=0 --set "
+                        "init_speed_jitter=0 (and leave hdv_sigma unset)")
+    if files.net_file is None:
+        raise UserError(f"{files.config}: no <net-file>; init_pos_jitter, "
+                        "init_speed_jitter and hdv_sigma need it (or set them to 0 / nan)")
+    return write_randomised_routes(
+        files.route_files, files.net_file, files.ego_id, files.ego_depart, out_dir,
+        pos_jitter=params.init_pos_jitter, speed_jitter=params.init_speed_jitter,
+        min_gap=params.init_min_gap, dist=params.init_jitter_dist,
+        hdv_sigma=params.hdv_sigma, ego_type=files.ego_attrs.get("type", ""),
+        rng=rng if randomise else None)

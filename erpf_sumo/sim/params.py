@@ -35,15 +35,19 @@ class ScenarioParams:
     """Typed, validated scenario settings (all may be set by ``<param>`` or ``--set``)."""
 
     v_ref: float = float("nan")
-    """[m/s] Reference speed of the ego. NaN: the ego's departSpeed."""
+    """[m/s] Reference speed of the ego. NaN: the speed limit where the ego starts times its
+    vType's speedFactor. The ego keeps to each lane's limit unless v_ref is set above it
+    (then the limits are scaled by v_ref / the limit where it starts)."""
     home_lane: int = -1
-    """SUMO lane index (0 = rightmost) the ego keeps and returns to. -1: its departLane."""
+    """SUMO lane index (0 = rightmost) on the first edge of the ego's route of the lane it
+    keeps and returns to (followed along the route as lanes are added or renumbered).
+    -1: its departLane."""
     lane_policy: str = "overtake"
     """'keep' (stay in the home lane), 'fixed' (go to ``target_lane`` and stay), or
     'overtake' (leave the home lane for a free adjacent lane when a slower leader blocks,
     return when past it by ``return_gap``)."""
     target_lane: int = -1
-    """SUMO lane index for lane_policy 'fixed'."""
+    """SUMO lane index on the first edge of the ego's route for lane_policy 'fixed'."""
     return_gap: float = 10.0
     """[m] Bumper-to-bumper gap ahead of the overtaken vehicle before returning home."""
     block_headway: float = 3.0
@@ -96,9 +100,8 @@ class ScenarioParams:
     lane_tolerance: float = 0.25
     """[m] Metric: a lane change is complete once |y - target centre| is below this."""
     x_origin: float = 0.0
-    """[m] Distance along the road edge of road-frame x = 0 (so vehicles behind fit)."""
-    road_edge: str = ""
-    """SUMO edge the road frame is built from; '' picks the edge with the most lanes."""
+    """[m] Distance along the ego's route (from the start of its first edge) of road-frame
+    x = 0 (so that vehicles behind the ego have x > 0 when that is convenient)."""
     lateral_resolution: float = 0.25
     """[m] SUMO sublane resolution (``--lateral-resolution``)."""
 

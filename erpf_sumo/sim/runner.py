@@ -1,15 +1,25 @@
 """The closed loop: SUMO (libsumo) drives the traffic, a registered controller drives the ego.
 
-One simulation per process (libsumo is a singleton). Each control period the runner
+One simulation per process (libsumo is a singleton). :func:`run_scenario` reads top to
+bottom; each job is a module of its own:
 
-1. reads the sensed vehicles from a context subscription around the ego (one call),
-2. maps them to the road frame (:mod:`erpf_sumo.sim.road`), asks the behaviour layer
-   (:mod:`erpf_sumo.sim.reference`) for the target lane, builds an
-   :class:`~erpf_sumo.control.base.Observation` and calls ``controller.step``;
-3. applies the command for the period: each SUMO step it integrates the point mass
-   (x, y, v) with (a, v_y), moves the ego with ``vehicle.moveToXY(keepRoute=2)`` and a
-   heading angle, sets SUMO's speed to match, calls ``simulationStep`` and checks where SUMO
-   put the ego and whether anything overlaps it.
+=====================================  ================================================
+``sim.overrides``                      ``--set`` / ``<param>`` split into scenario and
+                                       controller parameters
+``sim.sumo_options``                   SUMO's command line, the user's extra arguments
+``sim.layout``                         the seed's randomised initial traffic
+``sim.insertion``                      stepping until the ego has departed
+``sim.coupling``                       the ego: road frame of its route, sensing,
+                                       observation, plant and ``moveToXY``
+``sim.collisions``                     collision onsets (ours and SUMO's)
+``sim.logs``                           growing logs, tables, the run folder
+``sim.metrics``                        the summary's metrics
+=====================================  ================================================
+
+Each control period the runner senses the vehicles around the ego, asks the behaviour
+layer (:mod:`erpf_sumo.sim.reference`) for the target lane, builds the controller's
+observation and calls ``controller.step``; then, for each SUMO step of the period, it
+integrates the command, places the ego, steps SUMO and checks for collisions.
 
 The ego's own speed and lane-change logic are off (speed mode 0, lane-change mode 0); the
 HDVs keep SUMO's car-following and SL2015 sublane lane changing, so they react to the ego.
@@ -19,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -28,26 +39,27 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from erpf_sumo.control.base import Command, Neighbours, Observation
+from erpf_sumo.control.base import Command
 from erpf_sumo.errors import UserError
-from erpf_sumo.outputs import atomic_dir, check_seed
-from erpf_sumo.sim import geometry
+from erpf_sumo.outputs import check_seed
+from erpf_sumo.sim import sumo_options
+from erpf_sumo.sim.collisions import CollisionCounter
+from erpf_sumo.sim.coupling import EgoCoupling, Sensed
+from erpf_sumo.sim.frame import RouteFrame
 from erpf_sumo.sim.hdv import RandomAccelerations, hold_constant
+from erpf_sumo.sim.insertion import EgoNotInserted, step_until_departed
+from erpf_sumo.sim.layout import randomised_route_files
+from erpf_sumo.sim.logs import RunLogs, lanes_frame, write_outputs
 from erpf_sumo.sim.metrics import summarise
+from erpf_sumo.sim.overrides import controller_param_names, split_overrides
 from erpf_sumo.sim.params import ScenarioParams
 from erpf_sumo.sim.reference import LaneReference
-from erpf_sumo.sim.road import RoadFrame
 from erpf_sumo.sim.scenario import ScenarioFiles, read_scenario
-from erpf_sumo.sim.sumo_options import BASE_OPTIONS as _BASE_OPTIONS
-from erpf_sumo.sim.sumo_options import GUI_OPTIONS as _GUI_OPTIONS
-from erpf_sumo.sim.sumo_options import check_display as _check_display
-from erpf_sumo.sim.sumo_options import close as _close
-from erpf_sumo.sim.sumo_options import gui_binary as _gui_binary
-from erpf_sumo.sim.sumo_options import merge_options as _merge_options
-from erpf_sumo.sim.sumo_options import sumo_module as _sumo_module
-from erpf_sumo.sim.sumo_options import user_option
 
-_END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of the road edge
+__all__ = ["RunConfig", "RunResult", "SimContext", "SimulationError", "StepHook",
+           "run_scenario", "write_outputs"]
+
+_END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of its route
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
 
 
@@ -68,7 +80,7 @@ class RunConfig:
         0 <= seed < 2**31.
     end : float | None [s]
         Simulation end; None: the config's ``<end>`` (20 s if it has none); ``math.inf``:
-        until the ego reaches the end of its road edge (the run then completes).
+        until the ego reaches the end of its route (the run then completes).
     overrides : Mapping[str, str]
         ``--set KEY=VALUE``: scenario parameters (:class:`ScenarioParams`) or controller /
         risk parameters by name.
@@ -113,6 +125,8 @@ class RunResult:
         One row per control step.
     neighbours : pandas.DataFrame
         One row per control step and sensed neighbour.
+    lanes : pandas.DataFrame or None
+        The road along the ego's route (:func:`erpf_sumo.sim.logs.lanes_frame`).
     warnings : list[str]
         What the user should know about the run although it ran: the ego starting on top
         of another vehicle, no traffic at all, SUMO's warnings (counted in the summary's
@@ -123,6 +137,7 @@ class RunResult:
     steps: Any
     neighbours: Any
     warnings: list[str] = field(default_factory=list)
+    lanes: Any = None
 
 
 class SimulationError(Exception):
@@ -141,7 +156,8 @@ class SimContext:
     ----------
     traci : module
         The libsumo (or, with --gui, traci) module of the running simulation.
-    road : RoadFrame
+    road : RouteFrame
+        The road frame of the ego's route (SUMO x-y <-> road-frame s, d).
     time : float [s]
         Current simulation time.
     step_length : float [s]
@@ -152,7 +168,7 @@ class SimContext:
     """
 
     traci: Any
-    road: RoadFrame
+    road: RouteFrame
     time: float
     step_length: float
     ego_id: str
@@ -170,128 +186,6 @@ class StepHook(Protocol):
         """Called before every ``simulationStep`` (``ctx.time`` is the current time)."""
 
 
-# ---------------------------------------------------------------------------- set-up
-def _split_overrides(
-    values: Mapping[str, str], controller: str, source: str
-) -> tuple[dict[str, str], dict[str, str]]:
-    """Split ``values`` into scenario and controller parameters (unknown names: UserError)."""
-    scen_names = ScenarioParams.names()
-    ctrl_names: list[str] | None
-    try:
-        from erpf_sumo.control.controllers import controller_params
-    except ImportError:  # the controller module does not list its parameters (yet)
-        ctrl_names = None
-    else:
-        from erpf_sumo.control.base import available
-
-        try:
-            ctrl_names = list(controller_params(controller))
-        except ValueError as exc:
-            # A controller registered elsewhere (not listed by the built-in module) gets its
-            # parameters checked by its own factory.
-            if controller not in available():
-                raise UserError(str(exc)) from None
-            ctrl_names = None
-    scen: dict[str, str] = {}
-    ctrl: dict[str, str] = {}
-    for key, val in values.items():
-        if key in scen_names:
-            scen[key] = val
-        elif ctrl_names is None or key in ctrl_names:
-            ctrl[key] = val
-        else:
-            raise UserError(
-                f"{source}: unknown parameter {key!r}. Scenario parameters: "
-                f"{', '.join(scen_names)}. Parameters of controller {controller!r}: "
-                f"{', '.join(ctrl_names) or 'none'}"
-            )
-    return scen, ctrl
-
-
-def _controller_param_names(controller: str) -> list[str]:
-    """Parameter names the built-in controller module lists for ``controller`` ([] if none)."""
-    try:
-        from erpf_sumo.control.controllers import controller_params
-
-        return list(controller_params(controller))
-    except (ImportError, ValueError):
-        return []
-
-
-# ---------------------------------------------------------------------------- the logs
-class _Logs:
-    """Per-control-step and per-SUMO-step numpy arrays that grow with the run (capacity
-    doubled when full, so the memory follows the steps taken, not the requested end; no
-    pandas in the loop)."""
-
-    # name -> (dtype, fill)
-    _CTRL: dict[str, tuple[Any, Any]] = {
-        **{n: (float, np.nan) for n in ("t", "x", "y", "v", "psi", "accel", "v_lat", "y_ref",
-                                        "solve_time_s", "min_clearance", "min_ttc")},
-        "pos_err": (float, 0.0),
-        "target_lane": (np.int64, -1), "lane": (np.int64, -1),
-        **{n: (np.int64, 0) for n in ("iterations", "n_nb", "collision_onsets",
-                                      "sumo_collision_onsets")},
-        "fallback": (bool, False), "status": (object, None),
-    }
-    _FINE: dict[str, tuple[Any, Any]] = {n: (float, np.nan)
-                                         for n in ("fine_t", "fine_clear", "fine_ttc")}
-
-    def __init__(self, capacity: int = 256) -> None:
-        self.k = 0  # control steps logged
-        self.j = 0  # SUMO steps logged
-        for names in (self._CTRL, self._FINE):
-            for name, (dtype, fill) in names.items():
-                setattr(self, name, np.full(capacity, fill, dtype=dtype))
-        self.nb_chunks: list[dict[str, np.ndarray]] = []
-
-    @property
-    def capacity(self) -> int:
-        """Allocated control steps."""
-        return len(self.t)
-
-    @staticmethod
-    def _grow(obj: Any, names: dict[str, tuple[Any, Any]], need: int) -> None:
-        first = getattr(obj, next(iter(names)))
-        if need <= len(first):
-            return
-        size = max(need, 2 * len(first))
-        for name, (dtype, fill) in names.items():
-            old = getattr(obj, name)
-            new = np.full(size, fill, dtype=dtype)
-            new[: len(old)] = old
-            setattr(obj, name, new)
-
-    def reserve(self, n_ctrl: int) -> None:
-        """Room for control steps 0..n_ctrl-1."""
-        self._grow(self, self._CTRL, n_ctrl)
-
-    def add_fine(self, t: float, clear: float, ttc: float) -> None:
-        self._grow(self, self._FINE, self.j + 1)
-        self.fine_t[self.j], self.fine_clear[self.j], self.fine_ttc[self.j] = t, clear, ttc
-        self.j += 1
-
-
-@dataclass
-class _Sensed:
-    """Sensed vehicles at one SUMO step, road frame, footprint centres. Arrays are (M,)."""
-
-    ids: tuple[str, ...]
-    x: np.ndarray
-    y: np.ndarray
-    psi: np.ndarray
-    vx: np.ndarray
-    vy: np.ndarray
-    length: np.ndarray
-    width: np.ndarray
-    clearance: np.ndarray
-    overlap: np.ndarray
-    ttc: np.ndarray
-
-    def neighbours(self) -> Neighbours:
-        return Neighbours(self.ids, self.x, self.y, self.vx, self.vy, self.length, self.width)
-
-
 # ---------------------------------------------------------------------------- the run
 class _Run:
     """State of one closed-loop run (an implementation detail of :func:`run_scenario`)."""
@@ -301,21 +195,24 @@ class _Run:
         self.hooks = tuple(hooks)
         self.progress = progress
         self.files: ScenarioFiles = read_scenario(cfg.config, cfg.ego_id)
-        scen_file, ctrl_file = _split_overrides(
+        scen_file, ctrl_file = split_overrides(
             self.files.ego_params, cfg.controller,
             f"{self.files.ego_file}: <param> of {cfg.ego_id!r}",
         )
-        scen_set, ctrl_set = _split_overrides(cfg.overrides, cfg.controller, "--set")
+        scen_set, ctrl_set = split_overrides(cfg.overrides, cfg.controller, "--set")
         try:
             params = ScenarioParams().with_values(scen_file, f"<param> of {cfg.ego_id!r}")
             self.params = params.with_values(scen_set, "--set")
         except ValueError as exc:
             raise UserError(str(exc)) from None
+        if self.files.net_file is None:
+            raise UserError(f"{cfg.config}: no <net-file>; the road frame follows the ego's "
+                            "route through the network, so the config must name it")
         from erpf_sumo.control import base as control_base
 
         ctrl = {**ctrl_file, **ctrl_set}
         # The controller's sample time follows the control period unless set explicitly.
-        if "dt" not in ctrl and "dt" in _controller_param_names(cfg.controller):
+        if "dt" not in ctrl and "dt" in controller_param_names(cfg.controller):
             ctrl["dt"] = repr(self.params.control_period)
         try:
             self.controller = control_base.make_controller(cfg.controller, **ctrl)
@@ -326,60 +223,59 @@ class _Run:
         if self.end <= self.files.ego_depart:
             raise UserError(f"the run ends at {self.end} s, before the ego departs at "
                             f"{self.files.ego_depart} s; raise --end")
-        self.tc = _sumo_module(cfg.gui)
+        self.tc = sumo_options.sumo_module(cfg.gui)
         if cfg.gui:
-            _check_display()
+            sumo_options.check_display()
         self.rng = np.random.default_rng(cfg.seed)
         self.constant_hdvs = self.params.hdv_model == "constant"
         self.hdv = RandomAccelerations(self.params.hdv_accel_rate, self.params.hdv_accel_max,
                                        self.params.hdv_accel_duration, self.rng,
                                        hold=self.constant_hdvs)
         self._held: set[str] = set()
-        self._tmp: Any = None  # TemporaryDirectory of randomised route files
+        self._tmp = tempfile.TemporaryDirectory(prefix="erpf_sumo_run_")
         self.init_layout = "nominal"
         self.jitter: tuple[Any, Any] | None = None  # (Layout, Jitter) when randomised
-        self.logs: _Logs | None = None
+        self.logs: RunLogs | None = None
+        self.ego: EgoCoupling | None = None
+        self.collisions = CollisionCounter(cfg.ego_id)
         self.error = ""
-        self.collisions = 0
-        self.sumo_collisions = 0
-        self._overlapping: set[str] = set()
-        self._sumo_colliding: set[str] = set()
         self.initial_overlaps: tuple[str, ...] = ()
         self.departed = 0  # vehicles SUMO inserted (the ego included)
         self.reached_road_end = False
         self.warnings: list[str] = []
-        self._logdir: Any = None  # TemporaryDirectory of SUMO's error log
         self.error_log: Path | None = None
         self.t_wall0 = time.perf_counter()
 
     # ------------------------------------------------------------------ SUMO start
     def start(self) -> None:
         cfg, tc = self.cfg, self.tc
-        binary = _gui_binary() if cfg.gui else "sumo"
+        tmp = Path(self._tmp.name)
+        binary = sumo_options.gui_binary() if cfg.gui else "sumo"
         ours: tuple[str, ...] = ("--lateral-resolution", repr(self.params.lateral_resolution),
-                                 *_BASE_OPTIONS)
-        routes = self._randomised_routes()
+                                 *sumo_options.BASE_OPTIONS)
+        routes, layout, jit = randomised_route_files(self.files, self.params, cfg.seed,
+                                                     cfg.sumo_args, self.rng, tmp)
+        if jit is not None and layout is not None:
+            self.init_layout = "randomised"
+            self.jitter = (layout, jit)
         if routes:
             ours = ("--route-files", ",".join(map(str, routes)), *ours)
         # SUMO's warnings (it also prints them to stderr) are read back from its error log.
-        user_log = user_option(cfg.sumo_args, "error-log")
+        user_log = sumo_options.user_option(cfg.sumo_args, "error-log")
         if user_log is None:
-            import tempfile
-
-            self._logdir = tempfile.TemporaryDirectory(prefix="erpf_sumo_log_")
-            self.error_log = Path(self._logdir.name) / "sumo_errors.log"
+            self.error_log = tmp / "sumo_errors.log"
             ours = (*ours, "--error-log", str(self.error_log))
         else:
             self.error_log = Path(user_log)
         cmd = [binary, "-c", str(cfg.config), "--seed", str(int(cfg.seed)),
-               *_merge_options(ours, cfg.sumo_args)]
+               *sumo_options.merge_options(ours, cfg.sumo_args)]
         if cfg.gui:
-            cmd += list(_GUI_OPTIONS)
-        _close(tc)  # one simulation per process: never run on top of a stale one
+            cmd += list(sumo_options.GUI_OPTIONS)
+        sumo_options.close(tc)  # one simulation per process: never run on top of a stale one
         try:
             tc.start(cmd)
         except (tc.TraCIException, tc.FatalTraCIError) as exc:
-            _close(tc)
+            sumo_options.close(tc)
             msg = str(exc).strip().replace("\n", ";")
             raise UserError(f"SUMO could not load {cfg.config}: {msg}") from None
         self.dt = float(tc.simulation.getDeltaT())
@@ -392,56 +288,16 @@ class _Run:
             )
         self.n_sub = int(round(ratio))
 
-    def _randomised_routes(self) -> list[Path]:
-        """Route-file copies with this seed's layout (:mod:`erpf_sumo.sim.layout`), or []."""
-        p, files = self.params, self.files
-        randomise = self.cfg.seed > 0 and p.randomises_layout
-        if not randomise and math.isnan(p.hdv_sigma):
-            return []
-        given = {a.split("=", 1)[0] for a in self.cfg.sumo_args if a.startswith("-")}
-        if given & {"-r", "--route-files"}:
-            raise UserError("route files given after -- cannot be randomised: put them in the "
-                            "config's <route-files>, or --set init_pos_jitter=0 --set "
-                            "init_speed_jitter=0 (and leave hdv_sigma unset)")
-        if files.net_file is None:
-            raise UserError(f"{self.cfg.config}: no <net-file>; init_pos_jitter, "
-                            "init_speed_jitter and hdv_sigma need it (or set them to 0 / nan)")
-        import tempfile
-
-        from erpf_sumo.sim.layout import write_randomised_routes
-
-        self._tmp = tempfile.TemporaryDirectory(prefix="erpf_sumo_routes_")
-        try:
-            paths, layout, jit = write_randomised_routes(
-                files.route_files, files.net_file, self.cfg.ego_id, files.ego_depart,
-                Path(self._tmp.name), pos_jitter=p.init_pos_jitter,
-                speed_jitter=p.init_speed_jitter, min_gap=p.init_min_gap,
-                dist=p.init_jitter_dist, hdv_sigma=p.hdv_sigma,
-                ego_type=files.ego_attrs.get("type", ""), rng=self.rng if randomise else None)
-        except BaseException:
-            self.cleanup()
-            raise
-        if jit is not None and layout is not None:
-            self.init_layout = "randomised"
-            self.jitter = (layout, jit)
-        return paths
-
     def cleanup(self) -> None:
         """Delete the randomised route files and SUMO's error log (idempotent)."""
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
-        if self._logdir is not None:
-            self._logdir.cleanup()
-            self._logdir = None
 
     def add_sumo_messages(self, result: RunResult) -> None:
         """After SUMO closed (it writes its error log then): SUMO's warnings, the absence of
         traffic, into ``result``'s summary and warnings."""
-        lines: list[str] = []
-        if self.error_log is not None and self.error_log.is_file():
-            text = self.error_log.read_text(errors="replace")
-            lines = [ln.strip() for ln in text.splitlines() if ln.startswith("Warning:")]
+        lines = sumo_options.warnings_in(self.error_log)
         result.summary["sumo_warnings"] = len(lines)
         result.summary["hdvs_inserted"] = max(self.departed - 1, 0) if self.logs else 0
         if lines:
@@ -451,158 +307,89 @@ class _Run:
                 f"no HDV was ever inserted: {self.cfg.config.stem} ran with no traffic at all "
                 "(see SUMO's warnings; e.g. a route file not sorted by depart time)")
 
+    # ------------------------------------------------------------------ the ego
     def insert_ego(self) -> None:
-        tc, ego = self.tc, self.cfg.ego_id
-        # Step until the ego's depart time has passed; it must then be on the road.
-        while tc.simulation.getTime() < self.files.ego_depart + 0.5 * self.dt:
-            try:
-                tc.simulationStep()
-            except (tc.TraCIException, tc.FatalTraCIError) as exc:
-                msg = str(exc).strip()
-                if "depart" in msg and repr(ego) in msg:
-                    raise UserError(self._placement_message(msg)) from None
-                raise
-            self.departed += tc.simulation.getDepartedNumber()
-        if ego not in tc.vehicle.getIDList():
-            pending = ego in tc.simulation.getPendingVehicles()
-            why = ("SUMO could not insert it (insertion blocked; set insertionChecks=\"none\" "
-                   "and a free departPos/departLane on the ego)") if pending else \
-                "it is not in the simulation"
-            raise SimulationError(
-                f"ego {ego!r} is not in the simulation at t={tc.simulation.getTime():.2f} s "
-                f"after its depart time {self.files.ego_depart} s: {why}",
-                None,
-            )
-        self._check_depart_pos()
-        tc.vehicle.setSpeedMode(ego, 0)
-        tc.vehicle.setLaneChangeMode(ego, 0)
-        c = tc.constants
-        self.vars = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH, c.VAR_WIDTH)
-        tc.vehicle.subscribe(ego, list(self.vars))
-        tc.vehicle.subscribeContext(ego, c.CMD_GET_VEHICLE_VARIABLE,
-                                    self.params.sensing_radius, list(self.vars))
+        tc, ego_id, files = self.tc, self.cfg.ego_id, self.files
         try:
-            self.road = RoadFrame.from_traci(tc, self.params.road_edge or None,
-                                             self.params.x_origin)
+            self.departed += step_until_departed(tc, files, self.dt)
+        except EgoNotInserted as exc:
+            raise SimulationError(str(exc), None) from None
+        try:
+            self.ego = ego = EgoCoupling.attach(
+                tc, ego_id, str(files.net_file), sensing_radius=self.params.sensing_radius,
+                x_origin=self.params.x_origin)
         except UserError as exc:
-            raise UserError(f"{self.files.net_file or self.cfg.config}: {exc}") from None
-        res = tc.vehicle.getSubscriptionResults(ego)
-        self.ego_len, self.ego_w = float(res[c.VAR_LENGTH]), float(res[c.VAR_WIDTH])
-        fx, fy = self.road.to_road(*res[c.VAR_POSITION])
-        psi = float(self.road.heading_to_road(res[c.VAR_ANGLE]))
-        cx, cy = self.road.front_to_centre(fx, fy, psi, self.ego_len)
-        self.x, self.y, self.v, self.psi = float(cx), float(cy), float(res[c.VAR_SPEED]), psi
-        self.x_start = self.x
-        p = self.params
-        v_ref = p.v_ref if not math.isnan(p.v_ref) else self.v
-        home = p.home_lane if p.home_lane >= 0 else int(self.road.lane_index(self.y))
+            raise UserError(f"{files.net_file}: {exc}") from None
+        self.x_start = ego.x
+        self.params = p = self._resolve_params(ego)
         try:
-            self.params = p = dataclasses.replace(p, v_ref=v_ref, home_lane=home)
+            self.reference = LaneReference(p, self._policy_road(ego), p.home_lane)
         except ValueError as exc:
             raise UserError(f"{self.cfg.config}: {exc}") from None
-        try:
-            self.reference = LaneReference(p, self.road.as_road(), home)
-        except ValueError as exc:
-            raise UserError(f"{self.cfg.config}: {exc}") from None
-        self.road_view = self.road.as_road()
-        self.ctx = SimContext(tc, self.road, float(tc.simulation.getTime()), self.dt, ego, p)
-        self.logs = _Logs()
-        self.sensed = self._sense()
+        self.ctx = SimContext(tc, ego.frame, float(tc.simulation.getTime()), self.dt, ego_id, p)
+        self.logs = RunLogs()
+        self.sensed = ego.sense()
         s = self.sensed
         self.initial_overlaps = tuple(i for i, o in zip(s.ids, s.overlap, strict=True) if o)
         if self.initial_overlaps:
             self.warnings.append(
-                f"the ego {ego!r} starts overlapping {', '.join(self.initial_overlaps)} at "
+                f"the ego {ego_id!r} starts overlapping {', '.join(self.initial_overlaps)} at "
                 f"t={self.ctx.time:.2f} s: that collision is the scenario's placement, not the "
-                f"controller's (move the ego's departPos/departLane in {self.files.ego_file})")
+                f"controller's (move the ego's departPos/departLane in {files.ego_file})")
         self._record_fine()
 
-    def _placement_message(self, sumo_msg: str) -> str:
-        """UserError text for an ego SUMO cannot place (departLane/departPos off the road)."""
-        a, tc = self.files.ego_attrs, self.tc
-        where = ""
-        try:
-            edge = tc.route.getEdges(a["route"])[0]
-            where = (f"; its first edge {edge!r} has lanes 0..{tc.edge.getLaneNumber(edge) - 1}"
-                     f" and is {tc.lane.getLength(edge + '_0'):.1f} m long")
-        except (KeyError, IndexError, tc.TraCIException, tc.FatalTraCIError):
-            pass
-        return (f"{self.files.ego_file}: ego {self.cfg.ego_id!r} cannot be placed "
-                f"(departLane={a.get('departLane', '-')!r}, departPos={a.get('departPos', '-')!r})"
-                f"{where}; SUMO said: {sumo_msg}")
-
-    def _check_depart_pos(self) -> None:
-        """A numeric departPos beyond the ego's first edge (SUMO only warns and puts the ego
-        at the lane end) is bad input."""
-        raw = self.files.ego_attrs.get("departPos", "")
-        try:
-            pos = float(raw)
-        except ValueError:
-            return
-        tc = self.tc
-        length = tc.lane.getLength(tc.vehicle.getLaneID(self.cfg.ego_id))
-        if not -length <= pos <= length:
-            raise UserError(
-                f"{self.files.ego_file}: ego {self.cfg.ego_id!r} has departPos={raw!r}, beyond "
-                f"its edge {tc.vehicle.getRoadID(self.cfg.ego_id)!r} ({length:.1f} m long); "
-                f"give a departPos from 0 to {length:.1f}")
-
-    # ------------------------------------------------------------------ sensing
-    def _sense(self) -> _Sensed:
-        tc, c, road = self.tc, self.tc.constants, self.road
-        res = tc.vehicle.getContextSubscriptionResults(self.cfg.ego_id) or {}
-        ids = tuple(sorted(v for v in res if v != self.cfg.ego_id))
-        m = len(ids)
-        if m:
-            rows = [res[v] for v in ids]
-            pos = np.array([r[c.VAR_POSITION] for r in rows], dtype=float).reshape(m, 2)
-            ang = np.array([r[c.VAR_ANGLE] for r in rows], dtype=float)
-            spd = np.array([r[c.VAR_SPEED] for r in rows], dtype=float)
-            length = np.array([r[c.VAR_LENGTH] for r in rows], dtype=float)
-            width = np.array([r[c.VAR_WIDTH] for r in rows], dtype=float)
+    def _resolve_params(self, ego: EgoCoupling) -> ScenarioParams:
+        """v_ref from the speed limit where the ego starts (unless set), lanes as slots."""
+        p, tc = self.params, self.tc
+        limit = ego.speed_limit_at(ego.x)
+        if math.isnan(p.v_ref):
+            # the vehicle's own speedFactor if its route file sets one, else its vType's
+            # mean (not the draw from the vType's speedDev)
+            if "speedFactor" in self.files.ego_attrs:
+                factor = float(tc.vehicle.getSpeedFactor(ego.ego_id))
+            else:
+                factor = float(tc.vehicletype.getSpeedFactor(tc.vehicle.getTypeID(ego.ego_id)))
+            v_ref = limit * factor if math.isfinite(limit) else ego.v
         else:
-            pos = np.zeros((0, 2))
-            ang = spd = length = width = np.zeros(0)
-        fx, fy = road.to_road(pos[:, 0], pos[:, 1])
-        psi = road.heading_to_road(ang)
-        x, y = road.front_to_centre(fx, fy, psi, length)
-        vx, vy = spd * np.cos(psi), spd * np.sin(psi)
-        ego = (self.x, self.y, self.psi, self.ego_len, self.ego_w)
-        clear, over = geometry.clearance_and_overlap(ego, x, y, psi, length, width)
-        ttc = geometry.longitudinal_ttc(self.x, self.y, self.v, self.ego_len, self.ego_w,
-                                        x, y, vx, length, width)
-        return _Sensed(ids, x, y, psi, vx, vy, length, width, clear, over, ttc)
+            v_ref = p.v_ref
+            if math.isfinite(limit) and v_ref > limit:
+                # an explicit v_ref above the limit: the bound follows the limit, scaled
+                ego.set_speed_scale(v_ref / limit)
+        try:
+            if p.home_lane >= 0:
+                home = ego.slot_of_lane(p.home_lane, what="scenario parameter 'home_lane'")
+            else:
+                home = ego.lane_index()
+                if home < 0:
+                    raise UserError(f"the ego {ego.ego_id!r} starts off the road (road-frame "
+                                    f"d = {ego.y:.2f} m); give it a departLane on its road")
+            target = ego.slot_of_lane(p.target_lane, what="scenario parameter 'target_lane'") \
+                if p.target_lane >= 0 else -1
+            return dataclasses.replace(p, v_ref=v_ref, home_lane=home, target_lane=target)
+        except ValueError as exc:
+            raise UserError(f"{self.cfg.config}: {exc}") from None
+
+    @staticmethod
+    def _policy_road(ego: EgoCoupling) -> Any:
+        """The road the lane policy indexes: every lane slot of the route, at its centre."""
+        road = ego.road()
+        return dataclasses.replace(road, lane_centres=ego.slot_centres())
 
     def _record_fine(self) -> None:
+        """After a SUMO step: collisions and the nearest clearance and TTC."""
         s, logs = self.sensed, self.logs
         assert logs is not None
-        now = {i for i, o in zip(s.ids, s.overlap, strict=True) if o}
-        onsets = len(now - self._overlapping)
-        self._overlapping = now
-        cols = self.tc.simulation.getCollisions()
-        ego = self.cfg.ego_id
-        sumo_now = {c.victim if c.collider == ego else c.collider for c in cols
-                    if ego in (c.collider, c.victim)}
-        sumo_onsets = len(sumo_now - self._sumo_colliding)
-        self._sumo_colliding = sumo_now
-        self.collisions += onsets
-        self.sumo_collisions += sumo_onsets
-        k = logs.k  # onsets after control step k-1 are logged on the next step's row
-        logs.reserve(k + 1)
-        logs.collision_onsets[k] += onsets
-        logs.sumo_collision_onsets[k] += sumo_onsets
-        logs.add_fine(self.ctx.time,
-                      float(s.clearance.min()) if len(s.ids) else math.inf,
-                      float(s.ttc.min()) if len(s.ids) else math.inf)
+        own, sumo = self.collisions.update(s, self.tc)
+        logs.add_onsets(own, sumo)
+        logs.add_fine(self.ctx.time, s.min_clearance(), s.min_ttc())
 
     # ------------------------------------------------------------------ one period
     def control(self) -> Command:
-        s, logs, p = self.sensed, self.logs, self.params
-        assert logs is not None
+        s, logs, p, ego = self.sensed, self.logs, self.params, self.ego
+        assert logs is not None and ego is not None
         nb = s.neighbours()
-        target = self.reference.update(self.x, self.v, self.ego_len, nb)
-        obs = Observation(self.ctx.time, self.x, self.y, self.v, self.ego_len, self.ego_w,
-                          self.road_view, p.v_ref, self.reference.y_ref, nb)
+        target = self.reference.update(ego.x, ego.v, ego.length, nb, ego.lane_state())
+        obs = ego.observation(self.ctx.time, s, p.v_ref, self.reference.y_ref)
         try:
             obs.validate()
         except ValueError as exc:
@@ -621,109 +408,99 @@ class _Run:
                 f"controller {self.cfg.controller!r} returned a non-finite command "
                 f"(accel={cmd.accel}, v_lat={cmd.v_lat}) at t={self.ctx.time:.2f} s"
             )
+        self._log_step(obs, cmd, target, wall, s)
+        return cmd
+
+    def _log_step(self, obs: Any, cmd: Command, target: int, wall: float, s: Sensed) -> None:
+        logs, ego = self.logs, self.ego
+        assert logs is not None and ego is not None
         k = logs.k
         logs.reserve(k + 1)
         logs.t[k], logs.x[k], logs.y[k], logs.v[k], logs.psi[k] = \
-            self.ctx.time, self.x, self.y, self.v, self.psi
+            self.ctx.time, ego.x, ego.y, ego.v, ego.psi
         logs.accel[k], logs.v_lat[k], logs.y_ref[k] = cmd.accel, cmd.v_lat, obs.y_ref
         logs.target_lane[k] = target
-        logs.lane[k] = int(self.road.lane_index(self.y))
+        logs.lane[k] = ego.lane_index()
         logs.solve_time_s[k] = cmd.solve_time_s if cmd.solve_time_s > 0 else wall
         logs.iterations[k] = cmd.iterations
         logs.fallback[k] = cmd.is_fallback
         logs.status[k] = cmd.status
-        logs.n_nb[k] = len(nb)
-        logs.min_clearance[k] = s.clearance.min() if len(nb) else np.inf
-        logs.min_ttc[k] = s.ttc.min() if len(nb) else np.inf
-        if len(nb):
+        m = len(s.ids)
+        logs.n_nb[k] = m
+        logs.min_clearance[k] = s.min_clearance()
+        logs.min_ttc[k] = s.min_ttc()
+        if m:
             chunk: dict[str, np.ndarray] = {
-                "step": np.full(len(nb), k), "t": np.full(len(nb), self.ctx.time),
-                "id": np.array(nb.ids, dtype=object), "x": s.x, "y": s.y, "vx": s.vx,
+                "step": np.full(m, k), "t": np.full(m, self.ctx.time),
+                "id": np.array(s.ids, dtype=object), "x": s.x, "y": s.y, "vx": s.vx,
                 "vy": s.vy, "length": s.length, "width": s.width,
-                "distance_m": np.hypot(s.x - self.x, s.y - self.y),
+                "distance_m": np.hypot(s.x - ego.x, s.y - ego.y),
                 "clearance_m": s.clearance, "overlap": s.overlap, "ttc_s": s.ttc,
             }
             for key, val in cmd.diagnostics.items():
                 arr = np.asarray(val) if not np.isscalar(val) else None
-                if arr is not None and arr.shape == (len(nb),):
+                if arr is not None and arr.shape == (m,):
                     chunk[key] = arr.astype(float)
-            logs.nb_chunks.append(chunk)
+            logs.add_neighbours(chunk)
         logs.k += 1
-        return cmd
 
     def advance(self, cmd: Command) -> None:
         """Apply ``cmd`` for one control period (n_sub SUMO steps)."""
-        tc, ego, road, dt = self.tc, self.cfg.ego_id, self.road, self.dt
-        c = tc.constants
-        logs = self.logs
-        assert logs is not None
+        tc, ego_id, dt, ego, logs = self.tc, self.cfg.ego_id, self.dt, self.ego, self.logs
+        assert ego is not None and logs is not None
+        road_end = ego.frame.s_max - _END_MARGIN
         for _ in range(self.n_sub):
             for hook in self.hooks:
                 hook.before_step(self.ctx)
             if self.hdv.enabled or self.constant_hdvs:
                 ids = [v for v in tc.vehicle.getIDList()
-                       if v != ego and v not in self.ctx.controlled_ids]
+                       if v != ego_id and v not in self.ctx.controlled_ids]
                 if self.constant_hdvs:
                     new_ids = [v for v in ids if v not in self._held]
                     if new_ids:
                         hold_constant(tc, new_ids)
                         self._held.update(new_ids)
                 self.hdv.step(tc, self.ctx.time, dt, ids)
-            v_new = max(self.v + cmd.accel * dt, 0.0)
-            # Exact for a constant acceleration until the speed reaches zero.
-            t_move = dt if cmd.accel >= 0 or self.v + cmd.accel * dt >= 0 else \
-                self.v / -cmd.accel
-            x_new = self.x + self.v * t_move + 0.5 * cmd.accel * t_move**2
-            y_new = self.y + cmd.v_lat * dt
-            psi_new = math.atan2(cmd.v_lat, v_new) if v_new > 0 or cmd.v_lat != 0 else 0.0
-            fx, fy = road.centre_to_front(x_new, y_new, psi_new, self.ego_len)
-            if float(fx) > road.x_end - _END_MARGIN and math.isinf(self.end):
+            state = ego.integrate(cmd, dt)
+            front = ego.front_s(state)
+            if front > road_end and math.isinf(self.end):
                 self.reached_road_end = True  # "until the ego leaves the road": done
                 return
-            self.x, self.y, self.psi, self.v = x_new, y_new, psi_new, v_new
-            if float(fx) > road.x_end - _END_MARGIN:
+            if front > road_end:
                 raise SimulationError(
-                    f"ego {ego!r} reached the end of road edge {road.edge_id!r} at "
-                    f"t={self.ctx.time:.2f} s (its front would be at road x={float(fx):.1f} m;"
-                    f" the edge ends at x={road.x_end:.1f} m); shorten the run with --end or "
-                    "use a longer network"
+                    f"ego {ego_id!r} reached the end of its route (edges "
+                    f"{' '.join(ego.frame.route)}) at t={self.ctx.time:.2f} s (its front would "
+                    f"be at road x={front:.1f} m; the route ends at x={ego.frame.s_max:.1f} m);"
+                    " shorten the run with --end, give the ego a longer route, or --end inf to "
+                    "run until it reaches the end"
                 )
-            sx, sy = road.to_sumo(fx, fy)
-            angle = float(road.heading_to_sumo(self.psi))
-            tc.vehicle.moveToXY(ego, "", -1, float(sx), float(sy), angle, 2)
-            # moveToXY alone makes SUMO's speed the distance moved / dt (the mean over the
-            # step); setSpeed makes it our end-of-step speed, which HDVs react to.
-            tc.vehicle.setSpeed(ego, self.v)
-            tc.vehicle.setPreviousSpeed(ego, self.v)
+            ego.apply(state)
             tc.simulationStep()
             self.departed += tc.simulation.getDepartedNumber()
             self.ctx.time = float(tc.simulation.getTime())
-            res = tc.vehicle.getSubscriptionResults(ego)
-            if not res:
+            err = ego.position_error()
+            if err is None:
                 raise SimulationError(
-                    f"ego {ego!r} was removed from the simulation at t={self.ctx.time:.2f} s "
+                    f"ego {ego_id!r} was removed from the simulation at t={self.ctx.time:.2f} s "
                     "(it left the network, or something removed it)"
                 )
-            px, py = res[c.VAR_POSITION]
-            err = math.hypot(px - float(sx), py - float(sy))
-            k = max(logs.k - 1, 0)
-            logs.pos_err[k] = max(logs.pos_err[k], err)
-            self.sensed = self._sense()
+            logs.add_position_error(err)
+            self.sensed = ego.sense()
             self._record_fine()
 
     # ------------------------------------------------------------------ results
     def result(self, status: str) -> RunResult:
         import pandas as pd
 
-        logs = self.logs
+        logs, ego = self.logs, self.ego
         base = {
             "scenario": self.cfg.config.stem, "config": str(self.cfg.config),
             "controller": self.cfg.controller, "seed": int(self.cfg.seed),
             "status": status, "error": self.error,
         }
-        if logs is None:  # failed before the first control step: every metric empty
+        p = self.params
+        if logs is None or ego is None:  # failed before the first control step
             z = np.zeros(0)
-            p = self.params
             empty = summarise(
                 t=z, x=z, y=z, v=z, accel=z, v_lat=z, y_ref=z, solve_time_s=z,
                 fallback=np.zeros(0, dtype=bool), x_final=0.0, x_start=0.0,
@@ -737,27 +514,26 @@ class _Run:
             return RunResult({**base, **empty}, pd.DataFrame(), pd.DataFrame(),
                              list(self.warnings))
         k, j = logs.k, logs.j
-        p = self.params
         summary = summarise(
             t=logs.t[:k], x=logs.x[:k], y=logs.y[:k], v=logs.v[:k], accel=logs.accel[:k],
             v_lat=logs.v_lat[:k], y_ref=logs.y_ref[:k], solve_time_s=logs.solve_time_s[:k],
-            fallback=logs.fallback[:k], x_final=self.x, x_start=self.x_start,
+            fallback=logs.fallback[:k], x_final=ego.x, x_start=self.x_start,
             control_period=p.control_period, step_length=self.dt,
             fine_clearance=logs.fine_clear[:j], fine_ttc=logs.fine_ttc[:j],
-            collisions=self.collisions, sumo_collisions=self.sumo_collisions,
+            collisions=self.collisions.own, sumo_collisions=self.collisions.sumo,
             v_ref=p.v_ref, clearance_threshold=p.clearance_threshold,
             ttc_threshold=p.ttc_threshold, lane_tolerance=p.lane_tolerance,
-            y_home=float(self.road.lane_centres[p.home_lane]),
+            y_home=float(ego.slot_centres()[p.home_lane]),
         )
+        y_min, y_max = ego.road_edges_at(logs.x[:k])
+        off_road = (logs.y[:k] - 0.5 * ego.width < y_min - 1e-6) | \
+            (logs.y[:k] + 0.5 * ego.width > y_max + 1e-6)
         summary = {**base, **summary,
                    "sim_time_s": float(self.ctx.time - (logs.t[0] if k else self.ctx.time)),
                    "wall_time_s": float(time.perf_counter() - self.t_wall0),
                    "control_period_s": p.control_period, "step_length_s": self.dt,
                    "ego_position_error_max_m": float(logs.pos_err[:k].max()) if k else 0.0,
-                   "off_road_time_s": float(np.count_nonzero(
-                       (logs.y[:k] - 0.5 * self.ego_w < self.road.y_min - 1e-6)
-                       | (logs.y[:k] + 0.5 * self.ego_w > self.road.y_max + 1e-6))
-                       * p.control_period),
+                   "off_road_time_s": float(np.count_nonzero(off_road) * p.control_period),
                    "lane_changes": int(np.count_nonzero(np.diff(logs.lane[:k]))),
                    "target_lane_changes": int(np.count_nonzero(np.diff(logs.target_lane[:k]))),
                    "hdv_accel_episodes": int(self.hdv.episodes),
@@ -765,34 +541,15 @@ class _Run:
                    "init_pos_jitter_m": p.init_pos_jitter,
                    "init_speed_jitter_mps": p.init_speed_jitter,
                    "lane_policy": p.lane_policy, "home_lane": p.home_lane,
+                   "route": " ".join(ego.frame.route),
+                   "ego_length_m": ego.length, "ego_width_m": ego.width,
+                   "speed_limit_start_mps": ego.speed_limit_at(self.x_start),
+                   "speed_limit_scale": ego.speed_limit_scale,
                    "initial_overlaps": len(self.initial_overlaps),
                    "ended_at_road_end": self.reached_road_end}
-        steps = pd.DataFrame({
-            "t": logs.t[:k], "x": logs.x[:k], "y": logs.y[:k], "v": logs.v[:k],
-            "psi": logs.psi[:k], "accel": logs.accel[:k], "v_lat": logs.v_lat[:k],
-            "y_ref": logs.y_ref[:k], "target_lane": logs.target_lane[:k],
-            "lane": logs.lane[:k], "solve_time_s": logs.solve_time_s[:k],
-            "iterations": logs.iterations[:k], "status": logs.status[:k].astype(str),
-            "fallback": logs.fallback[:k], "n_neighbours": logs.n_nb[:k],
-            "min_clearance_m": logs.min_clearance[:k], "min_ttc_s": logs.min_ttc[:k],
-            "collision_onsets": logs.collision_onsets[:k],
-            "sumo_collision_onsets": logs.sumo_collision_onsets[:k],
-            "ego_position_error_m": logs.pos_err[:k],
-        })
-        if logs.nb_chunks:
-            keys = list(dict.fromkeys(kk for ch in logs.nb_chunks for kk in ch))
-            cols = {}
-            for key in keys:
-                parts = [ch[key] if key in ch else np.full(len(ch["step"]), np.nan)
-                         for ch in logs.nb_chunks]
-                cols[key] = np.concatenate(parts)
-            neighbours = pd.DataFrame(cols)
-            neighbours["id"] = neighbours["id"].astype(str)
-        else:
-            neighbours = pd.DataFrame({c: [] for c in (
-                "step", "t", "id", "x", "y", "vx", "vy", "length", "width", "distance_m",
-                "clearance_m", "overlap", "ttc_s")})
-        return RunResult(summary, steps, neighbours, list(self.warnings))
+        steps, neighbours = logs.frames()
+        return RunResult(summary, steps, neighbours, list(self.warnings),
+                         lanes_frame(ego.table))
 
 
 def run_scenario(
@@ -818,8 +575,8 @@ def run_scenario(
         Bad input found before or while loading: missing/malformed files (naming file and
         line), no ego, unknown parameter or controller, inconsistent step lengths.
     SimulationError
-        The run failed after it started (ego not inserted or removed, ego at the end of the
-        road, SUMO raising, a non-finite command); ``.partial`` holds the logs so far.
+        The run failed after it started (ego not inserted or removed, ego at the end of its
+        route, SUMO raising, a non-finite command); ``.partial`` holds the logs so far.
     """
     run = _Run(cfg, hooks, progress)
     tc = run.tc
@@ -827,15 +584,15 @@ def run_scenario(
         try:
             result = _drive(run, progress)
         except SimulationError as exc:
-            _close(tc)  # SUMO writes its error log on closing
+            sumo_options.close(tc)  # SUMO writes its error log on closing
             if exc.partial is not None:
                 run.add_sumo_messages(exc.partial)
             raise
-        _close(tc)
+        sumo_options.close(tc)
         run.add_sumo_messages(result)
         return result
     finally:
-        _close(tc)
+        sumo_options.close(tc)
         run.cleanup()
 
 
@@ -881,27 +638,3 @@ def _drive(run: _Run, progress: bool) -> RunResult:
                          f"SUMO said: {str(exc).strip()})")
         raise SimulationError(run.error, run.result("error")) from None
     return run.result("completed")
-
-
-def write_outputs(result: RunResult, out_dir: Path) -> None:
-    """Write ``summary.json``, ``steps.parquet`` and ``neighbours.parquet`` into ``out_dir``.
-
-    The three files are written into a temporary sibling folder and moved in place only when
-    all are complete (:func:`erpf_sumo.outputs.atomic_dir`): an error while writing (a full
-    disk) leaves ``out_dir`` as it was. Other files in ``out_dir`` are kept.
-    """
-    import json
-
-    def clean(v: Any) -> Any:
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, np.generic):
-            return clean(v.item())
-        return v
-
-    summary = {k: clean(v) for k, v in result.summary.items()}
-    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
-    with atomic_dir(out_dir) as tmp:
-        result.steps.to_parquet(tmp / "steps.parquet", index=False)
-        result.neighbours.to_parquet(tmp / "neighbours.parquet", index=False)
-        (tmp / "summary.json").write_text(text)

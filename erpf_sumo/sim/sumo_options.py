@@ -271,3 +271,11 @@ __all__ = ["BASE_OPTIONS", "GUI_OPTIONS", "check_display", "check_user_args", "c
            "gui_binary", "merge_options", "parse_user_args", "sumo_module",
            "sumo_option_types", "user_option"]
 
+
+
+def warnings_in(error_log: Path | None) -> list[str]:
+    """The warning lines of SUMO's ``--error-log`` (written when SUMO closes); [] if none."""
+    if error_log is None or not Path(error_log).is_file():
+        return []
+    text = Path(error_log).read_text(errors="replace")
+    return [ln.strip() for ln in text.splitlines() if ln.startswith("Warning:")]

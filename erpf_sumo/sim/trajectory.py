@@ -38,9 +38,8 @@ class TrajectoryRecorder:
     def before_step(self, ctx: SimContext) -> None:
         veh, road = ctx.traci.vehicle, ctx.road
         for vid in veh.getIDList():
-            fx, fy = road.to_road(*veh.getPosition(vid))
-            psi = road.heading_to_road(veh.getAngle(vid))
-            cx, cy = road.front_to_centre(fx, fy, psi, veh.getLength(vid))
+            x, y = veh.getPosition(vid)
+            cx, cy, _ = road.sumo_to_pose(x, y, veh.getAngle(vid), veh.getLength(vid))
             self.rows.append((ctx.time, vid, float(cx), float(cy), float(veh.getSpeed(vid))))
 
     def frame(self) -> Any:
@@ -60,7 +59,7 @@ def plot_trajectories(result: RunResult, tracks: Any, road: Any, path: Path,
     result : RunResult
     tracks : DataFrame
         From :meth:`TrajectoryRecorder.frame`.
-    road : RoadFrame
+    road : RouteFrame
     path : Path
         PNG to write.
     marks_every : float [s]
@@ -76,7 +75,10 @@ def plot_trajectories(result: RunResult, tracks: Any, road: Any, path: Path,
     fig, (ax, axv) = plt.subplots(2, 1, figsize=(12, 6.2), height_ratios=[2.2, 1],
                                   constrained_layout=True)
     x_lo, x_hi = float(tracks["x"].min()) - 5, float(tracks["x"].max()) + 5
-    edges = np.concatenate([[0.0], np.cumsum(road.lane_widths)])
+    tab = road.lanes()  # the lanes at the start of the route
+    here = np.isfinite(tab.centre[0])
+    centres, widths = tab.centre[0][here], tab.width[0][here]
+    edges = np.unique(np.round(np.concatenate([centres - widths / 2, centres + widths / 2]), 6))
     for i, yb in enumerate(edges):
         style = "-" if i in (0, len(edges) - 1) else "--"
         ax.axhline(yb, color="0.3", lw=1.2 if style == "-" else 0.8, ls=style, zorder=0)
@@ -100,7 +102,7 @@ def plot_trajectories(result: RunResult, tracks: Any, road: Any, path: Path,
     ax.set_ylim(edges[0] - 0.6, edges[-1] + 0.6)
     ax.set_xlabel("x along the road [m]")
     ax.set_ylabel("y [m]")
-    ax.set_yticks(road.lane_centres)
+    ax.set_yticks(centres)
     ax.legend(loc="upper left", fontsize=8, ncol=len(hdvs) + 1, framealpha=0.9)
     ax.set_title(
         f"{s.get('scenario', '')}: controller {s.get('controller', '')}, seed {s.get('seed')}"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import sumolib
 
-from erpf_sumo.sim.road import RoadFrame
+from erpf_sumo.sim.frame import RouteFrame
 from ngsim_import.frame import (
     LANE_WIDTH,
     RAMP_END,
@@ -52,12 +52,12 @@ def test_geometry_matches_the_frame() -> None:
         assert x0 == pytest.approx(0.0, abs=1e-4)
         assert x1 == pytest.approx(RAMP_END if lid == 7 else SECTION_LENGTH, abs=1e-3)
     assert SECTION_LENGTH == pytest.approx(502.92)
-    # The coupling's road frame is the mainline and coincides with the SUMO frame.
-    road = RoadFrame.from_net_file(NET)
-    assert road.edge_id == "i80" and road.length == pytest.approx(502.92, abs=1e-3)
-    np.testing.assert_allclose(road.origin, [0.0, 0.0], atol=1e-4)
-    assert road.y_max == pytest.approx(Y_LEFT, abs=1e-3)
-    x, y = road.to_road(10.0, 3.0)
+    # The road frame of the mainline route coincides with the SUMO frame.
+    road = RouteFrame.from_net(NET, ["i80"])
+    assert road.s_max == pytest.approx(502.92, abs=1e-3)
+    tab = road.lanes()
+    assert tab.y_max[0] == pytest.approx(Y_LEFT, abs=1e-3)
+    x, y = road.to_frame(10.0, 3.0)
     assert (float(x), float(y)) == pytest.approx((10.0, 3.0))
 
 

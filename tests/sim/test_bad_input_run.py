@@ -102,7 +102,8 @@ def test_full_disk_while_writing_keeps_the_previous_results(
     args = ("overtake", "--controller", "sim-test", "--out", str(out))
     assert cli(capsys, *args, "--end", "1")[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert set(before) == {"notes.txt", "summary.json", "steps.parquet", "neighbours.parquet"}
+    assert set(before) == {"notes.txt", "summary.json", "steps.parquet", "neighbours.parquet",
+                           "lanes.parquet"}
     real = pd.DataFrame.to_parquet
 
     def full_disk(self: pd.DataFrame, path: object, *a: object, **kw: object) -> object:
@@ -133,7 +134,7 @@ def test_end_far_beyond_the_run_allocates_for_the_run_only(
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert rc == 3 and "reached the end of road edge 'hw' at t=10.00 s" in err
+    assert rc == 3 and "reached the end of its route (edges hw) at t=10.00 s" in err
     assert peak < 50e6  # bytes; logs for 1e9 s would be tens of GiB
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "error" and summary["steps"] == 100

@@ -53,7 +53,7 @@ def test_simulation_error_exits_3_and_keeps_partial_logs(tmp_path: Path,
     rc = main(["run", str(cfg), "--controller", "sim-test", "--out", str(out)])
     err = capsys.readouterr().err
     assert rc == 3
-    assert "simulation error: ego 'ego' reached the end of road edge 'hw'" in err
+    assert "simulation error: ego 'ego' reached the end of its route (edges hw)" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "error" and "reached the end" in summary["error"]
     steps = pd.read_parquet(out / "steps.parquet")

@@ -112,9 +112,10 @@ def test_ego_removed_mid_run_keeps_partial_logs(net: Path) -> None:
 def test_ego_reaching_the_end_of_the_road(net: Path) -> None:
     # 400 m road, ego at 100 m doing 30 m/s: the end (399 m) comes after ~10 s.
     cfg = scenario(net, "short", [ego_xml(100, 0, 30, {"v_ref": 30})], end=20.0)
-    with pytest.raises(SimulationError, match=r"reached the end of road edge 'hw' at t=10.00 s "
-                                              r"\(its front would be at road x=40\d.\d m; the "
-                                              r"edge ends at x=400.0 m\).*--end") as info:
+    with pytest.raises(SimulationError, match=r"reached the end of its route \(edges hw\) at "
+                                              r"t=10.00 s \(its front would be at road "
+                                              r"x=(39|40)\d.\d m; the route ends at x=400.0 m\)"
+                                              r".*--end") as info:
         run(cfg)
     assert info.value.partial is not None and len(info.value.partial.steps) > 90
 
@@ -178,8 +179,8 @@ def test_control_period_not_a_multiple_of_the_step(net: Path) -> None:
 def test_lane_outside_the_net(net: Path) -> None:
     cfg = scenario(net, "lane9", [ego_xml(100, 0, 20, {"lane_policy": "fixed",
                                                        "target_lane": 5})])
-    with pytest.raises(UserError, match=r"'target_lane' = 5 is not a lane of this road "
-                                        r"\(lanes 0..1\)"):
+    with pytest.raises(UserError, match=r"'target_lane' = 5 is not a lane of edge 'hw', the "
+                                        r"first of the ego's route \(lanes 0..1\)"):
         run(cfg)
 
 

@@ -14,7 +14,6 @@ from erpf_sumo.errors import UserError
 from erpf_sumo.scenarios import nets_dir
 from erpf_sumo.scenarios.build_nets import build_all
 from erpf_sumo.sim.frame import RouteFrame
-from erpf_sumo.sim.road import RoadFrame
 
 ROUTES = {
     "roads_chain": ("e0", "e1", "e2"),
@@ -114,25 +113,25 @@ def test_tangent_of_a_curve_turns_with_its_curvature(frames: dict[str, RouteFram
     np.testing.assert_allclose(np.diff(h) / np.diff(s), -1 / 250.0, rtol=5e-3)
 
 
-def test_single_straight_edge_is_the_old_road_frame() -> None:
+def test_single_straight_edge_is_the_affine_frame_of_the_edge() -> None:
+    """road3's edge runs along +x with its right road edge on y = 0: the frame is SUMO's
+    x-y shifted by x_origin, exactly (1e-9), as the paper scenarios' road frame."""
     net = nets_dir() / "road3.net.xml"
-    old = RoadFrame.from_net_file(net, "hw", x_offset=120.0)
     new = RouteFrame.from_net(net, ["hw"], x_origin=120.0)
     rng = np.random.default_rng(0)
     x, y = rng.uniform(-50.0, 3050.0, 500), rng.uniform(-20.0, 30.0, 500)
-    np.testing.assert_allclose(new.to_frame(x, y), old.to_road(x, y), atol=1e-9)
+    np.testing.assert_allclose(new.to_frame(x, y), (x - 120.0, y), atol=1e-9)
     X, Y = rng.uniform(-120.0, 2880.0, 500), rng.uniform(-5.0, 15.0, 500)
-    np.testing.assert_allclose(new.to_xy(X, Y), old.to_sumo(X, Y), atol=1e-9)
-    assert (new.s_min, new.s_max) == (pytest.approx(-120.0), pytest.approx(old.x_end))
+    np.testing.assert_allclose(new.to_xy(X, Y), (X + 120.0, Y), atol=1e-9)
+    length = sumolib.net.readNet(str(net)).getEdge("hw").getLength()
+    assert (new.s_min, new.s_max) == (pytest.approx(-120.0), pytest.approx(length - 120.0))
     tab = new.lanes()
-    np.testing.assert_allclose(tab.centre, np.broadcast_to(old.lane_centres, tab.centre.shape))
+    np.testing.assert_allclose(tab.centre, np.broadcast_to([1.75, 5.25, 8.75], tab.centre.shape))
     np.testing.assert_allclose((tab.y_min, tab.y_max), (0.0 * tab.y_min, tab.y_max * 0 + 10.5))
     np.testing.assert_allclose(new.tangent_angle(X), 0.0)
     assert (tab.end_s == np.inf).all() and (tab.speed == 50.0).all()
-    np.testing.assert_array_equal(new.lane_index(X, [0.1, 3.6, 10.4, -0.1, 10.6] * 100),
-                                  old.lane_index([0.1, 3.6, 10.4, 0.0, 10.5] * 100)
-                                  * np.array([1, 1, 1, 0, 0] * 100)
-                                  - np.array([0, 0, 0, 1, 1] * 100))
+    np.testing.assert_array_equal(new.lane_index(X[:5], [0.1, 3.6, 10.4, -0.1, 10.6]),
+                                  [0, 1, 2, -1, -1])
 
 
 def test_chain_follows_every_edge(frames: dict[str, RouteFrame]) -> None:

@@ -71,14 +71,14 @@ def test_ego_is_where_it_was_commanded_on_a_rotated_net(tmp_path: Path) -> None:
     steps = res.steps
     # The ego changed lanes and sped up, so the check covers lateral and heading motion.
     assert res.summary["lane_changes"] == 2 and res.summary["target_lane_changes"] == 0
-    assert steps["y"].iloc[-1] == pytest.approx(probe.road.lane_centres[2], abs=0.3)
+    lanes = probe.road.lanes()
+    assert steps["y"].iloc[-1] == pytest.approx(lanes.centre[0, 2], abs=0.3)
     assert steps["v"].iloc[-1] > 29.0
-    assert probe.road.lane_width == pytest.approx(3.3)
+    np.testing.assert_allclose(lanes.width[0], 3.3, atol=1e-6)
     seen = pd.DataFrame(probe.rows, columns=["t", "sx", "sy", "speed"]).drop_duplicates("t")
     merged = steps.merge(seen, on="t")
     assert len(merged) == len(steps) - 0  # a probe row at every control instant
-    fx, fy = probe.road.centre_to_front(merged["x"], merged["y"], merged["psi"], 5.0)
-    ex, ey = probe.road.to_sumo(fx, fy)
+    ex, ey, _ = probe.road.pose_to_sumo(merged["x"], merged["y"], merged["psi"], 5.0)
     err = np.hypot(ex - merged["sx"], ey - merged["sy"])
     assert err.max() < 0.01
     # SUMO's speed follows ours (setPreviousSpeed) after the first move.
@@ -231,12 +231,13 @@ def test_gui_code_path_through_traci(monkeypatch: pytest.MonkeyPatch) -> None:
     the binary, since the test machine has no display."""
     import sumo
 
-    from erpf_sumo.sim import runner
+    from erpf_sumo.sim import sumo_options
 
     monkeypatch.setenv("DISPLAY", ":99")
-    monkeypatch.setattr(runner, "_gui_binary", lambda: str(Path(sumo.SUMO_HOME) / "bin" / "sumo"))
-    monkeypatch.setattr(runner, "_GUI_OPTIONS", ())
-    monkeypatch.setattr(runner, "_check_display", lambda: None)
+    monkeypatch.setattr(sumo_options, "gui_binary",
+                        lambda: str(Path(sumo.SUMO_HOME) / "bin" / "sumo"))
+    monkeypatch.setattr(sumo_options, "GUI_OPTIONS", ())
+    monkeypatch.setattr(sumo_options, "check_display", lambda: None)
     cfg = resolve_config("overtake")
     via_traci = run_scenario(RunConfig(cfg, controller="sim-test", end=3.0, gui=True))
     via_lib = run_scenario(RunConfig(cfg, controller="sim-test", end=3.0))

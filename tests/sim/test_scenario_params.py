@@ -11,8 +11,9 @@ from erpf_sumo.sim.params import ScenarioParams
 
 def test_strings_are_parsed_to_the_field_types() -> None:
     p = ScenarioParams().with_values({"v_ref": "31.5", "target_lane": "2", "lane_policy": "fixed",
-                                      "road_edge": "hw"})
-    assert (p.v_ref, p.target_lane, p.lane_policy, p.road_edge) == (31.5, 2, "fixed", "hw")
+                                      "init_jitter_dist": "normal"})
+    assert (p.v_ref, p.target_lane, p.lane_policy, p.init_jitter_dist) == (31.5, 2, "fixed",
+                                                                           "normal")
     assert math.isnan(ScenarioParams().v_ref)
 
 

@@ -200,7 +200,7 @@ def test_real_simulation_error_is_stored_with_its_partial_log(tmp_path) -> None:
     res = run_sweep([spec], tmp_path, workers=1, progress=False)
     assert (res.done, res.failed) == (0, 1)
     row = pd.read_parquet(tmp_path / "runs").iloc[0]
-    assert row["error"].startswith("SimulationError: ego 'ego' reached the end of road edge")
+    assert row["error"].startswith("SimulationError: ego 'ego' reached the end of its route")
     assert "run_scenario" in row["traceback"] and "raise SimulationError" in row["traceback"]
     steps = pd.read_parquet(tmp_path / "steps" / f"{spec.key}.parquet")
     t_fail = float(row["error"].split(" at t=")[1].split(" s")[0])
