@@ -43,6 +43,9 @@ FloatArray = NDArray[np.float64]
 
 KEEP_ROUTE = 3  # moveToXY: exact position (bit 1), on an edge of the ego's own route (bit 0)
 _CURVATURE_STEP = 1.0  # [m] half-step of the central difference of the reference heading
+LANE_END_ID = "lane-end"  # the neighbour id of the end of the ego's lane (see observation)
+_WALL_LENGTH = 1.0  # [m] the lane end as a stopped vehicle: this long beyond the end
+_INTRUSION = 0.1  # [m] a footprint reaching this far into a lane is in it (for lane ends)
 
 
 @dataclass
@@ -284,10 +287,47 @@ class EgoCoupling:
                                         s, d, vx, length, width)
         return Sensed(ids, s, d, psi, vx, vy, length, width, clear, over, ttc)
 
-    def observation(self, t: float, sensed: Sensed, v_ref: float, y_ref: float) -> Observation:
-        """What the controller sees now."""
+    def lane_ends(self, horizon: float) -> list[tuple[float, float, float]]:
+        """Ends ahead, within ``horizon`` [m] of the ego's front, of the lanes its footprint
+        reaches into (by more than 0.1 m): (s of the end, d of the lane's centre, the lane's
+        width) each.
+
+        A lane that ends is a wall for a car that stays in it, even partly; SUMO's drivers
+        stop at the end of a lane they could not leave. The controllers see each such end
+        as a stopped vehicle (:meth:`observation`), so that they slow down for it when no
+        gap opens beside."""
+        tab = self.table
+        k = int(tab.at(self.x))
+        front = self.front_s()
+        end, centre, width = tab.end_s[k], tab.centre[k], tab.width[k]
+        with np.errstate(invalid="ignore"):
+            reach = np.minimum(self.y + 0.5 * self.width, centre + 0.5 * width) - \
+                np.maximum(self.y - 0.5 * self.width, centre - 0.5 * width)
+            near = np.isfinite(end) & (end - front >= 0.0) & (end - front <= horizon) & \
+                (reach > _INTRUSION)
+        return [(float(end[i]), float(centre[i]), float(width[i]))
+                for i in np.flatnonzero(near)]
+
+    def observation(self, t: float, sensed: Sensed, v_ref: float, y_ref: float,
+                    lane_end_horizon: float = 0.0) -> Observation:
+        """What the controller sees now.
+
+        With ``lane_end_horizon`` > 0, the end of each lane the ego is in within that
+        distance is one more neighbour (id ``LANE_END_ID``): a stopped vehicle as wide as the
+        lane whose rear is at the lane's end (:meth:`lane_ends`)."""
+        nb = sensed.neighbours()
+        walls = self.lane_ends(lane_end_horizon) if lane_end_horizon > 0 else []
+        if walls:
+            s_end, d, w = (np.array(c, dtype=float) for c in zip(*walls, strict=True))
+            n = len(walls)
+            ids = tuple(LANE_END_ID if n == 1 else f"{LANE_END_ID}-{i}" for i in range(n))
+            nb = Neighbours((*nb.ids, *ids), np.append(nb.x, s_end + 0.5 * _WALL_LENGTH),
+                            np.append(nb.y, d), np.append(nb.vx, np.zeros(n)),
+                            np.append(nb.vy, np.zeros(n)),
+                            np.append(nb.length, np.full(n, _WALL_LENGTH)),
+                            np.append(nb.width, w))
         return Observation(t, self.x, self.y, self.v, self.length, self.width, self.road(),
-                           v_ref, y_ref, sensed.neighbours())
+                           v_ref, y_ref, nb)
 
     # ------------------------------------------------------------------ acting
     def curvature(self, s: float) -> float:

@@ -61,6 +61,7 @@ __all__ = ["RunConfig", "RunResult", "SimContext", "SimulationError", "StepHook"
 
 _END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of its route
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
+_OFF_ROAD_TOL = 5e-3  # [m] footprint beyond a road edge by more than this is off the road
 
 
 @dataclass(frozen=True)
@@ -389,7 +390,8 @@ class _Run:
         assert logs is not None and ego is not None
         nb = s.neighbours()
         target = self.reference.update(ego.x, ego.v, ego.length, nb, ego.lane_state())
-        obs = ego.observation(self.ctx.time, s, p.v_ref, self.reference.y_ref)
+        obs = ego.observation(self.ctx.time, s, p.v_ref, self.reference.y_ref,
+                              lane_end_horizon=p.sensing_radius)
         try:
             obs.validate()
         except ValueError as exc:
@@ -437,10 +439,11 @@ class _Run:
                 "distance_m": np.hypot(s.x - ego.x, s.y - ego.y),
                 "clearance_m": s.clearance, "overlap": s.overlap, "ttc_s": s.ttc,
             }
+            n_obs = len(obs.neighbours)  # the sensed vehicles first, then a lane end
             for key, val in cmd.diagnostics.items():
                 arr = np.asarray(val) if not np.isscalar(val) else None
-                if arr is not None and arr.shape == (m,):
-                    chunk[key] = arr.astype(float)
+                if arr is not None and arr.shape == (n_obs,):
+                    chunk[key] = arr[:m].astype(float)
             logs.add_neighbours(chunk)
         logs.k += 1
 
@@ -526,8 +529,9 @@ class _Run:
             y_home=float(ego.slot_centres()[p.home_lane]),
         )
         y_min, y_max = ego.road_edges_at(logs.x[:k])
-        off_road = (logs.y[:k] - 0.5 * ego.width < y_min - 1e-6) | \
-            (logs.y[:k] + 0.5 * ego.width > y_max + 1e-6)
+        # beyond a road edge by more than the QP meets its bounds to (OSQP's tolerance)
+        off_road = (logs.y[:k] - 0.5 * ego.width < y_min - _OFF_ROAD_TOL) | \
+            (logs.y[:k] + 0.5 * ego.width > y_max + _OFF_ROAD_TOL)
         summary = {**base, **summary,
                    "sim_time_s": float(self.ctx.time - (logs.t[0] if k else self.ctx.time)),
                    "wall_time_s": float(time.perf_counter() - self.t_wall0),

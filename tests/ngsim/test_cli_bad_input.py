@@ -287,7 +287,7 @@ def test_replay_takes_no_progress_and_writes_every_file(
     assert code == 0, err
     assert "leader_min_clearance_m" in stdout
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["mine.txt", "neighbours.parquet", "replay.json", "replay_trace.parquet",
-                     "steps.parquet", "summary.json", "tmp"]
+    assert names == ["lanes.parquet", "mine.txt", "neighbours.parquet", "replay.json",
+                     "replay_trace.parquet", "steps.parquet", "summary.json", "tmp"]
     assert (out / "mine.txt").read_text() == "keep\n"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

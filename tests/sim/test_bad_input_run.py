@@ -303,4 +303,4 @@ def test_i80_is_a_replay_network(capsys: pytest.CaptureFixture) -> None:
     assert rc == 2 and stdout == ""
     one_line_error(err, "'i80' is the NGSIM network sumo_nets/i80.net.xml, driven by recorded "
                         "traffic: replay it with `erpf-sumo replay DATASET --leader ID`")
-    assert "`erpf-sumo run` takes one of: benchmark_overtake, highway3" in err
+    assert "`erpf-sumo run` takes one of: benchmark_overtake, curve, highway3" in err
