@@ -87,11 +87,18 @@ class CBFController:
         self.mpc = RiskMPC(name, params, risk, risk_in_cost=False)
         K = cbf.max_neighbours
         self._K = K
-        # variables (a, v_y, sf, sr); rows: 4 box rows, then K barrier rows (dense in 4 cols)
-        rows = np.concatenate([np.arange(4), np.repeat(4 + np.arange(K), 4)])
-        cols = np.concatenate([np.arange(4), np.tile(np.arange(4), K)])
-        vals = np.ones(4 + 4 * K)
-        A = sp.csc_matrix((vals, (rows, cols)), shape=(4 + K, 4))
+        # variables (a, v_y, sf, sr); rows: 4 box rows, K barrier rows (dense in 4 cols),
+        # then the 2 heading rows +-v_y - tan(psi_max) dt a <= tan(psi_max) v0 (|v_y| <=
+        # tan(psi_max) v_1; |v_y| <= tan(psi_max) v0 is in the box)
+        t = params.tan_psi
+        self._tan = t if np.isfinite(t) else 0.0
+        rows = np.concatenate([np.arange(4), np.repeat(4 + np.arange(K), 4),
+                               np.repeat(4 + K + np.arange(2), 2)])
+        cols = np.concatenate([np.arange(4), np.tile(np.arange(4), K), np.tile([0, 1], 2)])
+        vals = np.concatenate([np.ones(4 + 4 * K),
+                               [-self._tan * params.dt, 1.0, -self._tan * params.dt, -1.0]])
+        self._m = 4 + K + 2
+        A = sp.csc_matrix((vals, (rows, cols)), shape=(self._m, 4))
         A.sort_indices()
         # map (row, col) of the barrier block -> position in A.data (CSC: column-major)
         self._A_pat = A
@@ -99,7 +106,7 @@ class CBFController:
         for j in range(4):
             start, end = A.indptr[j], A.indptr[j + 1]
             r = A.indices[start:end]
-            sel = r >= 4
+            sel = (r >= 4) & (r < 4 + K)
             pos[r[sel] - 4, j] = np.arange(start, end)[sel]
         self._A_pos = pos
         self._P = sp.csc_matrix(np.diag([2.0 * cbf.w_a, 2.0 * cbf.w_vy, 2.0 * W_F, 2.0 * W_R]))
@@ -118,6 +125,14 @@ class CBFController:
     @property
     def fallbacks(self) -> int:
         return self.mpc.fallbacks
+
+    @property
+    def aeb_steps(self) -> int:
+        return self.mpc.aeb_steps
+
+    @property
+    def aeb_latched(self) -> bool:
+        return self.mpc.aeb_latched
 
     def _filter(self, prob: StepProblem, obs: Observation, u_nom: FloatArray
                 ) -> tuple[bool, FloatArray, dict[str, Any], int]:
@@ -145,16 +160,22 @@ class CBFController:
         if prob.u_prev is not None:
             lo = np.maximum(lo, prob.u_prev - dmax)
             hi = np.minimum(hi, prob.u_prev + dmax)
+        t = p.tan_psi
+        if np.isfinite(t):  # the heading bound wins over the step-change bound
+            b0 = t * s0[2]
+            lo[1], hi[1] = min(max(lo[1], -b0), b0), max(min(hi[1], b0), -b0)
         info: dict[str, Any] = {"cbf_h": np.full(m, np.nan), "cbf_slack": 0.0}
         if np.any(lo > hi + 1e-9):
             info["cbf_status"] = "bounds-infeasible"
             return False, u_nom, info, 0
         Ax = self._A_pat.data.copy()
         Ax[self._A_pos] = 0.0
-        l_all = np.full(4 + K, -INF)
-        u_all = np.full(4 + K, INF)
+        l_all = np.full(self._m, -INF)
+        u_all = np.full(self._m, INF)
         l_all[:2], u_all[:2] = lo, hi
         l_all[2:4] = 0.0
+        if np.isfinite(t):
+            u_all[4 + K :] = t * s0[2]
         if m > 0:
             half_len = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
             half_wid = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
@@ -198,6 +219,9 @@ class CBFController:
         if not ok:
             return False, u_nom, info, int(res.info.iter)
         u = np.clip(res.x[:2], lo, hi)
+        if np.isfinite(t):  # exactly within |v_y| <= tan(psi_max) v_1
+            b1 = t * max(s0[2] + dt * u[0], 0.0)
+            u[1] = min(max(u[1], -b1), b1)
         info["cbf_slack"] = float(max(res.x[2], 0.0))
         return True, u, info, int(res.info.iter)
 
@@ -206,11 +230,12 @@ class CBFController:
         mpc = self.mpc
         prob = mpc.prepare(obs)
         mpc.last_problem = prob
-        res = mpc.solve(prob)
+        contact = mpc.contact(obs)
+        res = mpc.not_run("not run (contact)") if contact else mpc.solve(prob)
         info: dict[str, Any] = {"cbf_h": np.full(len(obs.neighbours), np.nan),
                                 "cbf_slack": 0.0, "cbf_active": False}
         if res["ok"]:
-            U_nom = mpc._clip(res["U"])
+            U_nom = mpc._clip(res["U"], prob.s0[2])
             ok, u_f, finfo, it = self._filter(prob, obs, U_nom[0])
             info.update(finfo)
             res["iterations"] += it

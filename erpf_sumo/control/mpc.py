@@ -37,7 +37,13 @@ from erpf_sumo.control.model import (
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, Predictor, stop_at_lane_centre
 from erpf_sumo.control.qp import QPInputs, make_qp
-from erpf_sumo.control.safety import emergency_plan, plan_clearance, plan_collides
+from erpf_sumo.control.safety import (
+    aeb_inputs,
+    emergency_plan,
+    heading_bound,
+    plan_clearance,
+    plan_collides,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -47,6 +53,12 @@ FloatArray = NDArray[np.float64]
 FEAS_TOL = 1e-3
 
 DIAG_KEYS = ("eta", "ef", "a", "b", "ttc", "twh", "risk")
+
+#: A neighbour ahead whose predicted side gap to the ego comes below this within the floor
+#: horizon is "in the ego's path": braking in lane acts on the clearance to it [m].
+PATH_SIDE_GAP = 0.5
+#: Shortfalls below the floor are compared to 1 mm (as the multi-start's ranking) [m].
+SHORT_TOL = 1e-3
 
 
 class RiskEvaluator(Protocol):
@@ -135,6 +147,8 @@ class RiskMPC:
         self.fallbacks = 0
         self.qp_failures = 0
         self.steps = 0
+        self.aeb_steps = 0
+        self.aeb_latched = False
 
     # ------------------------------------------------------------------ helpers
     def _bounds(self, obs: Observation) -> tuple[float, float]:
@@ -153,20 +167,45 @@ class RiskMPC:
         returned unchanged. A state outside the bounds at the ego (a hand-over from the
         simulator above the speed bound, an ego placed beyond a road edge) would make the QP
         infeasible for good; instead the bound approaches the true one at half the fastest
-        possible rate (vy_max / dvy_max and a_min / da_max ramps), so the plan steers back
-        and the QP stays feasible. An edge ahead that the ego cannot reach in time (a lane
-        that ends sooner than the ego can leave it) is moved out only as far as needed at
-        0.9 of the fastest rate, so the plan leaves the lane as fast as it can.
+        possible rate (vy_max / dvy_max and a_min / da_max ramps, the lateral one within
+        the heading bound at the speed the plan can keep: no lateral reach at standstill),
+        so the plan steers back and the QP stays feasible. An edge ahead that the ego cannot
+        reach in time (a lane that ends sooner than the ego can leave it) is moved out only
+        as far as needed at 0.9 of the fastest rate, so the plan leaves the lane as fast as
+        it can.
         """
         p = self.params
         y0, v0 = float(s0[1]), float(s0[2])
-        y_lo_k = np.minimum(y_lo, y0 + self._reach_y)
-        y_hi_k = np.maximum(y_hi, y0 - self._reach_y)
-        if ahead is not None:
-            y_lo_k = np.maximum(y_lo_k, np.minimum(ahead[0], y0 + self._reach_y_fast))
-            y_hi_k = np.minimum(y_hi_k, np.maximum(ahead[1], y0 - self._reach_y_fast))
         v_hi_k = np.maximum(p.v_max if v_cap is None else v_cap, v0 - self._reach_v)
+        F = self._lateral_reach(v0, v_hi_k)
+        slow, fast = 0.5 * F, 0.9 * F
+        lim = F < self._reach_y_free
+        if lim.any():  # heading-limited (slow) steps: room for the QP's bound_backoff too
+            bo2 = 2.0 * p.bound_backoff
+            slow[lim] = np.minimum(slow[lim], F[lim] - bo2)
+            fast[lim] = np.minimum(fast[lim], F[lim] - bo2)
+        y_lo_k = np.minimum(y_lo, y0 + slow)
+        y_hi_k = np.maximum(y_hi, y0 - slow)
+        if ahead is not None:
+            y_lo_k = np.maximum(y_lo_k, np.minimum(ahead[0], y0 + fast))
+            y_hi_k = np.minimum(y_hi_k, np.maximum(ahead[1], y0 - fast))
         return y_lo_k, y_hi_k, v_hi_k
+
+    def _lateral_reach(self, v0: float, v_hi_k: FloatArray) -> FloatArray:
+        """The fastest lateral displacement (N,) from y0 by step k = 1..N: v_y ramped from 0
+        at dvy_max up to vy_max, within the heading bound at a speed the plan can keep
+        (the previous acceleration ramped towards 0 at da_max, at most the speed bound)."""
+        p = self.params
+        t = p.tan_psi
+        if not np.isfinite(t):
+            return self._reach_y_free
+        a_prev = 0.0 if self._u_applied is None else float(self._u_applied[0])
+        a = np.minimum(a_prev + self._da_k[0], 0.0)
+        v = np.empty(p.N + 1)
+        v[0] = v0
+        v[1:] = np.minimum(np.maximum(v0 + p.dt * np.cumsum(a), 0.0), v_hi_k)
+        w = np.minimum(self._vy_ramp, heading_bound(v, t))
+        return p.dt * np.cumsum(w)
 
     def road_bounds(self, obs: Observation, s0: FloatArray, U: FloatArray
                     ) -> tuple[tuple[FloatArray, FloatArray] | None, FloatArray]:
@@ -242,6 +281,15 @@ class RiskMPC:
             vy = (y[:, 1:] - y[:, :-1]) * (1.0 / dt)
             for j in range(3):  # the 3 longitudinal variants share the lateral ones
                 out[j * nv + 1 : (j + 1) * nv, :, 1] = vy
+        t = p.tan_psi
+        if np.isfinite(t):  # each candidate's lateral speed within its own heading bound
+            vc = np.empty((out.shape[0], N + 1))
+            vc[:, 0] = prob.s0[2]
+            np.cumsum(out[:, :, 0], axis=1, out=vc[:, 1:])
+            vc[:, 1:] *= dt
+            vc[:, 1:] += prob.s0[2]
+            b = heading_bound(vc, t)
+            np.clip(out[:, :, 1], -b, b, out=out[:, :, 1])
         return out
 
     def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> tuple[FloatArray, int]:
@@ -281,6 +329,7 @@ class RiskMPC:
         i = int(np.argmin(score))
         if p.clearance_floor > 0.0:
             prob.extra["start_shortfall"] = float(short_all[i])
+            prob.extra["start_front_shortfall"] = float(np.min(self.front_shortfall(S, prob)))
         if i == 0:
             from erpf_sumo.risk.model import RiskEval
 
@@ -302,8 +351,29 @@ class RiskMPC:
         clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1], prob.half)
         return np.maximum(floor - clr, 0.0)
 
-    def _clip(self, U: FloatArray) -> FloatArray:
-        return np.minimum(np.maximum(U, self._u_lo), self._u_hi)
+    def front_shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
+        """:meth:`shortfall` against the neighbours ahead in the ego's path only
+        (``prob.extra["front"]``): the clearance that braking in lane acts on [m]."""
+        front = prob.extra.get("front")
+        if front is None or front.size == 0 or self.params.clearance_floor <= 0.0:
+            return np.zeros(S.shape[:-2])
+        k = self._floor_k
+        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1][:, front],
+                             prob.half[front])
+        return np.maximum(self.params.clearance_floor - clr, 0.0)
+
+    def _clip(self, U: FloatArray, v0: float) -> FloatArray:
+        """``U`` within the input box, and its lateral speeds within the heading bound of
+        its own speeds from ``v0`` (exactly: v depends on a only)."""
+        U = np.minimum(np.maximum(U, self._u_lo), self._u_hi)
+        t = self.params.tan_psi
+        if np.isfinite(t):
+            v = np.empty(U.shape[0] + 1)
+            v[0] = v0
+            v[1:] = v0 + self.params.dt * np.cumsum(U[:, 0])
+            b = heading_bound(v, t)
+            U[:, 1] = np.clip(U[:, 1], -b, b)
+        return U
 
     def _precompute(self) -> None:
         p = self.params
@@ -321,8 +391,8 @@ class RiskMPC:
         self._du_max = np.array([p.da_max, p.dvy_max])
         self._brake_targets = np.array([[0.5 * p.a_min], [p.a_min]])
         j = np.arange(1, N + 1, dtype=float)
-        self._reach_y = 0.5 * p.dt * np.cumsum(np.minimum(p.vy_max, j * p.dvy_max))
-        self._reach_y_fast = 0.9 * p.dt * np.cumsum(np.minimum(p.vy_max, j * p.dvy_max))
+        self._vy_ramp = np.minimum(p.vy_max, j * p.dvy_max)
+        self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)
         self._reach_v = 0.5 * p.dt * np.cumsum(np.minimum(-p.a_min, j * p.da_max))
         self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
@@ -397,6 +467,8 @@ class RiskMPC:
             float(np.max(y_lo - y)), float(np.max(y - y_hi)),
             -float(v.min()), float(np.max(v - v_hi)),
         )
+        if np.isfinite(p.tan_psi):
+            worst = max(worst, float(np.max(np.abs(U[:, 1]) - heading_bound(S[:, 2], p.tan_psi))))
         return worst <= tol
 
     # ------------------------------------------------------------------ the step
@@ -421,8 +493,7 @@ class RiskMPC:
             y_ref, v1_cap, ef_hit = self.ef_response(obs, snap)
         s_ref = reference(p, s0, obs.v_ref, y_ref)
         prob = StepProblem(
-            s0=s0, s_ref=s_ref,
-            u_prev=None if self._u_applied is None else self._u_applied.copy(),
+            s0=s0, s_ref=s_ref, u_prev=self._previous_input(s0),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
         )
         edges, prob.v_cap_k = self.road_bounds(obs, s0, prob.U_init)
@@ -437,6 +508,11 @@ class RiskMPC:
             prob.half = 0.5 * np.column_stack([
                 obs.ego_length + np.asarray(nb.length, dtype=float),
                 obs.ego_width + np.asarray(nb.width, dtype=float)])
+            # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)
+            k = self._floor_k
+            gap = np.abs(prob.pred_floor[: k + 1, :, 1] - obs.y) - prob.half[:, 1]
+            prob.extra["front"] = np.flatnonzero(
+                (np.asarray(nb.x, dtype=float) > obs.x) & (gap.min(axis=0) < PATH_SIDE_GAP))
         prob.extra["start"] = 0
         prob.extra["ef_response"] = ef_hit
         prob.extra["U_shift"] = prob.U_init
@@ -444,6 +520,61 @@ class RiskMPC:
             prob.U_init, prob.extra["start"] = self.pick_start(prob, obs.road.lane_centres)
             prob.extra["start_U"] = prob.U_init
         return prob
+
+    def _previous_input(self, s0: FloatArray) -> FloatArray | None:
+        """The previously applied input, the centre of this step's change bounds; its v_y
+        moved (only if need be) to within dvy_max of the heading bound the first step is
+        sure to allow, so that a speed lower than planned (the plant is not the model)
+        leaves the first lateral speed feasible: the heading bound wins over comfort."""
+        if self._u_applied is None:
+            return None
+        u = self._u_applied.copy()
+        p = self.params
+        t = p.tan_psi
+        if np.isfinite(t):
+            a_lo = max(p.a_min, float(u[0]) - p.da_max)
+            v0 = float(s0[2])
+            room = t * max(0.0, min(v0, v0 + p.dt * a_lo)) + p.dvy_max - 2.0 * p.bound_backoff
+            u[1] = min(max(float(u[1]), -room), room)
+        return u
+
+    def contact(self, obs: Observation) -> bool:
+        """True once the ego's footprint has overlapped a neighbour's in an observation of
+        this run (latched until :meth:`reset`)."""
+        if not self.aeb_latched and len(obs.neighbours) > 0:
+            nb = obs.neighbours
+            ego = np.array([[obs.x, obs.y]])
+            here = np.column_stack([np.asarray(nb.x, float), np.asarray(nb.y, float)])[None]
+            self.aeb_latched = plan_collides(ego, here, obs.ego_length, obs.ego_width,
+                                             nb.length, nb.width, 0.0, 0.0)
+        return self.aeb_latched
+
+    def floor_emergency(self, prob: StepProblem, U: FloatArray) -> bool:
+        """No plan keeps the clearance floor to the neighbours ahead in the path: the plan
+        ``U`` falls short of it (more than 1 mm), and so did every multi-start candidate
+        (when the multi-start ran). Risk-in-the-cost controllers with the floor on only."""
+        if not self.risk_in_cost or self.params.clearance_floor <= 0.0:
+            return False
+        if prob.extra.get("start_front_shortfall", np.inf) <= SHORT_TOL:
+            return False
+        S = self.rollout(prob.s0, U)
+        return float(self.front_shortfall(S, prob)) > SHORT_TOL
+
+    def aeb(self, obs: Observation, prob: StepProblem) -> FloatArray:
+        """The automatic-emergency-brake inputs (N, 2): :func:`.safety.aeb_inputs` towards
+        the lane centre nearest the ego."""
+        p = self.params
+        c = np.asarray(obs.road.lane_centres, dtype=float)
+        y_c = float(c[np.argmin(np.abs(c - obs.y))]) if c.size else float(obs.y)
+        return aeb_inputs(prob.s0, prob.u_prev, p.N, p.dt, a_min=p.a_min, da_max=p.da_max,
+                          vy_max=p.vy_max, dvy_max=p.dvy_max, tan_psi=p.tan_psi,
+                          y_centre=y_c)
+
+    @staticmethod
+    def not_run(status: str) -> dict[str, Any]:
+        """A :meth:`solve` result for a step on which no QP was solved."""
+        return dict(ok=False, U=None, passes=0, iterations=0, qp_status=status, ev=None,
+                    J=np.nan)
 
     def ef_response(self, obs: Observation, snap: Any) -> tuple[float, float | None, bool]:
         """The paper's response to a critical neighbour (EF > ef_threshold) ahead in the
@@ -605,25 +736,36 @@ class RiskMPC:
         t0 = time.perf_counter()
         prob = self.prepare(obs)
         self.last_problem = prob
-        res = self.solve(prob)
+        res = self.not_run("not run (contact)") if self.contact(obs) else self.solve(prob)
         return self._finish(obs, prob, res, t0)
 
     def _finish(self, obs: Observation, prob: StepProblem, res: dict[str, Any], t0: float
                 ) -> Command:
         p = self.params
         self.steps += 1
-        if res["ok"]:
+        aeb = "contact" if self.contact(obs) else ""
+        if aeb:
+            pass
+        elif res["ok"]:
             status = "solved"
-            U = self._clip(res["U"])
+            U = self._clip(res["U"], prob.s0[2])
+            if self.floor_emergency(prob, U):
+                aeb = "floor"
         else:
             self.qp_failures += 1
             self.fallbacks += 1
             status, U = self._fallback(obs, prob)
+        if aeb:
+            self.fallbacks += 1
+            self.aeb_steps += 1
+            status, U = "fallback-aeb", self.aeb(obs, prob)
         plan = rollout(prob.s0, U, p.dt)
         self._U_prev = U
         self._u_applied = U[0].copy()
         diag = self._diagnostics(obs, prob, res, plan)
         diag["qp_status"] = res["qp_status"]
+        diag["aeb"] = aeb
+        diag["aeb_steps"] = int(self.aeb_steps)
         return Command(
             accel=float(U[0, 0]),
             v_lat=float(U[0, 1]),
@@ -638,7 +780,7 @@ class RiskMPC:
         p = self.params
         nb = obs.neighbours
         if self._U_prev is not None:
-            U = self._clip(prob.extra.get("U_shift", prob.U_init))
+            U = self._clip(prob.extra.get("U_shift", prob.U_init), prob.s0[2])
             S = rollout(prob.s0, U, p.dt)
             if not plan_collides(S[1:, :2], prob.pred[1:], obs.ego_length, obs.ego_width,
                                  nb.length, nb.width, p.collision_margin_x,

@@ -2,7 +2,7 @@
 
 ``min_U J(U) = 1/2 U'HU + g'U + c + gamma * V(S(U))`` subject to the same linear
 constraints as the QP (input box, step-change bounds, road edges and speed bounds on
-s_1..s_N). Used by the benchmark and the tests to check the SQP against
+s_1..s_N, the heading bound). Used by the benchmark and the tests to check the SQP against
 ``scipy.optimize.minimize(method="SLSQP")`` on the same problem from the same start.
 """
 
@@ -74,12 +74,17 @@ def build_nlp(ctrl: Any, prob: Any) -> StepNLP:
     By, y0 = calB[y_rows], calA[y_rows] @ prob.s0
     Bv, v0 = calB[v_rows], calA[v_rows] @ prob.s0
     # all as G U >= h
-    G = np.vstack([D, -D, By, -By, Bv, -Bv])
-    h = np.concatenate([
-        -dmax - off, -dmax + off,
-        prob.y_lo - y0, -(prob.y_hi - y0),
-        -v0, -(p.v_max - v0),
-    ])
+    G = [D, -D, By, -By, Bv, -Bv]
+    h = [-dmax - off, -dmax + off, prob.y_lo - y0, -(prob.y_hi - y0), -v0, -(p.v_max - v0)]
+    t = p.tan_psi
+    if np.isfinite(t):  # heading bound: tan(psi_max) v_j -+ v_y,k >= 0, j = k, k + 1
+        Evy = np.zeros((N, n))
+        Evy[np.arange(N), NU * np.arange(N) + 1] = 1.0
+        for Vj in (np.vstack([np.zeros((1, n)), Bv[:-1]]), Bv):
+            G += [t * Vj - Evy, t * Vj + Evy]
+            h += [np.full(N, -t * float(prob.s0[2]))] * 2
+    G = np.vstack(G)
+    h = np.concatenate(h)
     lb = np.tile([p.a_min, -p.vy_max], N)
     ub = np.tile([p.a_max, p.vy_max], N)
     return StepNLP(H, g, c, calA, calB, G, h, lb, ub, ctrl, prob)

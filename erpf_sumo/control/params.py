@@ -10,6 +10,7 @@ unknown name is an error listing the valid ones (:func:`apply_overrides`).
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -75,6 +76,17 @@ class MPCParams:
     """Comfort bound on |a_k - a_{k-1}| per step [m/s^2] (1.0 per 0.1 s = 10 m/s^3)."""
     dvy_max: float = 0.3
     """Comfort bound on |v_y,k - v_y,k-1| per step [m/s] (0.3 per 0.1 s = 3 m/s^2)."""
+    psi_max: float = 0.2
+    """Largest heading relative to the road, as a bound on the lateral speed by the
+    longitudinal one: |v_y,k| <= tan(psi_max) min(v_k, v_{k+1}) on every step k, so the
+    heading sent to the simulator, atan2(v_y, v), stays within psi_max over the whole
+    step, and at standstill there is no sideways motion. A car's heading to its lane in
+    a highway lane change is a few degrees (1 m/s lateral at 25 m/s is 2.3 deg; SUMO's
+    sublane model caps the lateral speed at lcMaxSpeedLat = 1 m/s); 0.2 rad (11.5 deg)
+    leaves evasive room: the bound is above vy_max = 3 m/s from 14.8 m/s up (2 m/s: from
+    9.9 m/s), so it shapes only the slow end, where it allows 1 m/s at 4.9 m/s. Values
+    >= pi/2 turn the bound off (the paper's point mass, sideways motion at any speed)
+    [rad]."""
     bound_backoff: float = 5e-3
     """The QP uses the road-edge, v_max and step-change bounds tightened by this much, so
     that OSQP's inexact solutions (eps 1e-4) still meet the true bounds [m, m/s, ...]."""
@@ -160,10 +172,16 @@ class MPCParams:
     """For controllers without a risk term, still evaluate the ERPF risk of the plan for the
     diagnostics (eta, ef, ellipse axes, ttc, twh, risk per neighbour)."""
 
+    @property
+    def tan_psi(self) -> float:
+        """tan(psi_max), the lateral speed allowed per m/s of speed; inf with the bound off."""
+        return math.inf if self.psi_max >= 0.5 * math.pi else math.tan(self.psi_max)
+
     def __post_init__(self) -> None:
         if self.N < 2:
             raise ValueError(f"parameter 'N' must be >= 2, got {self.N!r}")
-        positive(self, "dt", "v_max", "limit_decel", "vy_max", "da_max", "dvy_max", "a_max")
+        positive(self, "dt", "v_max", "limit_decel", "vy_max", "da_max", "dvy_max", "a_max",
+                 "psi_max")
         non_negative(
             self, "q_x", "q_y", "q_v", "qN_x", "qN_y", "qN_v", "r_da", "r_dvy", "gamma",
             "y_margin", "collision_margin_x", "collision_margin_y", "bound_backoff",

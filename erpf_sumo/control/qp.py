@@ -4,8 +4,11 @@ Both forms solve the same problem: the tracking cost of :mod:`.model`, plus (opt
 a convex quadratic model of the risk around a linearisation point,
 ``sum_k 1/2 p_k' Hr_k p_k + qr_k' p_k`` for the plan positions p_k = (x_k, y_k),
 k = 1..N, with Hr_k PSD; subject to the dynamics, road-edge and speed bounds on s_1..s_N,
-input bounds on u_0..u_{N-1} and step-to-step change bounds (u_{-1} = the previously
-applied command; no change bound on u_0 when there is none).
+input bounds on u_0..u_{N-1}, step-to-step change bounds (u_{-1} = the previously
+applied command; no change bound on u_0 when there is none) and the heading bound
+|v_y,k| <= tan(psi_max) v_j for j = k and j = k + 1 (linear in the variables: four rows per
+step with fixed coefficients; only their right-hand side, the current speed in the
+condensed form, changes).
 
 The OSQP object is created on the first solve. Afterwards only ``q``, ``l``, ``u`` and the
 values of ``P`` change, in a sparsity pattern fixed at setup: the 2x2 risk blocks keep
@@ -307,11 +310,24 @@ class SparseQP(_Base):
         vals += [np.ones(NU * (N - 1)), -np.ones(NU * (N - 1))]
         self._row_du = slice(r, r + NU * N)
         r += NU * N
+        # heading bound: +-v_y,k - tan(psi_max) v_j <= 0 for j = k and j = k + 1 (fixed
+        # coefficients; with the bound off they are explicit zeros and the rows are free)
+        t = p.tan_psi
+        tc = t if np.isfinite(t) else 0.0
+        rh = r + np.arange(4 * N)
+        col_vy = np.tile(self.ns + NU * k + 1, 4)
+        col_v = np.concatenate([NX * k + 2, NX * k + 2, NX * (k + 1) + 2, NX * (k + 1) + 2])
+        sign = np.repeat([1.0, -1.0, 1.0, -1.0], N)
+        rows += [rh, rh]
+        cols += [col_vy, col_v]
+        vals += [sign, np.full(4 * N, -tc)]
+        self._row_psi = slice(r, r + 4 * N)
+        r += 4 * N
         self.m = r
-        self._A = sp.csc_matrix(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-            shape=(self.m, self.n),
-        )
+        # explicit zeros stay in the pattern (the heading rows with the bound off)
+        self._A, pos = _pattern_csc(np.concatenate(rows), np.concatenate(cols),
+                                    (self.m, self.n))
+        self._A.data[pos] = np.concatenate(vals)
         # constant bounds
         lo = np.full(self.m, -INF)
         hi = np.full(self.m, INF)
@@ -326,6 +342,7 @@ class SparseQP(_Base):
         dmax = np.array([p.da_max, p.dvy_max]) - p.bound_backoff
         lo[self._row_du] = np.tile(-dmax, N)
         hi[self._row_du] = np.tile(dmax, N)
+        hi[self._row_psi] = 0.0 if np.isfinite(t) else INF
         self._lo0, self._hi0 = lo, hi
         self._y_rows = self._row_sb.start + 2 * np.arange(N)
 
@@ -401,7 +418,18 @@ class CondensedQP(_Base):
         self.By, self.Ay = calB[y_rows], calA[y_rows]
         self.Bv, self.Av = calB[v_rows], calA[v_rows]
         Dfull = np.eye(self.n) - np.eye(self.n, k=-NU)
-        Acon = np.vstack([np.eye(self.n), Dfull, self.By, self.Bv])
+        # heading bound: +-v_y,k - tan(psi_max) v_j <= tan(psi_max) v0 - ..., j = k, k + 1,
+        # with v_j = v0 + (Bv_j U): rows Evy -+ ... over U (v_0 has no U term)
+        t = p.tan_psi
+        self._tan = t if np.isfinite(t) else 0.0
+        Evy = np.zeros((N, self.n))
+        Evy[np.arange(N), NU * np.arange(N) + 1] = 1.0
+        Vk = np.vstack([np.zeros((1, self.n)), self.Bv[:-1]])  # v_k - v0, k = 0..N-1
+        Vk1 = self.Bv  # v_{k+1} - v0
+        tc = self._tan
+        Apsi = np.vstack([Evy - tc * Vk, -Evy - tc * Vk, Evy - tc * Vk1, -Evy - tc * Vk1])
+        self._psi_on = bool(np.isfinite(t))
+        Acon = np.vstack([np.eye(self.n), Dfull, self.By, self.Bv, Apsi])
         # keep the structural pattern (Acon's exact zeros in By/Bv stay zero forever)
         self._A = sp.csc_matrix(Acon)
         self.m = Acon.shape[0]
@@ -438,12 +466,13 @@ class CondensedQP(_Base):
             hi_d[:NU] += d.u_prev
         y0 = self.Ay @ d.s0
         v0 = self.Av @ d.s0
+        psi_hi = np.full(4 * N, self._tan * float(d.s0[2]) if self._psi_on else INF)
         lo = np.concatenate(
-            [np.tile([p.a_min, -p.vy_max], N), lo_d, d.y_lo - y0, -v0]
+            [np.tile([p.a_min, -p.vy_max], N), lo_d, d.y_lo - y0, -v0, np.full(4 * N, -INF)]
         )
         hi = np.concatenate(
             [np.tile([p.a_max, p.vy_max], N), hi_d, d.y_hi - y0,
-             (p.v_max if d.v_hi is None else d.v_hi) - p.bound_backoff - v0]
+             (p.v_max if d.v_hi is None else d.v_hi) - p.bound_backoff - v0, psi_hi]
         )
         if d.u0_fix is not None:
             lo[:NU] = d.u0_fix

@@ -1,5 +1,6 @@
-"""Footprint checks of plans against predictions (collision, clearance), and the emergency
-manoeuvre."""
+"""Footprint checks of plans against predictions (collision, clearance), the heading bound
+on the lateral speed, and the emergency manoeuvres (the emergency stop, the automatic
+emergency brake)."""
 
 from __future__ import annotations
 
@@ -87,3 +88,54 @@ def emergency_plan(
     """Inputs (N, 2) and states (N+1, 3) of :func:`emergency_inputs` from ``s0``."""
     U = emergency_inputs(float(s0[2]), N, dt, a_min)
     return U, rollout(s0, U, dt)
+
+
+def heading_bound(v: FloatArray, tan_psi: float) -> FloatArray:
+    """The largest |v_y,k| (..., N) that the heading bound allows along speeds ``v``
+    (..., N+1): tan(psi_max) max(min(v_k, v_{k+1}), 0), so that atan2(v_y,k, v) <= psi_max
+    at every speed between the step's start and end; inf with the bound off [m/s]."""
+    v = np.asarray(v, dtype=float)
+    if not np.isfinite(tan_psi):
+        return np.full(v[..., 1:].shape, np.inf)
+    return tan_psi * np.maximum(np.minimum(v[..., :-1], v[..., 1:]), 0.0)
+
+
+#: Time constant of the automatic emergency brake's return to the lane centre [s].
+AEB_TAU_Y = 1.0
+
+
+def aeb_inputs(
+    s0: FloatArray, u_prev: FloatArray | None, N: int, dt: float, *, a_min: float,
+    da_max: float, vy_max: float, dvy_max: float, tan_psi: float, y_centre: float,
+) -> FloatArray:
+    """The automatic emergency brake: inputs (N, 2) that brake in lane to a standstill.
+
+    Longitudinal: a ramps down from the previous input at the step-change bound ``da_max``
+    to ``a_min`` (at once without a previous input), and is never positive (from a positive
+    previous acceleration it drops to 0 at once); the step that reaches v = 0 takes the
+    deceleration that ends exactly there, and the plan then stays at rest. Lateral: v_y
+    returns to ``y_centre`` (v_y = (y_centre - y) / AEB_TAU_Y), within ``vy_max``, within
+    ``dvy_max`` per step of the previous v_y where the heading bound allows it, and always
+    within the heading bound (:func:`heading_bound`), so at rest there is no sideways
+    motion.
+    """
+    v0, y = float(s0[2]), float(s0[1])
+    k = np.arange(1, N + 1, dtype=float)
+    a = np.full(N, a_min) if u_prev is None else np.maximum(a_min, u_prev[0] - da_max * k)
+    np.minimum(a, 0.0, out=a)
+    v = np.empty(N + 1)
+    v[0] = v0
+    v[1:] = np.maximum(v0 + dt * np.cumsum(a), 0.0)
+    U = np.empty((N, 2))
+    U[:, 0] = np.diff(v) / dt
+    b = np.minimum(heading_bound(v, tan_psi), vy_max)
+    vy_prev = None if u_prev is None else float(u_prev[1])
+    for j in range(N):  # feedback on y: a short loop, on the fallback path only
+        vy = (y_centre - y) / AEB_TAU_Y
+        if vy_prev is not None:
+            vy = min(max(vy, vy_prev - dvy_max), vy_prev + dvy_max)
+        vy = min(max(vy, -b[j]), b[j])
+        U[j, 1] = vy
+        y += dt * vy
+        vy_prev = vy
+    return U

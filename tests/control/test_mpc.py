@@ -26,10 +26,19 @@ def slow_leader() -> ToyWorld:
 def test_slow_leader_erpf_avoids_while_mpc_drives_into_it() -> None:
     r_mpc = run_closed_loop(make_controller("mpc"), slow_leader(), 50)
     r_erpf = run_closed_loop(make_controller("erpf"), slow_leader(), 50)
-    # mpc: straight on at the reference speed, through the leader
+    # mpc: straight on at the reference speed into the leader, then the automatic emergency
+    # brake (latched by the contact) in lane
     assert r_mpc["collided"]
     assert np.allclose(r_mpc["traj"][:, 1], 1.75, atol=1e-6)
-    assert r_mpc["traj"][:, 2].min() > 29.9
+    status = [c.status for c in r_mpc["commands"]]
+    first = status.index("fallback-aeb")
+    assert first > 0 and set(status[:first]) == {"solved"}
+    assert set(status[first:]) == {"fallback-aeb"}
+    assert r_mpc["traj"][: first + 1, 2].min() > 29.9
+    # the closing speed 18 m/s covers the 50 - 5 m gap in 2.5 s: the footprints touch at
+    # step 25 and overlap from step 26, the first observation of the contact
+    assert first == 26
+    assert all(c.accel <= 0.0 for c in r_mpc["commands"][first:])
     # erpf: no contact, a real margin, and it either changed lane or braked
     assert not r_erpf["collided"]
     assert r_erpf["min_clearance"] > 0.5
