@@ -209,11 +209,13 @@ class Command:
     accel : float [m/s^2]
         Longitudinal acceleration to apply over the next control period.
     v_lat : float [m/s]
-        Lateral velocity to apply over the next control period.
+        Lateral velocity to apply over the next control period; |v_lat| <= tan(psi_max)
+        min(v, v + dt accel), so the heading atan2(v_lat, v) stays within psi_max.
     plan : (N+1, 3) float
         Planned states (x, y, v) over the horizon, row 0 the current state.
     status : str
-        "solved", or the fallback taken ("fallback-shifted", "fallback-emergency").
+        "solved", or the fallback taken ("fallback-shifted", "fallback-emergency",
+        "fallback-aeb": the automatic emergency brake).
     iterations : int
         Total OSQP iterations over all SQP passes this step.
     solve_time_s : float [s]

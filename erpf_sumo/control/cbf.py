@@ -4,7 +4,7 @@ Each step the tracking MPC (no risk term) gives a nominal first input u_nom = (a
 The filter then solves, on OSQP (set up once, fixed pattern),
 
     min_{u, sf, sr}  w_a (a - a_nom)^2 + w_vy (v_y - v_y,nom)^2 + W_F (sf^2 + sf) + W_R (sr^2 + sr)
-    s.t.             u within the input, step-change and one-step state bounds
+    s.t.             u within the input, step-change, one-step state and heading bounds
                      h_i(s_1(u)) + sf >= (1 - kappa) h_i(s_0)   neighbours ahead / alongside
                      h_i(s_1(u)) + sr >= (1 - kappa) h_i(s_0)   neighbours behind
                      sf, sr >= 0                               (linearised at u_nom)

@@ -15,6 +15,12 @@ A failed QP (any OSQP status but "solved", including the iteration limit) in the
 pass triggers the fallback: the shifted previous plan if it is still collision-free under
 the new prediction, else the emergency manoeuvre (:func:`.safety.emergency_plan`). A failure
 in a later pass keeps the last accepted iterate, which is already a feasible QP solution.
+
+The automatic emergency brake (:meth:`RiskMPC.aeb`, status "fallback-aeb") takes the step
+instead when the ego's footprint overlaps a neighbour's (latched until ``reset``: it then
+brakes to a standstill and stays there), or when the plan and every multi-start candidate
+fall short of the clearance floor against a neighbour ahead in the ego's path. Every
+returned command keeps the heading bound |v_y| <= tan(psi_max) min(v_k, v_{k+1}).
 """
 
 from __future__ import annotations
