@@ -87,17 +87,11 @@ class CBFController:
         self.mpc = RiskMPC(name, params, risk, risk_in_cost=False)
         K = cbf.max_neighbours
         self._K = K
-        # variables (a, v_y, sf, sr); rows: 4 box rows, K barrier rows (dense in 4 cols),
-        # then the 2 heading rows +-v_y - tan(psi_max) dt a <= tan(psi_max) v0 (|v_y| <=
-        # tan(psi_max) v_1; |v_y| <= tan(psi_max) v0 is in the box)
-        t = params.tan_psi
-        self._tan = t if np.isfinite(t) else 0.0
-        rows = np.concatenate([np.arange(4), np.repeat(4 + np.arange(K), 4),
-                               np.repeat(4 + K + np.arange(2), 2)])
-        cols = np.concatenate([np.arange(4), np.tile(np.arange(4), K), np.tile([0, 1], 2)])
-        vals = np.concatenate([np.ones(4 + 4 * K),
-                               [-self._tan * params.dt, 1.0, -self._tan * params.dt, -1.0]])
-        self._m = 4 + K + 2
+        # variables (a, v_y, sf, sr); rows: 4 box rows, then K barrier rows (dense in 4 cols)
+        rows = np.concatenate([np.arange(4), np.repeat(4 + np.arange(K), 4)])
+        cols = np.concatenate([np.arange(4), np.tile(np.arange(4), K)])
+        vals = np.ones(4 + 4 * K)
+        self._m = 4 + K
         A = sp.csc_matrix((vals, (rows, cols)), shape=(self._m, 4))
         A.sort_indices()
         # map (row, col) of the barrier block -> position in A.data (CSC: column-major)
@@ -106,7 +100,7 @@ class CBFController:
         for j in range(4):
             start, end = A.indptr[j], A.indptr[j + 1]
             r = A.indices[start:end]
-            sel = (r >= 4) & (r < 4 + K)
+            sel = r >= 4
             pos[r[sel] - 4, j] = np.arange(start, end)[sel]
         self._A_pos = pos
         self._P = sp.csc_matrix(np.diag([2.0 * cbf.w_a, 2.0 * cbf.w_vy, 2.0 * W_F, 2.0 * W_R]))
@@ -161,8 +155,11 @@ class CBFController:
             lo = np.maximum(lo, prob.u_prev - dmax)
             hi = np.minimum(hi, prob.u_prev + dmax)
         t = p.tan_psi
-        if np.isfinite(t):  # the heading bound wins over the step-change bound
-            b0 = t * s0[2]
+        if np.isfinite(t):
+            # the heading bound at the lowest speed the box allows after the step (so it
+            # holds for every a in it, without coupling a and v_y); it wins over the
+            # step-change bound
+            b0 = t * max(0.0, min(s0[2], s0[2] + dt * lo[0]))
             lo[1], hi[1] = min(max(lo[1], -b0), b0), max(min(hi[1], b0), -b0)
         info: dict[str, Any] = {"cbf_h": np.full(m, np.nan), "cbf_slack": 0.0}
         if np.any(lo > hi + 1e-9):
@@ -174,8 +171,6 @@ class CBFController:
         u_all = np.full(self._m, INF)
         l_all[:2], u_all[:2] = lo, hi
         l_all[2:4] = 0.0
-        if np.isfinite(t):
-            u_all[4 + K :] = t * s0[2]
         if m > 0:
             half_len = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
             half_wid = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
@@ -219,8 +214,8 @@ class CBFController:
         if not ok:
             return False, u_nom, info, int(res.info.iter)
         u = np.clip(res.x[:2], lo, hi)
-        if np.isfinite(t):  # exactly within |v_y| <= tan(psi_max) v_1
-            b1 = t * max(s0[2] + dt * u[0], 0.0)
+        if np.isfinite(t):  # exactly within |v_y| <= tan(psi_max) min(v0, v_1)
+            b1 = t * max(min(s0[2], s0[2] + dt * u[0]), 0.0)
             u[1] = min(max(u[1], -b1), b1)
         info["cbf_slack"] = float(max(res.x[2], 0.0))
         return True, u, info, int(res.info.iter)
