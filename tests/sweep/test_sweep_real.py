@@ -196,7 +196,8 @@ def test_report_of_an_empty_directory_is_a_user_error(tmp_path, capsys) -> None:
 
 def test_real_simulation_error_is_stored_with_its_partial_log(tmp_path) -> None:
     # driving past the end of the lane_change road raises SimulationError in the runner
-    spec = build_matrix(["lane_change"], ["mpc"], [0], end=120.0)[0]
+    # (erpf gets there at t = 99.1 s; mpc stops for good after its first contact)
+    spec = build_matrix(["lane_change"], ["erpf"], [0], end=120.0)[0]
     res = run_sweep([spec], tmp_path, workers=1, progress=False)
     assert (res.done, res.failed) == (0, 1)
     row = pd.read_parquet(tmp_path / "runs").iloc[0]
