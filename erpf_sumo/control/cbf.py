@@ -4,7 +4,7 @@ Each step the tracking MPC (no risk term) gives a nominal first input u_nom = (a
 The filter then solves, on OSQP (set up once, fixed pattern),
 
     min_{u, sf, sr}  w_a (a - a_nom)^2 + w_vy (v_y - v_y,nom)^2 + W_F (sf^2 + sf) + W_R (sr^2 + sr)
-    s.t.             u within the input, step-change and one-step state bounds
+    s.t.             u within the input, step-change, one-step state and heading bounds
                      h_i(s_1(u)) + sf >= (1 - kappa) h_i(s_0)   neighbours ahead / alongside
                      h_i(s_1(u)) + sr >= (1 - kappa) h_i(s_0)   neighbours behind
                      sf, sr >= 0                               (linearised at u_nom)
@@ -91,7 +91,8 @@ class CBFController:
         rows = np.concatenate([np.arange(4), np.repeat(4 + np.arange(K), 4)])
         cols = np.concatenate([np.arange(4), np.tile(np.arange(4), K)])
         vals = np.ones(4 + 4 * K)
-        A = sp.csc_matrix((vals, (rows, cols)), shape=(4 + K, 4))
+        self._m = 4 + K
+        A = sp.csc_matrix((vals, (rows, cols)), shape=(self._m, 4))
         A.sort_indices()
         # map (row, col) of the barrier block -> position in A.data (CSC: column-major)
         self._A_pat = A
@@ -119,6 +120,14 @@ class CBFController:
     def fallbacks(self) -> int:
         return self.mpc.fallbacks
 
+    @property
+    def aeb_steps(self) -> int:
+        return self.mpc.aeb_steps
+
+    @property
+    def aeb_latched(self) -> bool:
+        return self.mpc.aeb_latched
+
     def _filter(self, prob: StepProblem, obs: Observation, u_nom: FloatArray
                 ) -> tuple[bool, FloatArray, dict[str, Any], int]:
         p, c = self.params, self.cbf
@@ -145,14 +154,21 @@ class CBFController:
         if prob.u_prev is not None:
             lo = np.maximum(lo, prob.u_prev - dmax)
             hi = np.minimum(hi, prob.u_prev + dmax)
+        t = p.tan_psi
+        if np.isfinite(t):
+            # the heading bound at the lowest speed the box allows after the step (so it
+            # holds for every a in it, without coupling a and v_y); it wins over the
+            # step-change bound
+            b0 = t * max(0.0, min(s0[2], s0[2] + dt * lo[0]))
+            lo[1], hi[1] = min(max(lo[1], -b0), b0), max(min(hi[1], b0), -b0)
         info: dict[str, Any] = {"cbf_h": np.full(m, np.nan), "cbf_slack": 0.0}
         if np.any(lo > hi + 1e-9):
             info["cbf_status"] = "bounds-infeasible"
             return False, u_nom, info, 0
         Ax = self._A_pat.data.copy()
         Ax[self._A_pos] = 0.0
-        l_all = np.full(4 + K, -INF)
-        u_all = np.full(4 + K, INF)
+        l_all = np.full(self._m, -INF)
+        u_all = np.full(self._m, INF)
         l_all[:2], u_all[:2] = lo, hi
         l_all[2:4] = 0.0
         if m > 0:
@@ -198,6 +214,9 @@ class CBFController:
         if not ok:
             return False, u_nom, info, int(res.info.iter)
         u = np.clip(res.x[:2], lo, hi)
+        if np.isfinite(t):  # exactly within |v_y| <= tan(psi_max) min(v0, v_1)
+            b1 = t * max(min(s0[2], s0[2] + dt * u[0]), 0.0)
+            u[1] = min(max(u[1], -b1), b1)
         info["cbf_slack"] = float(max(res.x[2], 0.0))
         return True, u, info, int(res.info.iter)
 
@@ -206,11 +225,12 @@ class CBFController:
         mpc = self.mpc
         prob = mpc.prepare(obs)
         mpc.last_problem = prob
-        res = mpc.solve(prob)
+        contact = mpc.contact(obs)
+        res = mpc.not_run("not run (contact)") if contact else mpc.solve(prob)
         info: dict[str, Any] = {"cbf_h": np.full(len(obs.neighbours), np.nan),
                                 "cbf_slack": 0.0, "cbf_active": False}
         if res["ok"]:
-            U_nom = mpc._clip(res["U"])
+            U_nom = mpc._clip(res["U"], prob.s0[2])
             ok, u_f, finfo, it = self._filter(prob, obs, U_nom[0])
             info.update(finfo)
             res["iterations"] += it
