@@ -20,6 +20,12 @@ PAPER_SCENARIOS: tuple[str, ...] = (
 )
 """The paper's scenarios, in the paper's order; ``highway3`` is the default for ``make run``."""
 
+ROAD_SCENARIOS: tuple[str, ...] = ("curve", "merge", "lane_drop")
+"""Scenarios on real-road networks: a curve, an on-ramp merge, a lane drop."""
+
+SCENARIO_GROUPS: dict[str, tuple[str, ...]] = {"paper": PAPER_SCENARIOS, "roads": ROAD_SCENARIOS}
+"""Names that stand for a set of bundled scenarios (``sweep --scenarios roads``)."""
+
 DEFAULT_SCENARIO = "highway3"
 
 REPLAY_NETS: tuple[str, ...] = ("i80",)

@@ -380,7 +380,7 @@ class _Run:
         """After a SUMO step: collisions and the nearest clearance and TTC."""
         s, logs = self.sensed, self.logs
         assert logs is not None
-        own, sumo = self.collisions.update(s, self.tc)
+        own, sumo = self.collisions.update(s, self.tc, self.ego)
         logs.add_onsets(own, sumo)
         logs.add_fine(self.ctx.time, s.min_clearance(), s.min_ttc())
 
@@ -513,7 +513,7 @@ class _Run:
                 ttc_threshold=p.ttc_threshold, lane_tolerance=p.lane_tolerance,
             )
             empty["v_ref_mps"] = None if math.isnan(p.v_ref) else p.v_ref
-            empty["initial_overlaps"] = 0
+            empty.update(initial_overlaps=0, collisions_ego=0, collisions_other=0)
             return RunResult({**base, **empty}, pd.DataFrame(), pd.DataFrame(),
                              list(self.warnings))
         k, j = logs.k, logs.j
@@ -549,6 +549,8 @@ class _Run:
                    "ego_length_m": ego.length, "ego_width_m": ego.width,
                    "speed_limit_start_mps": ego.speed_limit_at(self.x_start),
                    "speed_limit_scale": ego.speed_limit_scale,
+                   "collisions_ego": self.collisions.by_ego,
+                   "collisions_other": self.collisions.by_other,
                    "initial_overlaps": len(self.initial_overlaps),
                    "ended_at_road_end": self.reached_road_end}
         steps, neighbours = logs.frames()

@@ -25,7 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("--scenarios", nargs="+", metavar="NAME",
-                   help="scenario names or .sumocfg paths (default: every paper scenario)")
+                   help="scenario names, .sumocfg paths or a group: paper (the default), "
+                        "roads (curve, merge, lane_drop)")
     p.add_argument("--controllers", nargs="+", metavar="NAME",
                    help="controller names (default: all registered controllers)")
     seeds = p.add_mutually_exclusive_group()
@@ -195,12 +196,13 @@ def _warn_mixed_code(out: str, specs) -> None:
 def _scenarios(names: list[str] | None) -> tuple[list[str], dict[str, str]]:
     from pathlib import Path
 
-    from erpf_sumo.scenarios import PAPER_SCENARIOS, resolve_config
+    from erpf_sumo.scenarios import PAPER_SCENARIOS, SCENARIO_GROUPS, resolve_config
 
     if not names:
         return list(PAPER_SCENARIOS), {}
     out: list[str] = []
     configs: dict[str, str] = {}
+    names = [n for name in names for n in SCENARIO_GROUPS.get(name, (name,))]
     for name in names:
         path = Path(name)
         if name.endswith(".sumocfg"):
@@ -214,7 +216,8 @@ def _scenarios(names: list[str] | None) -> tuple[list[str], dict[str, str]]:
         except Exception as exc:
             raise UserError(
                 f"--scenarios: unknown scenario {name!r} ({exc}); valid: "
-                f"{', '.join(PAPER_SCENARIOS)}, or a path to a .sumocfg file"
+                f"{', '.join(PAPER_SCENARIOS)}, a group ({', '.join(SCENARIO_GROUPS)}), or a "
+                "path to a .sumocfg file"
             ) from None
         out.append(name)
     if len(set(out)) != len(out):
