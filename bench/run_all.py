@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ("risk", "control", "ngsim", "sweep")
+ORDER = ("risk", "control", "frame", "ngsim", "sweep")
 
 
 def _load(name: str):

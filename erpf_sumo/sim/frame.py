@@ -145,7 +145,7 @@ class LaneTable:
     def at(self, s: ArrayLike) -> IntArray:
         """Row index of each s (any shape); s before the first knot gives row 0."""
         idx = np.searchsorted(self.s, np.asarray(s, dtype=float), side="right") - 1
-        return np.clip(idx, 0, len(self.s) - 1)
+        return np.minimum(np.maximum(idx, 0), len(self.s) - 1)
 
 
 class RouteFrame:
