@@ -107,7 +107,7 @@ def _stage5(c: str, pick: Mapping[str, str]) -> list[dict[str, list[str]]]:
 
 #: How many of the best sets of a stage go on to the next one (a beam search over the
 #: stages): with 1, a set that wins a stage by a little can lead the later stages away from
-#: a better combination. In session 3 beams of 1 and 2 gave the same picks; a set ranked
+#: a better combination. Beams of 1 and 2 give the same picks; a set ranked
 #: 4th in stage 1 (erpf, clearance metric) would have been faster after stage 3.
 BEAM = 2
 

@@ -46,7 +46,7 @@ _GROUPS: dict[str, dict[str, type]] = {
 
 
 #: Per-controller defaults from the tuning of docs/results.md (``bench/paper_run.py tune``,
-#: session 3: with the clearance floor): every parameter the tuning varied for that
+#: with the clearance floor): every parameter the tuning varied for that
 #: controller, at its pick (``tune_choice.json``), so a later change of a shared dataclass
 #: default does not change a tuned controller; flat names, applied under any explicit
 #: override. erpf's pick is the dataclass defaults but for vy_max (docs/results.md).

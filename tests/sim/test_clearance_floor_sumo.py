@@ -18,9 +18,9 @@ def run(scenario: str, seed: int, **overrides: str) -> dict:
 
 
 @pytest.mark.parametrize("seed", [42, 17, 145, 129])
-def test_keeps_two_metres_where_session_2_did_not(seed: int) -> None:
-    # session 2's held-out lane_change runs below 2 m (1.60-1.88 m): passing HDV2 on the
-    # right at the road edge after it had drifted towards the ego
+def test_keeps_two_metres_where_the_soft_field_alone_does_not(seed: int) -> None:
+    # held-out lane_change runs that the soft risk term alone passes below 2 m (1.60-1.88 m):
+    # passing HDV2 on the right at the road edge after it had drifted towards the ego
     s = run("lane_change", seed)
     assert s["collisions"] == 0
     assert s["min_clearance_m"] >= 2.0
