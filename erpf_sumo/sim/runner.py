@@ -261,11 +261,13 @@ class _Run:
             self.jitter = (layout, jit)
         if routes:
             ours = ("--route-files", ",".join(map(str, routes)), *ours)
-        # SUMO's warnings (it also prints them to stderr) are read back from its error log.
+        # SUMO's warnings go to its error log only (--no-warnings keeps them off the
+        # console, not out of the log): the run counts them and quotes the first, and a
+        # sweep's thousands of runs do not flood the terminal.
         user_log = sumo_options.user_option(cfg.sumo_args, "error-log")
         if user_log is None:
             self.error_log = tmp / "sumo_errors.log"
-            ours = (*ours, "--error-log", str(self.error_log))
+            ours = (*ours, "--error-log", str(self.error_log), "--no-warnings", "true")
         else:
             self.error_log = Path(user_log)
         cmd = [binary, "-c", str(cfg.config), "--seed", str(int(cfg.seed)),
