@@ -173,3 +173,37 @@ def test_the_ego_leaves_a_dropping_lane_before_it_ends(seed: int) -> None:
     assert (st["y"].to_numpy()[past] + 1.0 <= 7.0 + 5e-3).all()
     assert (st["lane"].to_numpy()[past] <= 1).all()
     assert LANE_END_ID not in set(res.neighbours["id"])  # never logged as a vehicle
+
+
+class _EdgeProbe:
+    """Records the edge SUMO has the ego on, before every step."""
+
+    def __init__(self) -> None:
+        self.edges: list[str] = []
+
+    def on_start(self, ctx) -> None:
+        pass
+
+    def before_step(self, ctx) -> None:
+        self.edges.append(ctx.traci.vehicle.getRoadID(ctx.ego_id))
+
+
+def test_an_off_ramp_on_the_route_is_taken(tmp_path: Path) -> None:
+    """An off-ramp leaves the mainline from its right-hand lane at 600 m; the ego starts in
+    the left lane with a route onto the ramp: it changes two lanes in time, SUMO has it on
+    the ramp at the end, it keeps to the ramp's 25 m/s limit there, and it never leaves the
+    road. A car in the middle lane beside it makes it wait for its gap."""
+    cfg = scenario(tmp_path, "exit", "roads_exit", "up exit", [
+        veh("ego", "ego_t", 120, 2, 26, params={"v_ref": 28}),
+        veh("m", "hdv_t", 125, 1, 26, 0.78),
+    ], end=28.0)
+    probe = _EdgeProbe()
+    res = run_scenario(RunConfig(cfg), hooks=[probe])
+    assert_safe_and_on_road(res)
+    assert probe.edges[0] == "up" and probe.edges[-1] == "exit"
+    assert set(probe.edges) <= {"up", "exit"} | {e for e in probe.edges if e.startswith(":")}
+    st = res.steps
+    on_ramp = st["x"].to_numpy() - 2.5 > 610.0  # the whole car past the diverge
+    assert on_ramp.any()
+    assert st["v"].to_numpy()[on_ramp].max() <= 25.0 + 1e-3
+    assert (st["lane"].to_numpy()[st["x"].to_numpy() + 2.5 >= 596.0] == 0).all()
