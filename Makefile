@@ -52,7 +52,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check erpf_sumo ngsim_import tests bench
+	$(VENV)/bin/ruff check erpf_sumo ngsim_import tests bench examples
 
 bench-risk: $(STAMP)
 	$(PY) bench/bench_risk.py

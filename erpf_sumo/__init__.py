@@ -37,8 +37,46 @@ Where things live:
 - :mod:`erpf_sumo.report`     figures and ``report.md`` from a sweep
 - :mod:`erpf_sumo.plots`      risk-model figures and a finished run's figures (``erpf-sumo plot``)
 - :mod:`ngsim_import`         NGSIM I-80 reader, cleaner, Parquet dataset, replay support
+
+The Python API, importable from here (each name is imported on first use, so ``import
+erpf_sumo`` itself loads neither numpy nor libsumo):
+
+- :class:`RunConfig`, :func:`run_scenario` (:mod:`erpf_sumo.sim.runner`): one closed-loop run,
+  as ``erpf-sumo run`` does it;
+- :func:`make_controller`, :func:`available` (:mod:`erpf_sumo.control`): the controllers by
+  name;
+- :class:`EgoCoupling` (:mod:`erpf_sumo.sim.coupling`): the ego of a simulation you run
+  yourself (``attach``, ``sense``, ``observation``, ``integrate``, ``apply``,
+  ``position_error``); ``examples/own_loop.py`` drives a bundled scenario with it.
 """
 
 from __future__ import annotations
 
+from importlib import import_module
+from typing import Any
+
 __version__ = "0.1.0"
+
+_LAZY: dict[str, str] = {
+    "RunConfig": "erpf_sumo.sim.runner",
+    "run_scenario": "erpf_sumo.sim.runner",
+    "make_controller": "erpf_sumo.control",
+    "available": "erpf_sumo.control",
+    "EgoCoupling": "erpf_sumo.sim.coupling",
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'erpf_sumo' has no attribute {name!r}") from None
+    value = getattr(import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
