@@ -69,7 +69,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     rp.add_argument("data", metavar="DATA", help="dataset (from `ngsim convert`) or NGSIM file")
-    rp.add_argument("--window", default=None, metavar="START:END", help="seconds of the period")
+    rp.add_argument("--window", default=None, metavar="START:END",
+                    help="seconds of the period (default: the whole period, starting when "
+                    "the ego first fits behind the leader)")
     rp.add_argument("--period", default=None, help="period (needed if the dataset has several)")
     rp.add_argument(
         "--leader",
@@ -105,6 +107,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--sumo-traffic",
         action="store_true",
         help="recorded vehicles other than the leader are SUMO-driven (they react)",
+    )
+    rp.add_argument(
+        "--handover",
+        action="store_true",
+        help="a replayed vehicle that would run into the ego from behind is handed over to "
+        "SUMO's car-following model",
     )
     rp.add_argument("--seed", type=seed_arg, default=0, help="SUMO seed (default 0)")
     rp.add_argument(

@@ -45,6 +45,9 @@ EGO_WIDTH = 2.0  # [m]
 _END_MARGIN = 8.0  # [m] the run stops before the ego could come this close to the net's end
 _KEY = 1.0e6  # [s] key stride: longer than any record
 _SLOW = 0.5  # [m/s] below this a recorded vehicle's heading is taken as along the road
+SENSING_RADIUS = 100.0  # [m] the ego's sensing radius in a replay
+HANDOVER_HORIZON = 2.0  # [s] look-ahead of the hand-over test
+HANDOVER_GAP = 2.0  # [m] a follower closer than this to the ego's rear is handed over
 
 
 def i80_net() -> Path:
@@ -187,6 +190,13 @@ class RecordedTraffic:
         position (:attr:`trace`).
     exclude : set of int
         Vehicle ids not to replay (the one the ego replaces).
+    handover : bool
+        A replayed vehicle that would run into the ego from behind is handed over to SUMO's
+        car-following model for the rest of the run: when it is behind the ego, overlaps
+        it laterally, and its recorded motion would bring its front within
+        ``HANDOVER_GAP`` of the ego's rear within ``HANDOVER_HORIZON`` (ego at constant
+        speed). From then on SUMO drives it (Krauss, minGap 2 m, no lane changes) and it
+        is listed in :attr:`handed_over`.
 
     Notes
     -----
@@ -201,8 +211,10 @@ class RecordedTraffic:
         driven: set[int] | None = None,
         log_positions: bool = True,
         exclude: set[int] | None = None,
+        handover: bool = False,
     ) -> None:
         self.rec = rec
+        self.handover = handover
         self.driven = set(driven or ())
         self.log_positions = log_positions
         self.first = rec.t[rec.starts[:-1]]
@@ -218,6 +230,8 @@ class RecordedTraffic:
         """Vehicle ids SUMO refused to add."""
         self.lost: list[int] = []
         """Replayed vehicle ids SUMO removed before their record ended."""
+        self.handed_over: list[int] = []
+        """Vehicle ids handed over to SUMO because they would have run into the ego."""
 
     # -- StepHook
     def on_start(self, ctx: Any) -> None:
@@ -281,6 +295,7 @@ class RecordedTraffic:
         angle = _angle(vx, vy)
         speed = np.hypot(vx, vy)
         lane = self.rec.lane_id[j1]
+        threat = self._threats(tc, ctx.ego_id, active, x, y, speed) if self.handover else None
         for k, i in enumerate(active):
             i = int(i)
             if i in self.done:
@@ -316,9 +331,38 @@ class RecordedTraffic:
                 self.present[i] = "replayed"
             elif kind == "driven":
                 continue
+            elif threat is not None and threat[k]:
+                self._hand_over(tc, sid, i)
+                continue
             tc.vehicle.moveToXY(sid, "", -1, float(x[k]), float(y[k]), float(angle[k]), 2)
             tc.vehicle.setPreviousSpeed(sid, float(speed[k]))
             self._requested[i] = (tau, float(x[k]), float(y[k]))
+
+    def _threats(
+        self, tc: Any, ego_id: str, active: NDArray[np.int64], x: FloatArray, y: FloatArray,
+        speed: FloatArray,
+    ) -> NDArray[np.bool_]:
+        """Which of the ``active`` vehicles (front x, y and speed at the coming step) would
+        run into the ego's rear within HANDOVER_HORIZON if replayed on."""
+        ex, ey = tc.vehicle.getPosition(ego_id)
+        ev = float(tc.vehicle.getSpeed(ego_id))
+        rear = float(ex) - float(tc.vehicle.getLength(ego_id))
+        half_w = 0.5 * (float(tc.vehicle.getWidth(ego_id)) + self.rec.width[active])
+        gap = rear - x
+        closing = np.maximum(speed - ev, 0.0)
+        return (
+            (np.abs(y - float(ey)) < half_w)
+            & (x < float(ex))
+            & (gap - closing * HANDOVER_HORIZON < HANDOVER_GAP)
+        )
+
+    def _hand_over(self, tc: Any, sid: str, i: int) -> None:
+        # It stays in ctx.controlled_ids: no random acceleration episodes, only Krauss.
+        tc.vehicle.setSpeedMode(sid, 31)
+        tc.vehicle.setMinGap(sid, 2.0)
+        tc.vehicle.setSpeed(sid, -1)
+        self.present[i] = "driven"
+        self.handed_over.append(int(self.rec.ids[i]))
 
     # -- results
     @property
@@ -377,6 +421,13 @@ class ReplayConfig:
     overrides : Mapping[str, str]
         Scenario / controller parameters (as ``--set``).
     sumo_args : tuple[str, ...]
+    fit_start : bool | None
+        Start at the first recorded moment at or after the window start at which the ego
+        fits behind the leader (or in the replaced vehicle's place) on the mainline; None:
+        when no window is given.
+    handover : bool
+        A replayed vehicle that would run into the ego from behind is handed over to SUMO's
+        car-following model (Krauss) from then on (see :class:`RecordedTraffic`).
     """
 
     data: Path
@@ -395,6 +446,13 @@ class ReplayConfig:
     end: float | None = None
     overrides: Mapping[str, str] = field(default_factory=dict)
     sumo_args: tuple[str, ...] = ()
+    fit_start: bool | None = None
+    handover: bool = False
+
+    @property
+    def fits_start(self) -> bool:
+        """Whether the replay starts when the ego first fits (see ``fit_start``)."""
+        return self.window is None if self.fit_start is None else bool(self.fit_start)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "data", Path(self.data))
@@ -497,71 +555,153 @@ def _write_scenario(tmp: Path, end: float, ego: dict[str, str], params: dict[str
     return cfg
 
 
-def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
-    """Replay a window with a controlled ego behind a recorded leader.
+@dataclass
+class ReplayPlan:
+    """Where and how a replay starts, decided from the recording alone (no SUMO).
+
+    Attributes
+    ----------
+    rec : Recorded
+        The recorded vehicles from the replay's start (``tau = 0``).
+    window : (float, float) [s]
+        Seconds of the period replayed: ``window[0]`` is the recording's ``tau = 0``.
+    anchor : int
+        The leader the ego starts behind, or the vehicle it replaces.
+    leader : int | None
+        The vehicle the distance is logged to.
+    lane : int
+        The anchor's NGSIM lane at the start.
+    ego_front, v0 : float [m], [m/s]
+        The ego's front position and speed at ``TAU0``.
+    v_ref : float [m/s]
+    end : float [s]
+        Run length.
+    params : dict
+        The ego's ``<param>`` values.
+    """
+
+    rec: Recorded
+    window: tuple[float, float]
+    anchor: int
+    leader: int | None
+    lane: int
+    ego_front: float
+    v0: float
+    v_ref: float
+    end: float
+    params: dict[str, str]
+
+    @property
+    def anchor_index(self) -> int:
+        return self.rec.index(self.anchor)
+
+
+TAU0 = 0.1  # [s] the ego is in the simulation after the first SUMO step
+
+
+def _ego_front(rec: Recorded, i: int, x: FloatArray | float, replace: bool, gap: float):
+    """Where the ego's front would be for vehicle index ``i``'s front at ``x``."""
+    return x if replace else x - float(rec.length[i]) - gap
+
+
+def _first_fit(rec: Recorded, i: int, replace: bool, gap: float) -> float | None:
+    """First recorded time [s] at which vehicle index ``i`` is on the mainline and the ego
+    fits there (behind it, or in its place); None if never."""
+    sl = slice(rec.starts[i], rec.starts[i + 1])
+    ok = (
+        (rec.lane_id[sl] <= N_MAIN)
+        & (rec.y[sl] >= 0.0)
+        & (_ego_front(rec, i, rec.x[sl], replace, gap) >= EGO_LENGTH)
+    )
+    hit = np.flatnonzero(ok)
+    return float(rec.t[sl][hit[0]]) if hit.size else None
+
+
+def plan_replay(cfg: ReplayConfig) -> ReplayPlan:
+    """Decide the replay's start, the ego's initial state, v_ref and the run length.
+
+    With ``cfg.fits_start`` (the default without a window), the replay starts at the first
+    recorded moment at or after the window start at which the anchor is on the mainline and
+    the ego fits behind it (or, with ``replace``, in its place).
 
     Raises
     ------
     UserError
-        Bad dataset, window, leader, side or parameters.
-    erpf_sumo.sim.runner.SimulationError
-        The run failed after it started (``.partial`` holds the logs).
+        Bad dataset, window, leader, side; an ego that never fits.
     """
-    from erpf_sumo.sim.runner import RunConfig, run_scenario
+    from ngsim_import.dataset import open_dataset, resolve_period
 
-    if not i80_net().is_file():
-        raise UserError(f"{i80_net()} is missing; build it with `make nets`")
     rec = load_recorded(cfg.data, cfg.period, cfg.window, cfg.raw_positions)
-    tau0 = 0.1  # the ego is in the simulation after the first SUMO step
-    # The anchor is the vehicle the ego starts from: behind the leader, or in the place of
-    # the replaced vehicle.
+    info = open_dataset(cfg.data)
+    per = resolve_period(info, cfg.period)
+    span = float(info.periods[per]["t_end"] - info.periods[per]["t_start"])
+    window = cfg.window if cfg.window is not None else (0.0, span)
+    replace = cfg.replace is not None
+    # The anchor is the vehicle the ego starts from: behind the leader, or in its place.
     anchor = (
         cfg.replace
-        if cfg.replace is not None
+        if replace
         else (cfg.leader if cfg.leader is not None else _pick_leader(rec))
     )
     ai = rec.index(anchor)
+    if cfg.fits_start:
+        t_fit = _first_fit(rec, ai, replace, cfg.gap)
+        if t_fit is None:
+            where = "in its place" if replace else f"{cfg.gap:g} m behind it"
+            raise UserError(
+                f"the ego never fits {where} while vehicle {anchor} is on the mainline in "
+                f"the window (its front reaches {rec.x[rec.starts[ai + 1] - 1]:.1f} m of the "
+                "section); pick another vehicle" + ("" if replace else " or reduce --gap")
+            )
+        shift = max(t_fit - TAU0, 0.0)
+        if shift > 1e-9:
+            window = (window[0] + shift, window[1])
+            if window[1] - window[0] <= TAU0:
+                raise UserError(f"the ego fits near vehicle {anchor} only at the end of the "
+                                "window; choose a longer window")
+            rec = load_recorded(cfg.data, cfg.period, window, cfg.raw_positions)
+            ai = rec.index(anchor)
     t_first, t_last = rec.span(ai)
     if t_last - t_first < 1.0:
         raise UserError(f"vehicle {anchor} is in the window for {t_last - t_first:.1f} s only")
-    if t_first > tau0 + 1e-6:
-        w0 = (cfg.window[0] if cfg.window else 0.0) + t_first
+    if t_first > TAU0 + 1e-6:
+        w0 = window[0] + t_first
         raise UserError(
             f"vehicle {anchor} enters the window {t_first:.1f} s after its start; start the "
-            f"window when it is there (--window {w0:.1f}:...)"
+            f"window when it is there (--window {w0:.1f}:...), or leave out --window"
         )
-    x, y, vx, vy = rec.state_at(ai, tau0)
+    x, y, vx, vy = rec.state_at(ai, TAU0)
     sl = slice(rec.starts[ai], rec.starts[ai + 1])
-    lane = int(rec.lane_id[sl][min(np.searchsorted(rec.t[sl], tau0), sl.stop - sl.start - 1)])
+    lane = int(rec.lane_id[sl][min(np.searchsorted(rec.t[sl], TAU0), sl.stop - sl.start - 1)])
     if lane > N_MAIN or y < 0:
         raise UserError(
-            f"vehicle {anchor} is on the on-ramp at the window start; pick a later window"
+            f"vehicle {anchor} is on the on-ramp at the window start; pick a later window "
+            "or leave out --window"
         )
     home = N_MAIN - lane  # SUMO lane index (0 = rightmost = NGSIM lane 6)
     v0 = float(max(np.hypot(vx, vy), 0.0))
     v_mean = float(np.mean(np.hypot(rec.vx[sl], rec.vy[sl])))
-    if cfg.replace is not None:
-        ego_front = x
-        leader = cfg.leader if cfg.leader is not None else _leader_ahead(rec, ai, tau0, lane)
+    ego_front = float(_ego_front(rec, ai, x, replace, cfg.gap))
+    if replace:
+        leader = cfg.leader if cfg.leader is not None else _leader_ahead(rec, ai, TAU0, lane)
         if leader is not None:
             rec.index(leader)
         v_ref = cfg.v_ref if cfg.v_ref is not None else max(v_mean, 1.0)
     else:
         leader = anchor
-        ego_front = x - float(rec.length[ai]) - cfg.gap
         v_ref = cfg.v_ref if cfg.v_ref is not None else max(1.5 * v_mean, v_mean + 3.0)
     if ego_front < EGO_LENGTH:
         raise UserError(
             f"the ego does not fit behind vehicle {anchor} at the window start (its rear is "
-            f"at {x - rec.length[ai]:.1f} m of the section); start the window later or "
-            "reduce --gap"
+            f"at {x - rec.length[ai]:.1f} m of the section); start the window later, leave "
+            "out --window (the replay then starts when the ego fits) or reduce --gap"
         )
     params: dict[str, str] = {
         "v_ref": f"{v_ref:.4f}",
         "home_lane": str(home),
         "x_origin": "0",
         "control_period": "0.1",
-        "sensing_radius": "100",
+        "sensing_radius": f"{SENSING_RADIUS:g}",
     }
     if cfg.side == "auto":
         params["lane_policy"] = "overtake"
@@ -581,19 +721,41 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
     end = math.floor(end * 10 + 1e-9) / 10
     if end < 1.0:
         raise UserError(f"the replay would last {end:.1f} s only; choose a longer window")
+    return ReplayPlan(rec, (float(window[0]), float(window[1])), int(anchor), leader, lane,
+                      ego_front, v0, v_ref, end, params)
+
+
+def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
+    """Replay a window with a controlled ego behind a recorded leader (or in a recorded
+    vehicle's place); see :func:`plan_replay` for where it starts.
+
+    Raises
+    ------
+    UserError
+        Bad dataset, window, leader, side or parameters.
+    erpf_sumo.sim.runner.SimulationError
+        The run failed after it started (``.partial`` holds the logs).
+    """
+    from erpf_sumo.sim.runner import RunConfig, run_scenario
+
+    if not i80_net().is_file():
+        raise UserError(f"{i80_net()} is missing; build it with `make nets`")
+    plan = plan_replay(cfg)
+    rec, leader, end = plan.rec, plan.leader, plan.end
     ego_attrs = {
-        "departPos": f"{ego_front:.4f}",
-        "departLane": str(home),
-        "departSpeed": f"{v0:.4f}",
+        "departPos": f"{plan.ego_front:.4f}",
+        "departLane": str(N_MAIN - plan.lane),
+        "departSpeed": f"{plan.v0:.4f}",
     }
-    scen_cfg = _write_scenario(cfg.out / "tmp", end, ego_attrs, params)
+    scen_cfg = _write_scenario(cfg.out / "tmp", end, ego_attrs, plan.params)
     driven = (
         {int(v) for v in rec.ids if int(v) not in (leader, cfg.replace)}
         if cfg.sumo_traffic
         else set()
     )
     hook = RecordedTraffic(
-        rec, driven=driven, exclude={cfg.replace} if cfg.replace is not None else None
+        rec, driven=driven, exclude={cfg.replace} if cfg.replace is not None else None,
+        handover=cfg.handover,
     )
     run_cfg = RunConfig(
         config=scen_cfg,
@@ -615,16 +777,19 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
     info = {
         "data": str(cfg.data),
         "window_start_epoch_s": rec.t0,
-        "window": list(cfg.window) if cfg.window else None,
+        "window": list(plan.window),
+        "window_start_s": plan.window[0],
+        "window_end_s": plan.window[1],
         "leader_id": leader,
         "leader_sumo_id": lid,
         "replaced_id": cfg.replace,
-        "leader_lane_id": lane,
+        "leader_lane_id": plan.lane,
         "side": cfg.side,
-        "v_ref_mps": v_ref,
+        "v_ref_mps": plan.v_ref,
         "end_s": end,
         "recorded_vehicles": int(rec.ids.size),
         "sumo_driven": sorted(driven),
+        "handed_over": hook.handed_over,
         "skipped_vehicles": hook.skipped,
         "lost_vehicles": hook.lost,
         "replay_position_error_max_m": float(trace.error_m.max()) if len(trace) else 0.0,
@@ -637,13 +802,17 @@ def run_replay(cfg: ReplayConfig, progress: bool = False) -> ReplayResult:
             k: info[k]
             for k in (
                 "leader_id",
+                "replaced_id",
                 "side",
+                "window_start_s",
+                "window_end_s",
                 "replay_position_error_max_m",
                 "leader_min_distance_m",
                 "leader_min_clearance_m",
             )
         }
     )
+    result.summary["handed_over"] = len(hook.handed_over)
     return ReplayResult(result, leader, trace, dist, info)
 
 
@@ -697,6 +866,7 @@ def replay_cli(args: Any) -> int:
             gap=args.gap,
             v_ref=args.v_ref,
             sumo_traffic=args.sumo_traffic,
+            handover=getattr(args, "handover", False),
             seed=seed,
             end=args.end,
             overrides=overrides,

@@ -122,8 +122,13 @@ def test_replay_bad_input(truck_dataset: Path, tmp_path: Path) -> None:
         r"there: 36",
     ):
         run_replay(ReplayConfig(truck_dataset, tmp_path, leader=99))
-    with pytest.raises(UserError, match=r"the ego does not fit behind vehicle 36"):
-        run_replay(ReplayConfig(truck_dataset, tmp_path, leader=36, gap=15.0))
+    # With a window, the ego must fit behind the leader at its start (0.1 s: rear at 15.8 m).
+    with pytest.raises(UserError, match=r"the ego does not fit behind vehicle 36 at the "
+                       r"window start \(its rear is at 15.8 m of the section\)"):
+        run_replay(ReplayConfig(truck_dataset, tmp_path, leader=36, gap=15.0, window=(0, 20)))
+    with pytest.raises(UserError, match=r"the ego never fits 600 m behind it while vehicle 36 "
+                       r"is on the mainline"):
+        run_replay(ReplayConfig(truck_dataset, tmp_path, leader=36, gap=600.0))
     with pytest.raises(UserError, match=r"--side 'up': choose one of left, right, auto"):
         ReplayConfig(truck_dataset, tmp_path, side="up")
     with pytest.raises(UserError, match=r"--window 5.0:2.0: need 0 <= START < END"):
@@ -215,3 +220,25 @@ def test_ego_replaces_a_recorded_vehicle(derived_dataset: Path, tmp_path: Path) 
     assert st.y.iloc[0] == pytest.approx(6 * 3.6576 - 1.5 * 3.6576, abs=0.01)  # lane 2
     assert st.v.iloc[0] == pytest.approx(v_rec, abs=0.05)
     assert len(res.leader_distance) > 150
+
+
+def test_replay_without_window_starts_when_the_ego_fits(
+    truck_dataset: Path, tmp_path: Path
+) -> None:
+    # The truck's record starts with its front at 23.0 m: its rear (7.56 m long) is at
+    # 15.5 m, so 15 m behind it there is no room for the 5 m ego until the front is at
+    # 27.56 m, 1.4 s into the record (NGSIM samples every 0.1 s).
+    res = run_replay(ReplayConfig(truck_dataset, tmp_path / "o", leader=36, end=2.0))
+    rec = load_window(truck_dataset).to_pandas().sort_values("t")
+    rel = rec.t.to_numpy() - rec.t.iloc[0]
+    fits = rec.x.to_numpy() - rec.length.to_numpy() - 15.0 >= 5.0
+    t_fit = float(rel[np.flatnonzero(fits)[0]])
+    assert t_fit == pytest.approx(1.4, abs=1e-3)
+    assert res.info["window_start_s"] == pytest.approx(t_fit - 0.1, abs=1e-3)
+    assert res.run.summary["window_start_s"] == pytest.approx(1.3, abs=1e-3)
+    x_front = float(np.interp(t_fit, rel, rec.x))
+    st = res.run.steps
+    # ego centre: 15 m gap behind the truck's rear, half its 5 m length further back
+    assert st.x.iloc[0] == pytest.approx(x_front - 7.559 - 15.0 - 2.5, abs=0.05)
+    assert res.run.summary["status"] == "completed"
+    assert res.run.summary["collisions"] == 0
