@@ -52,7 +52,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check erpf_sumo ngsim_import tests bench examples
+	$(VENV)/bin/ruff check erpf_sumo ngsim_import tests bench examples setup.py
 
 bench-risk: $(STAMP)
 	$(PY) bench/bench_risk.py

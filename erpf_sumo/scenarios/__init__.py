@@ -2,7 +2,9 @@
 
 Networks (``sumo_nets/*.net.xml``) are built by netconvert from the plain node/edge files
 in ``sumo_nets/src/`` (``make nets``); scenarios are ``sumo_nets/NAME.sumocfg`` with their
-vehicles and ego ``<param>`` settings in ``routes/NAME.rou.xml``.
+vehicles and ego ``<param>`` settings in ``routes/NAME.rou.xml``. An installed package
+carries them as ``erpf_sumo/_bundled/sumo_nets`` and ``erpf_sumo/_bundled/routes`` (copied
+there by the build, ``setup.py``); a checkout uses its own.
 """
 
 from __future__ import annotations
@@ -33,13 +35,21 @@ REPLAY_NETS: tuple[str, ...] = ("i80",)
 (``erpf-sumo replay``), so they are no ``erpf-sumo run`` scenario."""
 
 
-def repo_root() -> Path:
-    """The checkout holding ``sumo_nets/`` and ``routes/``."""
-    return Path(__file__).resolve().parents[2]
+_PACKAGE = Path(__file__).resolve().parents[1]
+
+
+def data_root() -> Path:
+    """The folder holding ``sumo_nets/`` and ``routes/``: the checkout this package is in,
+    else the installed package's ``_bundled/``."""
+    checkout = _PACKAGE.parent
+    if (checkout / "sumo_nets").is_dir() and (checkout / "routes").is_dir():
+        return checkout
+    return _PACKAGE / "_bundled"
 
 
 def nets_dir() -> Path:
-    return repo_root() / "sumo_nets"
+    """The bundled networks and scenarios (``sumo_nets/``)."""
+    return data_root() / "sumo_nets"
 
 
 def bundled() -> list[str]:
