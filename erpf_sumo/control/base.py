@@ -241,7 +241,12 @@ class Command:
 
 
 class Controller(Protocol):
-    """Every controller: configured on construction, ``reset()`` per run, ``step()`` per period."""
+    """Every controller: configured on construction, ``reset()`` per run, ``step()`` per period.
+
+    A controller may also declare ``plant = "sumo"``: the ego is then moved by SUMO's own
+    driver model and the command is only logged (the ``sumo`` baseline); by default the
+    simulator integrates the command on the point-mass plant.
+    """
 
     name: str
 
@@ -295,4 +300,4 @@ def make_controller(name: str, **overrides: Any) -> Controller:
 def _load_builtin() -> None:
     # Importing the module runs its @register decorators; done lazily so that importing
     # this interface module stays cheap and free of side effects.
-    from erpf_sumo.control import controllers  # noqa: F401
+    from erpf_sumo.control import controllers, sumo_driver  # noqa: F401

@@ -154,6 +154,7 @@ class EgoCoupling:
                                 tab.y_max.astype(float),
                                 self.speed_limit * self.speed_limit_scale)
         self._d_ref = float(frame.d_ref)
+        self.sumo_drives = False
         self.x = self.y = self.v = self.psi = 0.0
         self.length = self.width = 0.0
         self._placed = (math.nan, math.nan)
@@ -161,8 +162,13 @@ class EgoCoupling:
     # ------------------------------------------------------------------ set-up
     @classmethod
     def attach(cls, tc: Any, ego_id: str, net_file: str | Path, *, sensing_radius: float,
-               x_origin: float = 0.0) -> EgoCoupling:
+               x_origin: float = 0.0, sumo_drives: bool = False) -> EgoCoupling:
         """Take over ``ego_id`` (already in the simulation) and build its route's frame.
+
+        With ``sumo_drives`` the ego keeps SUMO's own driver model (speed and lane-change
+        modes untouched; :meth:`drive_by_sumo` sets its desired speed) and the coupling only
+        reads where SUMO put it (:meth:`follow_sumo`); otherwise SUMO's logic for the ego is
+        off and :meth:`integrate` / :meth:`apply` move it.
 
         Raises
         ------
@@ -176,9 +182,11 @@ class EgoCoupling:
         if edge != route[0] or lane < 0:
             lane = 0  # not on its first edge (a junction): the frame starts from lane 0
         frame = RouteFrame.from_net(net_file, route, start_lane=lane, x_origin=x_origin)
-        tc.vehicle.setSpeedMode(ego_id, 0)
-        tc.vehicle.setLaneChangeMode(ego_id, 0)
+        if not sumo_drives:
+            tc.vehicle.setSpeedMode(ego_id, 0)
+            tc.vehicle.setLaneChangeMode(ego_id, 0)
         coupling = cls(tc, ego_id, frame)
+        coupling.sumo_drives = bool(sumo_drives)
         tc.vehicle.subscribe(ego_id, list(coupling._vars))
         tc.vehicle.subscribeContext(ego_id, c.CMD_GET_VEHICLE_VARIABLE, float(sensing_radius),
                                     list(coupling._vars))
@@ -363,6 +371,22 @@ class EgoCoupling:
         tc.vehicle.setPreviousSpeed(ego, self.v)
         self._placed = (float(fx), float(fy))
         return self._placed
+
+    def drive_by_sumo(self, v_ref: float) -> None:
+        """SUMO's driver model drives the ego at ``v_ref`` as its desired speed (its maximum
+        speed; its speedFactor raised where v_ref is above the limit where it starts)."""
+        limit = self.speed_limit_at(self.x)
+        self.tc.vehicle.setMaxSpeed(self.ego_id, float(v_ref))
+        factor = max(1.0, float(v_ref) / limit) if math.isfinite(limit) and limit > 0 else 1.0
+        self.tc.vehicle.setSpeedFactor(self.ego_id, factor)
+
+    def follow_sumo(self) -> bool:
+        """After a SUMO step in which SUMO drove the ego: read its state (False when it is no
+        longer in the simulation)."""
+        if not self.tc.vehicle.getSubscriptionResults(self.ego_id):
+            return False
+        self.read_state()
+        return True
 
     def position_error(self) -> float | None:
         """[m] distance between where :meth:`apply` put the ego and where SUMO has it

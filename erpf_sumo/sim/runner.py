@@ -224,6 +224,9 @@ class _Run:
         if self.end <= self.files.ego_depart:
             raise UserError(f"the run ends at {self.end} s, before the ego departs at "
                             f"{self.files.ego_depart} s; raise --end")
+        # Who moves the ego: the point-mass plant (every planner), or SUMO's own driver
+        # model (the `sumo` baseline); the loop below is the same for both.
+        self.sumo_drives = getattr(self.controller, "plant", "point-mass") == "sumo"
         self.tc = sumo_options.sumo_module(cfg.gui)
         if cfg.gui:
             sumo_options.check_display()
@@ -320,11 +323,13 @@ class _Run:
         try:
             self.ego = ego = EgoCoupling.attach(
                 tc, ego_id, str(files.net_file), sensing_radius=self.params.sensing_radius,
-                x_origin=self.params.x_origin)
+                x_origin=self.params.x_origin, sumo_drives=self.sumo_drives)
         except UserError as exc:
             raise UserError(f"{files.net_file}: {exc}") from None
         self.x_start = ego.x
         self.params = p = self._resolve_params(ego)
+        if self.sumo_drives:
+            ego.drive_by_sumo(p.v_ref)
         try:
             self.reference = LaneReference(p, self._policy_road(ego), p.home_lane)
         except ValueError as exc:
@@ -454,6 +459,7 @@ class _Run:
         tc, ego_id, dt, ego, logs = self.tc, self.cfg.ego_id, self.dt, self.ego, self.logs
         assert ego is not None and logs is not None
         road_end = ego.frame.s_max - _END_MARGIN
+        v0, y0 = ego.v, ego.y
         for _ in range(self.n_sub):
             for hook in self.hooks:
                 hook.before_step(self.ctx)
@@ -466,7 +472,7 @@ class _Run:
                         hold_constant(tc, new_ids)
                         self._held.update(new_ids)
                 self.hdv.step(tc, self.ctx.time, dt, ids)
-            state = ego.integrate(cmd, dt)
+            state = None if self.sumo_drives else ego.integrate(cmd, dt)
             front = ego.front_s(state)
             if front > road_end and math.isinf(self.end):
                 self.reached_road_end = True  # "until the ego leaves the road": done
@@ -479,11 +485,15 @@ class _Run:
                     " shorten the run with --end, give the ego a longer route, or --end inf to "
                     "run until it reaches the end"
                 )
-            ego.apply(state)
+            if state is not None:
+                ego.apply(state)
             tc.simulationStep()
             self.departed += tc.simulation.getDepartedNumber()
             self.ctx.time = float(tc.simulation.getTime())
-            err = ego.position_error()
+            if self.sumo_drives:
+                err = 0.0 if ego.follow_sumo() else None
+            else:
+                err = ego.position_error()
             if err is None:
                 raise SimulationError(
                     f"ego {ego_id!r} was removed from the simulation at t={self.ctx.time:.2f} s "
@@ -492,6 +502,10 @@ class _Run:
             logs.add_position_error(err)
             self.sensed = ego.sense()
             self._record_fine()
+        if self.sumo_drives:  # log what SUMO's driver applied over the period
+            period = self.n_sub * dt
+            logs.accel[logs.k - 1] = (ego.v - v0) / period
+            logs.v_lat[logs.k - 1] = (ego.y - y0) / period
 
     # ------------------------------------------------------------------ results
     def result(self, status: str) -> RunResult:

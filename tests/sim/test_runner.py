@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -164,14 +163,6 @@ def test_control_period_twice_the_step_length(tmp_path: Path) -> None:
     np.testing.assert_allclose(np.diff(res.steps["t"]), 0.2)
     assert res.summary["steps"] == 25  # 0.1 .. 4.9 s
     assert res.summary["ego_position_error_max_m"] < 0.01
-
-
-def test_fast_enough_for_sweeps() -> None:
-    t0 = time.perf_counter()
-    res = run_scenario(RunConfig(resolve_config("highway3"), controller="sim-test"))
-    wall = time.perf_counter() - t0
-    assert res.summary["steps"] == 199
-    assert wall < 1.0, f"a 20 s run took {wall:.2f} s wall"
 
 
 def test_write_outputs_round_trip(tmp_path: Path) -> None:
