@@ -46,7 +46,8 @@ import numpy as np
 import pandas as pd
 
 SCENARIOS = ("lane_change", "overtake", "benchmark_overtake", "uncertain_hdvs", "highway3")
-CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")
+CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf", "sumo")
+TUNABLE = CONTROLLERS[:-1]  # `sumo` is SUMO's own driver: nothing of ours to tune
 TUNE_SEEDS = range(1000, 1020)
 CLEARANCE_M = 2.0  # [m] the clearance goal of the lexicographic rule
 
@@ -413,7 +414,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", default="results/paper", help="output folder")
     ap.add_argument("--seeds", type=int, default=200, help="evaluation seeds 0..N-1")
     ap.add_argument("--study-seeds", type=int, default=20, help="study seeds 0..N-1")
-    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS),
+    ap.add_argument("--controllers", nargs="+", default=list(TUNABLE),
                     help="controllers to tune")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
