@@ -16,7 +16,8 @@ from typing import NoReturn
 
 from erpf_sumo.errors import UserError
 
-# Subcommand modules, in the order the subcommands appear in --help.
+# Subcommand modules, in the order the subcommands appear in --help; together they
+# register COMMANDS.
 _SUBCOMMANDS: tuple[str, ...] = (
     "erpf_sumo.sim.cli",
     "ngsim_import.cli",
@@ -24,6 +25,9 @@ _SUBCOMMANDS: tuple[str, ...] = (
     "erpf_sumo.report.cli",
     "erpf_sumo.plots.cli",
 )
+
+COMMANDS: tuple[str, ...] = ("run", "ngsim", "replay", "sweep", "report", "figures", "plot")
+"""Every subcommand of ``erpf-sumo``, in --help order."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,14 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"erpf-sumo {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for modname in _SUBCOMMANDS:
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError as exc:
-            # That subcommand (or its package) is not part of this build.
-            if exc.name is not None and (modname + ".").startswith(exc.name + "."):
-                continue
-            raise
-        mod.register(sub)
+        importlib.import_module(modname).register(sub)  # a missing module is a broken install
     return parser
 
 

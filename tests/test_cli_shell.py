@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 
-from erpf_sumo import __version__
-from erpf_sumo.cli import build_parser, main
+import pytest
+
+from erpf_sumo import __version__, cli
+from erpf_sumo.cli import COMMANDS, build_parser, main
 
 
 def test_version(capsys) -> None:
@@ -28,6 +31,19 @@ def test_console_script_help_runs() -> None:
     assert "erpf-sumo" in out.stdout
 
 
-def test_parser_builds_all_present_subcommands() -> None:
+def _subcommands(parser) -> list[str]:
+    (sub,) = (a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return list(sub.choices)
+
+
+def test_every_subcommand_is_registered() -> None:
     parser = build_parser()
     assert parser.prog == "erpf-sumo"
+    assert _subcommands(parser) == list(COMMANDS)
+    assert COMMANDS == ("run", "ngsim", "replay", "sweep", "report", "figures", "plot")
+
+
+def test_a_missing_subcommand_module_fails_loudly(monkeypatch) -> None:
+    monkeypatch.setattr(cli, "_SUBCOMMANDS", (*cli._SUBCOMMANDS, "erpf_sumo.no_such_cli"))
+    with pytest.raises(ModuleNotFoundError, match="erpf_sumo.no_such_cli"):
+        build_parser()

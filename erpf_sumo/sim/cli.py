@@ -24,7 +24,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("config", metavar="CONFIG", nargs="?",
                    help="a .sumocfg, nets/NAME.sumocfg or NAME")
     p.add_argument("--controller", default="erpf",
-                   help="controller name (mpc, rpf, cbf, erpf-basic, erpf; default erpf)")
+                   help="a registered controller (default erpf; an unknown name lists them)")
     p.add_argument("--ego", default="ego", help="the ego's vehicle id (default ego)")
     p.add_argument("--seed", type=seed_arg, default=0,
                    help="SUMO and HDV random seed, 0 to 2147483647 (default 0)")
@@ -55,19 +55,11 @@ def _end_arg(text: str) -> float:
 
 
 def parse_sets(items: list[str]) -> dict[str, str]:
-    """Repeated ``--set KEY=VALUE`` options -> dict (the last of a repeated key wins).
+    """Repeated ``--set`` options -> dict: :func:`erpf_sumo.sim.overrides.parse_sets` (imported
+    here on use, so registering the subcommand stays light)."""
+    from erpf_sumo.sim.overrides import parse_sets as parse
 
-    Shared by ``erpf-sumo run`` and ``erpf-sumo replay``. Raises UserError on a malformed item.
-    """
-    from erpf_sumo.errors import UserError
-
-    out: dict[str, str] = {}
-    for item in items:
-        key, sep, val = item.partition("=")
-        if not sep or not key.strip():
-            raise UserError(f"--set {item!r}: expected KEY=VALUE, e.g. --set v_ref=30")
-        out[key.strip()] = val.strip()
-    return out
+    return parse(items)
 
 
 def format_summary(summary: dict[str, Any]) -> str:

@@ -1,4 +1,5 @@
-"""``--set`` and ``<param>`` values split into scenario and controller parameters.
+"""``--set`` values: parsed (:func:`parse_sets`, for every command that takes them) and split
+into scenario and controller parameters (:func:`split_overrides`).
 
 Scenario parameters are :class:`~erpf_sumo.sim.params.ScenarioParams` fields; every other
 name must be a parameter of the chosen controller (its registry entry lists them), so a
@@ -7,12 +8,42 @@ misspelt key is an error naming both lists, never a silently ignored setting.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from erpf_sumo.control.base import available
 from erpf_sumo.control.controllers import controller_params
 from erpf_sumo.errors import UserError
 from erpf_sumo.sim.params import ScenarioParams
+
+
+def parse_sets(items: Sequence[str]) -> dict[str, str]:
+    """Repeated ``--set KEY=VALUE`` (or ``CONTROLLER:KEY=VALUE``) options -> dict.
+
+    Keys and values are stripped; a value may contain ``=``. ``CONTROLLER:KEY`` scopes a
+    parameter to one controller (``erpf-sumo sweep``; for one run it is an unknown name).
+
+    Raises
+    ------
+    UserError
+        An item without ``=`` or without a key, an empty scope or name, or a key given twice.
+    """
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        scope, colon, name = key.partition(":")
+        if not sep or not key or (colon and (not scope.strip() or not name.strip())):
+            raise UserError(
+                f"--set {item!r}: expected KEY=VALUE or CONTROLLER:KEY=VALUE "
+                "(e.g. --set v_ref=30 or --set cbf:kappa=1.5)"
+            )
+        if colon:
+            key = f"{scope.strip()}:{name.strip()}"
+        if key in out:
+            raise UserError(f"--set {key} is given twice ({out[key]!r} and {value.strip()!r}); "
+                            "keep one")
+        out[key] = value.strip()
+    return out
 
 
 def split_overrides(
