@@ -19,6 +19,7 @@ from itertools import product
 
 from erpf_sumo.errors import UserError
 from erpf_sumo.outputs import SEED_MAX, check_seed
+from erpf_sumo.sim.overrides import parse_sets
 
 # File-name-safe characters for the parts of a run key.
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
@@ -204,24 +205,7 @@ def parse_seed_range(text: str) -> range:
     return range(check_seed(a, "--seed-range A"), b)
 
 
-def parse_overrides(items: Sequence[str]) -> dict[str, str]:
-    """``["k=v", "ctrl:k=v", ...]`` from repeated ``--set`` options -> dict. Raises UserError."""
-    out: dict[str, str] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        scope, colon, name = key.partition(":")
-        if not sep or not key or (colon and (not scope.strip() or not name.strip())):
-            raise UserError(
-                f"--set {item!r} is not KEY=VALUE or CONTROLLER:KEY=VALUE "
-                "(e.g. --set gamma=2.0 or --set cbf:kappa=1.5)"
-            )
-        if colon:
-            key = f"{scope.strip()}:{name.strip()}"
-        if key in out:
-            raise UserError(f"--set {key} is given twice ({out[key]!r} and {value!r}); keep one")
-        out[key] = value.strip()
-    return out
+parse_overrides = parse_sets  # the one --set parser (erpf_sumo.sim.overrides)
 
 
 def parse_vary(items: Sequence[str]) -> dict[str, list[str]]:
