@@ -1,6 +1,7 @@
 """SUMO co-simulation: road frame, behaviour layer, closed-loop runner, metrics, ``erpf-sumo run``.
 
-- :mod:`.road`      SUMO x-y <-> road frame (the one place that mapping lives)
+- :mod:`.frame`     the route frame: SUMO x-y <-> curvilinear (s, d) along the ego's route
+- :mod:`.coupling`  :class:`~.coupling.EgoCoupling`: sensing, observation, moving the ego
 - :mod:`.scenario`  reading a .sumocfg, its route files and the ego's ``<param>`` settings
 - :mod:`.params`    :class:`~.params.ScenarioParams`, typed and validated
 - :mod:`.reference` the lane policy that sets ``Observation.y_ref`` (shared by all controllers)

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from erpf_sumo.outputs import seed_arg
+from erpf_sumo.sim.overrides import parse_sets
 
 _EXIT_SIMULATION_ERROR = 3
 
@@ -52,14 +53,6 @@ def _end_arg(text: str) -> float:
     if not value > 0:  # nan and <= 0
         raise argparse.ArgumentTypeError(f"{text!r}: must be > 0 seconds (or inf)")
     return value
-
-
-def parse_sets(items: list[str]) -> dict[str, str]:
-    """Repeated ``--set`` options -> dict: :func:`erpf_sumo.sim.overrides.parse_sets` (imported
-    here on use, so registering the subcommand stays light)."""
-    from erpf_sumo.sim.overrides import parse_sets as parse
-
-    return parse(items)
 
 
 def format_summary(summary: dict[str, Any]) -> str:

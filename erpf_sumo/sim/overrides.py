@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from erpf_sumo.control.base import available
-from erpf_sumo.control.controllers import controller_params
 from erpf_sumo.errors import UserError
-from erpf_sumo.sim.params import ScenarioParams
+
+# The parameter lists (controllers, ScenarioParams) are imported where they are used, so that
+# the parser alone stays light (the CLI and the sweep's specs import it).
 
 
 def parse_sets(items: Sequence[str]) -> dict[str, str]:
@@ -50,6 +50,10 @@ def split_overrides(
     values: Mapping[str, str], controller: str, source: str
 ) -> tuple[dict[str, str], dict[str, str]]:
     """Split ``values`` into scenario and controller parameters (unknown names: UserError)."""
+    from erpf_sumo.control.base import available
+    from erpf_sumo.control.controllers import controller_params
+    from erpf_sumo.sim.params import ScenarioParams
+
     scen_names = ScenarioParams.names()
     ctrl_names: list[str] | None
     try:
@@ -78,6 +82,8 @@ def split_overrides(
 
 def controller_param_names(controller: str) -> list[str]:
     """Parameter names the built-in controller module lists for ``controller`` ([] if none)."""
+    from erpf_sumo.control.controllers import controller_params
+
     try:
         return list(controller_params(controller))
     except ValueError:
