@@ -11,7 +11,7 @@ the closed loop's own problem from the same start, the controller's multi-start 
 ``*_cold`` variants solve the same instants from U = 0 as a first step, ``*_fd`` give SLSQP
 its default finite-difference gradient. ``python bench/bench_control.py`` prints a table.
 
-Closed loop in the point-mass :class:`erpf_sumo.control.toyworld.ToyWorld` (3 lanes, ego in
+Closed loop in the point-mass :class:`oracles.toyworld.ToyWorld` (3 lanes, ego in
 the middle lane at 28 m/s, v_ref 30 m/s, neighbours at fixed gaps and speeds), 100 control
 steps per controller; the first step (OSQP setup) is reported separately as ``setup_ms``.
 ``python bench/bench_control.py --scenarios`` prints the toy versions of the paper's
@@ -25,10 +25,10 @@ import sys
 import time
 
 import numpy as np
+from oracles.nlp import build_nlp, solve_slsqp
+from oracles.toyworld import THREE_LANES, ToyWorld
 
 from erpf_sumo.control import make_controller
-from erpf_sumo.control.nlp import build_nlp, solve_slsqp
-from erpf_sumo.control.toyworld import THREE_LANES, ToyWorld
 
 CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")
 DENSITIES = (1, 6, 12)
@@ -299,7 +299,7 @@ TOY_SCENARIOS = {
 
 def toy_scenarios(steps: int = 120) -> list[dict[str, object]]:
     """Every controller on every :data:`TOY_SCENARIOS` entry for ``steps`` control steps."""
-    from erpf_sumo.control.toyworld import run_closed_loop
+    from oracles.toyworld import run_closed_loop
 
     rows = []
     for sname, kw in TOY_SCENARIOS.items():

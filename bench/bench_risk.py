@@ -1,7 +1,7 @@
 """Benchmark: RiskModel.evaluate (value + gradient + curvature) for N = 30, M = 6.
 
 Compares the vectorised evaluation with a plain-Python loop over steps and obstacles that
-computes the same maths (``erpf_sumo.risk.reference.evaluate_loop``), after asserting
+computes the same maths (``oracles.risk_loop.evaluate_loop``), after asserting
 that both give the same numbers. Both are timed in interleaved batches so that load from
 other processes hits them alike; the reported figures are medians of per-call times.
 
@@ -18,9 +18,9 @@ import sys
 import time
 
 import numpy as np
+from oracles.risk_loop import evaluate_loop
 
 from erpf_sumo.risk import RiskModel, RiskParams
-from erpf_sumo.risk.reference import evaluate_loop
 
 N = 30  # horizon steps (3 s at 0.1 s)
 M = 6  # obstacles

@@ -4,7 +4,8 @@ Layout: :mod:`.params` (MPCParams, CBFParams, --set overrides), :mod:`.model` (p
 condensed H and g), :mod:`.qp` (sparse / condensed QP on OSQP, set up once),
 :mod:`.predict` (neighbour prediction), :mod:`.mpc` (tracking MPC + SQP on the risk term,
 fallbacks), :mod:`.cbf` (CBF-QP safety filter), :mod:`.safety` (collision check, emergency
-manoeuvre), :mod:`.controllers` (registry entries), :mod:`.toyworld` (point-mass test world).
+manoeuvre), :mod:`.controllers` (registry entries). The test world and the SLSQP reference
+are in ``bench/oracles/``.
 """
 
 from __future__ import annotations

@@ -7,12 +7,12 @@ import pytest
 from ctl_helpers import make_obs, neighbours
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from oracles.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
 from erpf_sumo.control.safety import plan_clearance
-from erpf_sumo.control.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
 HALF = np.array([[5.0, 2.0]])  # two 5 m x 2 m cars: half-sums of the sizes
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from ctl_helpers import make_obs, neighbours
+from oracles.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
 from erpf_sumo.control import make_controller
-from erpf_sumo.control.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 from erpf_sumo.risk.params import RiskParams
 
 #: ego 30 m/s, a 15 m/s car 20 m ahead (centres) in the same lane: TTC = 1 s, critical

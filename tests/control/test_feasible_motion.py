@@ -10,6 +10,7 @@ import pytest
 from ctl_helpers import make_obs, neighbours
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from oracles.toyworld import THREE_LANES, ToyWorld, run_closed_loop
 
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.base import Neighbours
@@ -18,7 +19,6 @@ from erpf_sumo.control.mpc import FEAS_TOL
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.qp import CondensedQP, QPInputs, SparseQP
 from erpf_sumo.control.safety import aeb_inputs, heading_bound
-from erpf_sumo.control.toyworld import THREE_LANES, ToyWorld, run_closed_loop
 
 NAMES = ["mpc", "rpf", "cbf", "erpf-basic", "erpf"]
 TAN = math.tan(MPCParams().psi_max)

@@ -7,12 +7,12 @@ import pytest
 from ctl_helpers import make_obs, neighbours
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from oracles.nlp import build_nlp, solve_slsqp
+from oracles.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.base import Neighbours, Road
 from erpf_sumo.control.mpc import FEAS_TOL
-from erpf_sumo.control.nlp import build_nlp, solve_slsqp
-from erpf_sumo.control.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
 NAMES = ["mpc", "rpf", "cbf", "erpf-basic", "erpf"]
 

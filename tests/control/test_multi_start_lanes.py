@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracles.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
-from erpf_sumo.control.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 
 
 def leader(y_ref: float) -> ToyWorld:

@@ -11,10 +11,10 @@ import math
 
 import numpy as np
 import pytest
+from oracles.risk_loop import evaluate_loop
 
 from erpf_sumo.risk import RiskModel, RiskParams
 from erpf_sumo.risk.field import phi
-from erpf_sumo.risk.reference import evaluate_loop
 
 VARIANTS = [(True, True), (True, False), (False, True), (False, False)]
 
