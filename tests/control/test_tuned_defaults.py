@@ -12,13 +12,26 @@ from erpf_sumo.control.params import MPCParams
 from erpf_sumo.risk.params import RiskParams
 
 
+def _unknown(name: str, tuned: dict[str, object]) -> list[str]:
+    """Keys of ``tuned`` that are no parameter of controller ``name`` (its dataclass fields,
+    without the tuning), and keys whose value has another type than that field's default."""
+    from erpf_sumo.control.controllers import untuned_params
+
+    fields = untuned_params(name)
+    return sorted(k for k, v in tuned.items()
+                  if k not in fields or type(v) is not type(fields[k]))
+
+
 def test_every_builtin_has_an_entry_and_only_known_names() -> None:
     assert set(TUNED_DEFAULTS) == set(BUILTIN)
     for name, tuned in TUNED_DEFAULTS.items():
-        listed = controller_params(name)
-        for key, value in tuned.items():
-            assert key in listed, (name, key)
-            assert listed[key] == value
+        assert tuned, name
+        assert _unknown(name, tuned) == [], name
+
+
+def test_the_known_names_check_finds_a_misspelt_or_mistyped_key() -> None:
+    assert _unknown("erpf", {"gamma": 20.0, "gama": 20.0, "vy_max": "3"}) == ["gama", "vy_max"]
+    assert _unknown("cbf", {"kappa": 0.1, "kapa": 0.1}) == ["kapa"]
 
 
 def test_tuned_values_reach_the_parameter_objects() -> None:
