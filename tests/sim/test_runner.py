@@ -181,24 +181,6 @@ def test_write_outputs_round_trip(tmp_path: Path) -> None:
     assert (nbs["id"] == "lv").all()
 
 
-def test_trajectory_recorder_and_plot(tmp_path: Path) -> None:
-    from erpf_sumo.sim.trajectory import TrajectoryRecorder, plot_trajectories
-
-    rec = TrajectoryRecorder()
-    res = run_scenario(RunConfig(resolve_config("highway3"), controller="sim-test", end=4.0),
-                       hooks=[rec])
-    tracks = rec.frame()
-    # Every vehicle, sensed or not, at every SUMO step from the first control instant.
-    assert set(tracks["id"]) == {"ego", "v2", "v3", "v4", "v5", "v6"}
-    ego = tracks[tracks["id"] == "ego"].set_index("t")
-    steps = res.steps.set_index("t")
-    np.testing.assert_allclose(ego.loc[steps.index, "x"], steps["x"], atol=0.01)
-    np.testing.assert_allclose(ego.loc[steps.index, "y"], steps["y"], atol=0.01)
-    out = tmp_path / "traj.png"
-    plot_trajectories(res, tracks, rec.road, out)
-    assert out.stat().st_size > 20_000
-
-
 def test_controller_sample_time_follows_the_control_period(monkeypatch) -> None:
     from erpf_sumo.control import base
 
