@@ -80,6 +80,8 @@ class Recorded:
         Recorded NGSIM Lane_ID.
     t0 : float [s epoch]
         Window start.
+    ax : (n,) float [m/s^2]
+        Recorded (smoothed) longitudinal acceleration.
     """
 
     ids: NDArray[np.int64]
@@ -94,6 +96,7 @@ class Recorded:
     v_class: NDArray[np.int64]
     lane_id: NDArray[np.int64]
     t0: float
+    ax: FloatArray | None = None
 
     def index(self, vehicle_id: int) -> int:
         hit = np.flatnonzero(self.ids == vehicle_id)
@@ -161,6 +164,7 @@ def load_recorded(
         v_class=tab["v_class"].to_numpy(np.int64)[first],
         lane_id=tab["lane_id"].to_numpy(np.int64),
         t0=float(t0),
+        ax=tab["ax"].to_numpy(float),
     )
 
 

@@ -55,6 +55,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="also re-run the runs stored as failed (finished runs are never re-run)")
     p.add_argument("--runner", metavar="MODULE:FUNCTION",
                    help="advanced: run function `f(RunSpec) -> result` instead of the SUMO runner")
+    ng = p.add_argument_group(
+        "NGSIM replays", "with --ngsim DATASET the runs are replays of a dataset from `erpf-sumo "
+        "ngsim convert` instead of scenarios (default seeds: 1)")
+    ng.add_argument("--ngsim", metavar="DATASET",
+                    help="one replay per overtaking segment of DATASET (as `erpf-sumo ngsim "
+                    "segments` lists them) for every controller")
+    ng.add_argument("--segments", type=int, metavar="N", help="keep the first N segments")
+    ng.add_argument("--ngsim-replace", action="store_true",
+                    help="instead: one replay per recorded vehicle present for --min-present "
+                    "s, the ego in its place, and the driver's own run as controller human")
+    ng.add_argument("--period", help="period of DATASET (needed if it has several)")
+    ng.add_argument("--window", metavar="START:END",
+                    help="with --ngsim-replace: seconds of the period (default: all of it)")
+    ng.add_argument("--min-present", type=float, default=10.0, metavar="S",
+                    help="with --ngsim-replace: shortest presence of a replaced vehicle [s] "
+                    "(default 10)")
+    ng.add_argument("--min-dv", type=float, default=2.0,
+                    help="segments: speed deficit [m/s] (default 2)")
+    ng.add_argument("--radius", type=float, default=100.0,
+                    help="segments: neighbourhood [m] (default 100)")
+    ng.add_argument("--min-duration", type=float, default=4.0,
+                    help="segments: shortest segment [s] (default 4)")
+    ng.add_argument("--handover", action="store_true",
+                    help="a replayed vehicle that would run into the ego from behind is handed "
+                    "over to SUMO's car-following model")
     p.add_argument("--dry-run", action="store_true",
                    help="print how many runs are stored, failed and to run, and stop")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -73,7 +98,17 @@ def handle(args: argparse.Namespace) -> int:
         from erpf_sumo.sim.sumo_options import check_user_args
 
         check_user_args(sumo_args)
-    if run_fn is not None and args.scenarios and args.controllers:
+    ngsim = getattr(args, "ngsim", None)
+    if ngsim is not None:
+        for flag, given in (("--scenarios", args.scenarios), ("--vary", args.vary),
+                            ("--runner", args.runner)):
+            if given:
+                raise UserError(f"--ngsim runs replays: {flag} cannot be used with it")
+        scenarios, configs = [], {}
+        controllers = _controllers(args.controllers)
+    elif args.ngsim_replace or args.segments is not None:
+        raise UserError("--ngsim-replace and --segments need --ngsim DATASET")
+    elif run_fn is not None and args.scenarios and args.controllers:
         # A custom run function defines its own scenarios and controllers.
         scenarios, configs, controllers = list(args.scenarios), {}, list(args.controllers)
     else:
@@ -82,7 +117,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.seed_range:
         seeds = parse_seed_range(args.seed_range)
     else:
-        n = DEFAULT_SEEDS if args.seeds is None else args.seeds
+        n = (1 if ngsim else DEFAULT_SEEDS) if args.seeds is None else args.seeds
         if not 1 <= n <= SEED_MAX:
             raise UserError(f"--seeds {n}: give a number of seeds from 1 to {SEED_MAX} "
                             f"(seeds 0..N-1; a seed must be below {SEED_MAX})")
@@ -105,10 +140,14 @@ def handle(args: argparse.Namespace) -> int:
         for values in product(*vary.values()):
             _check_overrides({**overrides, **dict(zip(vary, values, strict=True))}, controllers)
     try:
-        specs = build_matrix(
-            scenarios, controllers, seeds, overrides=overrides, vary=vary, end=args.end,
-            sumo_args=sumo_args, configs=configs,
-        )
+        if ngsim is not None:
+            specs = _ngsim_specs(args, controllers, list(seeds), overrides, sumo_args)
+            scenarios = list(dict.fromkeys(sp.scenario for sp in specs))
+        else:
+            specs = build_matrix(
+                scenarios, controllers, seeds, overrides=overrides, vary=vary, end=args.end,
+                sumo_args=sumo_args, configs=configs,
+            )
     except ValueError as exc:
         raise UserError(str(exc)) from None
     if args.dry_run:
@@ -157,6 +196,36 @@ def handle(args: argparse.Namespace) -> int:
               f"{os.path.join(args.out, 'runs')}; re-run with --retry-failed to retry them")
         return 1
     return 0
+
+
+def _ngsim_specs(args: argparse.Namespace, controllers: list[str], seeds: list[int],
+                 overrides: dict[str, str], sumo_args: tuple[str, ...]) -> list:
+    """The runs of ``--ngsim``: segments, or replaced drivers with --ngsim-replace."""
+    import math
+
+    from ngsim_import.replay import parse_window
+    from ngsim_import.segments import SegmentParams
+    from ngsim_import.sweep import replace_specs, segment_specs
+
+    if args.segments is not None and args.segments < 1:
+        raise UserError(f"--segments {args.segments}: must be at least 1")
+    common = dict(period=args.period, overrides=overrides, end=args.end,
+                  sumo_args=sumo_args, handover=args.handover)
+    if args.ngsim_replace:
+        window = parse_window(args.window)
+        if window is not None and not (0 <= window[0] < window[1] and math.isfinite(window[1])):
+            raise UserError(f"--window {args.window}: need 0 <= START < END (seconds)")
+        return replace_specs(args.ngsim, controllers, seeds, window=window,
+                             min_present=args.min_present, n_vehicles=args.segments, **common)
+    if args.window is not None:
+        raise UserError("--window is for --ngsim-replace; segments start where they start")
+    for flag, v, low in (("--min-dv", args.min_dv, 0.0), ("--radius", args.radius, None),
+                         ("--min-duration", args.min_duration, None)):
+        if not (math.isfinite(v) and (v >= low if low is not None else v > 0)):
+            raise UserError(f"{flag} {v}: must be a finite number {'>= 0' if low == 0 else '> 0'}")
+    prm = SegmentParams(min_dv=args.min_dv, radius=args.radius, min_duration=args.min_duration)
+    return segment_specs(args.ngsim, controllers, seeds, params=prm, n_segments=args.segments,
+                         **common)
 
 
 def _say_damaged(damaged: dict[str, str]) -> None:
@@ -277,16 +346,6 @@ def _check_overrides(overrides: dict[str, str], controllers: list[str]) -> None:
 
 
 def _load_runner(text: str):
-    import importlib
+    from erpf_sumo.sweep.execute import load_runner
 
-    mod_name, sep, fn_name = text.partition(":")
-    if not sep or not mod_name or not fn_name:
-        raise UserError(f"--runner {text!r} is not MODULE:FUNCTION")
-    try:
-        mod = importlib.import_module(mod_name)
-    except ImportError as exc:
-        raise UserError(f"--runner: cannot import module {mod_name!r} ({exc})") from None
-    fn = getattr(mod, fn_name, None)
-    if not callable(fn):
-        raise UserError(f"--runner: module {mod_name!r} has no function {fn_name!r}")
-    return fn
+    return load_runner(text)

@@ -7,7 +7,9 @@ here, on the worker, so that the client only writes bytes to disk.
 
 The run function is injectable: any picklable callable ``run_fn(spec) -> result`` where
 ``result`` has ``summary`` (a JSON-able dict), ``steps`` (a DataFrame) and optionally
-``neighbours`` (a DataFrame or None). The default, :func:`run_real`, drives SUMO through
+``neighbours`` (a DataFrame or None). A spec may name its own (``RunSpec.runner``,
+``MODULE:FUNCTION``, imported on the worker: e.g. ``ngsim_import.sweep:run_spec`` for NGSIM
+replays); otherwise the default, :func:`run_real`, drives SUMO through
 ``erpf_sumo.sim.runner.run_scenario``.
 """
 
@@ -91,6 +93,25 @@ def run_real(spec: RunSpec) -> Any:
     return run_scenario(cfg)
 
 
+def load_runner(text: str) -> RunFn:
+    """The function named by ``MODULE:FUNCTION`` (raises UserError when it is not one)."""
+    import importlib
+
+    from erpf_sumo.errors import UserError
+
+    mod_name, sep, fn_name = text.partition(":")
+    if not sep or not mod_name or not fn_name:
+        raise UserError(f"--runner {text!r} is not MODULE:FUNCTION")
+    try:
+        mod = importlib.import_module(mod_name)
+    except ImportError as exc:
+        raise UserError(f"--runner: cannot import module {mod_name!r} ({exc})") from None
+    fn = getattr(mod, fn_name, None)
+    if not callable(fn):
+        raise UserError(f"--runner: module {mod_name!r} has no function {fn_name!r}")
+    return fn
+
+
 @lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """12 hex digits of SHA-256 over the package's Python sources and the bundled scenario
@@ -165,10 +186,10 @@ def execute_run(
         Per-run wall-time limit (pool workers only); a run over it is recorded as failed
         with ``RunTimeout`` and the traceback of where it was.
     """
-    fn = run_real if run_fn is None else run_fn
     t0 = time.perf_counter()
     with _PROCESS_LOCK:
         try:
+            fn = run_fn or (load_runner(spec.runner) if spec.runner else run_real)
             with _time_limit(timeout_s):
                 result = fn(spec)
             error = tb = None

@@ -49,6 +49,12 @@ class RunSpec:
         Path of a ``.sumocfg``; None: resolved from ``scenario`` on the worker.
     ego_id : str
         SUMO id of the controlled vehicle.
+    runner : str or None
+        ``MODULE:FUNCTION`` of the run function ``f(spec) -> result`` that executes this
+        run on the worker (e.g. an NGSIM replay); None: the SUMO scenario runner.
+    inputs : tuple of (str, str)
+        What ``runner`` needs besides the fields above (e.g. dataset, leader, window),
+        sorted by key; part of the run key.
     """
 
     scenario: str
@@ -59,6 +65,8 @@ class RunSpec:
     sumo_args: tuple[str, ...] = ()
     config: str | None = None
     ego_id: str = "ego"
+    runner: str | None = None
+    inputs: tuple[tuple[str, str], ...] = ()
     _hash: str = field(default="", init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -82,6 +90,11 @@ class RunSpec:
             raise ValueError(f"RunSpec.overrides sets a key twice: {keys}")
         object.__setattr__(self, "overrides", tuple(sorted(ov)))
         object.__setattr__(self, "sumo_args", tuple(str(a) for a in self.sumo_args))
+        if self.runner is not None and (not isinstance(self.runner, str)
+                                        or not re.fullmatch(r"[\w.]+:\w+", self.runner)):
+            raise ValueError(f"RunSpec.runner must be MODULE:FUNCTION, got {self.runner!r}")
+        object.__setattr__(self, "inputs", tuple(sorted((str(k), str(v))
+                                                        for k, v in self.inputs)))
         object.__setattr__(self, "_hash", _param_hash(self))
 
     @property
@@ -104,7 +117,14 @@ class RunSpec:
             "end": self.end,
             "sumo_args": list(self.sumo_args),
             "ego_id": self.ego_id,
+            # only when set, so that the keys of scenario runs do not depend on them
+            **({"runner": self.runner} if self.runner else {}),
+            **({"inputs": [list(p) for p in self.inputs]} if self.inputs else {}),
         }
+
+    def input(self, name: str, default: str | None = None) -> str | None:
+        """The value of ``name`` in :attr:`inputs` (``default`` when absent)."""
+        return dict(self.inputs).get(name, default)
 
     def overrides_label(self) -> str:
         """``k1=v1,k2=v2`` (empty when no overrides): a readable name of the parameter set."""
