@@ -29,8 +29,9 @@ from oracles.nlp import build_nlp, solve_slsqp
 from oracles.toyworld import THREE_LANES, ToyWorld
 
 from erpf_sumo.control import make_controller
+from erpf_sumo.control.controllers import BUILTIN
 
-CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")
+CONTROLLERS = BUILTIN
 DENSITIES = (1, 6, 12)
 STEPS = 100
 SNAPSHOTS = (15, 35, 55, 75)  # steps at which the erpf problem is also solved by SLSQP

@@ -45,11 +45,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-SCENARIOS = ("lane_change", "overtake", "benchmark_overtake", "uncertain_hdvs", "highway3")
-CONTROLLERS = ("mpc", "rpf", "cbf", "erpf-basic", "erpf", "sumo")
-TUNABLE = CONTROLLERS[:-1]  # `sumo` is SUMO's own driver: nothing of ours to tune
+from erpf_sumo.control.controllers import BUILTIN
+from erpf_sumo.control.params import CLEARANCE_GOAL
+from erpf_sumo.scenarios import PAPER_SCENARIOS
+
+SCENARIOS = PAPER_SCENARIOS
+CONTROLLERS = (*BUILTIN, "sumo")
+TUNABLE = BUILTIN  # `sumo` is SUMO's own driver: nothing of ours to tune
 TUNE_SEEDS = range(1000, 1020)
-CLEARANCE_M = 2.0  # [m] the clearance goal of the lexicographic rule
+CLEARANCE_M = CLEARANCE_GOAL  # [m] the clearance goal of the lexicographic rule
 
 #: The RPF distance metric offered to every RPF controller in its stage-1 grid, next to
 #: the footprint metric: the gap between the footprints, with d_safe = 2.5 m of side

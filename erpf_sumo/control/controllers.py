@@ -156,5 +156,6 @@ def make_cbf(**overrides: Any):
     return CBFController("cbf", ps["mpc"], ps["cbf"], rm)
 
 
-#: The controllers this module registers (tests and plugins may register more).
-BUILTIN: tuple[str, ...] = ("mpc", "rpf", "erpf-basic", "erpf", "cbf")
+#: The controllers this module registers, in the paper's order (tests and plugins may
+#: register more).
+BUILTIN: tuple[str, ...] = ("mpc", "rpf", "cbf", "erpf-basic", "erpf")

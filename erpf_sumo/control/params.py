@@ -18,6 +18,8 @@ from typing import Any, Literal
 
 from erpf_sumo.checks import finite, non_negative, positive
 
+CLEARANCE_GOAL = 2.0  # [m] footprint clearance to every other vehicle: the project's safety goal
+
 Formulation = Literal["sparse", "condensed"]
 YRamp = Literal["linear", "smooth", "step"]
 StartLanes = Literal["all", "target"]
@@ -114,7 +116,7 @@ class MPCParams:
     """The multi-start ranks candidates with the risk sampled on every stride-th step
     (times the stride): a ranking, not the objective the SQP then minimises. The RPF is
     short-ranged (d_safe), so strides above 3 miss contacts in the ranking [steps]."""
-    clearance_floor: float = 2.0
+    clearance_floor: float = CLEARANCE_GOAL
     """Clearance the plan keeps to every predicted neighbour [m]; 0 turns it off (the
     paper's controller, risk in the cost only). The multi-start takes the candidate with the
     smallest shortfall below the floor (then the lowest objective), and the SQP accepts no

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from erpf_sumo.errors import UserError
+from erpf_sumo.scenarios import EGO_LENGTH, EGO_WIDTH
 
 FloatArray = NDArray[np.float64]
 
@@ -42,8 +43,8 @@ LANE_COLUMNS = ("s", "y_min", "y_max")
 
 # The bundled scenarios' ego vType (routes/*.rou.xml), used when summary.json does not
 # carry ego_length_m / ego_width_m.
-DEFAULT_EGO_LENGTH = 5.0  # [m]
-DEFAULT_EGO_WIDTH = 2.0  # [m]
+DEFAULT_EGO_LENGTH = EGO_LENGTH  # [m]
+DEFAULT_EGO_WIDTH = EGO_WIDTH  # [m]
 DEFAULT_NB_LENGTH = 5.0  # [m] a neighbour row without length / width
 DEFAULT_NB_WIDTH = 2.0  # [m]
 

@@ -14,10 +14,9 @@ import numpy as np
 import pandas as pd
 
 from erpf_sumo.report.figures import MissingData
+from erpf_sumo.scenarios import EGO_LENGTH, EGO_WIDTH
 
 PAPER_INSTANTS = (3.0, 9.0)  # [s] the paper's ERPF vs RPF heatmaps are at t = 3 s and 9 s
-EGO_LENGTH = 5.0  # [m] the bundled scenarios' ego vType (routes/*.rou.xml)
-EGO_WIDTH = 2.0  # [m]
 
 
 def _risk_figures():

@@ -30,6 +30,12 @@ SCENARIO_GROUPS: dict[str, tuple[str, ...]] = {"paper": PAPER_SCENARIOS, "roads"
 
 DEFAULT_SCENARIO = "highway3"
 
+EGO_LENGTH = 5.0
+"""[m] the ego's length in every bundled scenario (its vType in ``routes/*.rou.xml``);
+what a figure assumes for a run whose logs do not carry the ego's size."""
+EGO_WIDTH = 2.0
+"""[m] the ego's width in every bundled scenario."""
+
 REPLAY_NETS: tuple[str, ...] = ("i80",)
 """Bundled networks without a ``.sumocfg``: their traffic is an NGSIM recording
 (``erpf-sumo replay``), so they are no ``erpf-sumo run`` scenario."""

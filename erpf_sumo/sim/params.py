@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from erpf_sumo.checks import finite, non_negative, positive
+from erpf_sumo.control.params import CLEARANCE_GOAL
 
 LANE_POLICIES = ("keep", "fixed", "overtake")
 HDV_MODELS = ("sumo", "constant")
@@ -93,7 +94,7 @@ class ScenarioParams:
     hdv_sigma: float = float("nan")
     """Krauss driver imperfection written into every HDV vType of the route files, in
     [0, 1]; NaN keeps the vTypes' own sigma."""
-    clearance_threshold: float = 2.0
+    clearance_threshold: float = CLEARANCE_GOAL
     """[m] Metric: time with footprint clearance below this is reported."""
     ttc_threshold: float = 1.5
     """[s] Metric: time with TTC below this is reported."""
