@@ -242,3 +242,48 @@ def test_replay_without_window_starts_when_the_ego_fits(
     assert st.x.iloc[0] == pytest.approx(x_front - 7.559 - 15.0 - 2.5, abs=0.05)
     assert res.run.summary["status"] == "completed"
     assert res.run.summary["collisions"] == 0
+
+
+def _rear_end_csv(path: Path) -> Path:
+    """Two recorded vehicles in NGSIM lane 3 for 20 s: vehicle 1 (4.5 m) at 5 m/s from a
+    front at 30 m, and vehicle 2 behind it at 12 m/s from 8 m, which in the recording runs
+    through vehicle 1's rear at 2.5 s (a constructed rear-end)."""
+    ft = 0.3048
+    t = np.round(np.arange(200) * 0.1, 1)
+    rows = []
+    for vid, x0, v in ((1, 30.0, 5.0), (2, 8.0, 12.0)):
+        for k, tk in enumerate(t):
+            rows.append((vid, k + 1, 1113433136000 + int(round(tk * 1000)), 30.0,
+                         (x0 + v * tk) / ft, 4.5 / ft, 6.0, 2, v / ft, 0.0, 3, 0, 0))
+    pd.DataFrame(rows, columns=["Vehicle_ID", "Frame_ID", "Global_Time", "Local_X", "Local_Y",
+                                "v_Length", "v_Width", "v_Class", "v_Vel", "v_Acc", "Lane_ID",
+                                "Preceding", "Following"]).to_csv(path, index=False)
+    return path
+
+
+def test_rear_end_by_a_replayed_follower_and_the_handover(tmp_path: Path) -> None:
+    from ngsim_import.dataset import convert
+
+    ds = tmp_path / "ds"
+    convert(_rear_end_csv(tmp_path / "rear_end.csv"), ds)
+    cfg = ReplayConfig(ds, tmp_path / "a", replace=1, controller="mpc", end=5.0)
+    hit = run_replay(cfg)
+    s = hit.run.summary
+    assert s["status"] == "completed"
+    # The ego (5 m) in vehicle 1's place keeps 5 m/s; vehicle 2 follows its recording into
+    # the ego's rear at about 2.4 s: one collision, not the ego's.
+    assert s["collisions"] == 1 and s["collisions_ego"] == 0 and s["collisions_other"] == 1
+    assert s["sumo_collisions"] == 1
+    assert hit.info["handed_over"] == []
+    nb = hit.run.neighbours
+    first = float(nb[(nb.id == sumo_id(2)) & nb.overlap].t.min())
+    assert first == pytest.approx(2.4, abs=0.15)
+    # With the hand-over vehicle 2 is driven by SUMO once it would reach the ego's rear
+    # within 2 s, and brakes behind it.
+    safe = run_replay(dataclasses.replace(cfg, out=tmp_path / "b", handover=True))
+    s = safe.run.summary
+    assert s["status"] == "completed" and safe.info["handed_over"] == [2]
+    assert s["collisions"] == 0 and s["collisions_other"] == 0 and s["sumo_collisions"] == 0
+    gap = safe.run.neighbours
+    assert float(gap[gap.id == sumo_id(2)].clearance_m.min()) > 0.5
+    assert s["handed_over"] == 1
