@@ -229,6 +229,7 @@ def _labels(inp: Mapping[str, Any], start: float, end: float) -> dict[str, Any]:
     return {"ngsim_mode": "replace" if inp["mode"] == HUMAN else inp["mode"],
             "ngsim_period": inp.get("period"), "ngsim_data": inp["data"],
             "ngsim_vehicle": int(inp.get("replace") or inp.get("leader") or -1),
+            "ngsim_handover": inp.get("handover") == "1",
             "replay_start_s": float(start), "replay_end_s": float(start + end)}
 
 

@@ -13,6 +13,7 @@ import pandas as pd
 
 from erpf_sumo.errors import UserError
 from erpf_sumo.report import figures as F
+from erpf_sumo.report import ngsim as N
 from erpf_sumo.report.paper import paper_note, paper_results
 from erpf_sumo.report.tables import column_legend, summarise_runs, to_markdown
 from erpf_sumo.sweep.store import ResultStore
@@ -128,7 +129,9 @@ def build_report(
             print(f"erpf-sumo report: figure {name}: {result.missing[name]}", file=sys.stderr)
 
     draw("comparison", lambda: F.comparison_bars(summarise_runs(rep), scen_order, ctrl_order))
-    for scen in scen_order:
+    ng = N.ngsim_runs(ok)
+    ng_scen = set(ng["scenario"])
+    for scen in [sc for sc in scen_order if sc not in ng_scen]:  # NGSIM: their own section
         ex = example[example["scenario"] == scen]
         draw(f"trajectories_{scen}",
              lambda scen=scen, ex=ex: F.trajectories(
@@ -143,6 +146,12 @@ def build_report(
     for key in studies:
         draw(f"param_{_safe(key)}", lambda key=key: F.param_study(ok, key, _default_of))
 
+    ng_lines: list[str] = []
+    if not ng.empty:
+        ng_ctrls = [c for c in ctrl_order if c in set(ng["controller"])]
+        draw("ngsim_cdf", lambda: N.cdf_figure(ng, ng_ctrls))
+        ng_lines = N.section(ng, ng_ctrls, _figure_md("ngsim_cdf", "Ego against human, per "
+                                                      "metric (CDF over runs)", result))
     heat_label = heat_scen or "no scene"
     if heat.instants:
         heat_label = f"{heat_scen}, {heat.ctrl} run, seed {ex_seed}"
@@ -153,7 +162,7 @@ def build_report(
     picked = sorted({(c, o) for _, c, o in rep_keys if o})
     text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed, picked,
                      (heat_label, heat.instants), result,
-                     studies)
+                     studies, ng_lines)
     tmp = result.path.with_name(f".{result.path.name}.{os.getpid()}.tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(result.path)
@@ -362,7 +371,8 @@ _CAPTIONS = {
 def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: list[str],
               ctrl_order: list[str], ex_seed: int | None, picked: list[tuple[str, str]],
               heat: tuple[str, list[float]],
-              result: ReportResult, studies: Sequence[str] = ()) -> str:
+              result: ReportResult, studies: Sequence[str] = (),
+              ngsim_lines: Sequence[str] = ()) -> str:
     n_ok = int((runs["run_status"] == "ok").sum())
     n_failed = len(runs) - n_ok
     seeds = sorted(runs["seed"].unique())
@@ -424,6 +434,7 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
             lines += _figure_md(f"param_{_safe(key)}", f"Parameter {key}", result,
                                 f"Collisions, mean speed and RMS jerk against {key}, "
                                 "one line per scenario and controller.")
+    lines += list(ngsim_lines)
     lines += _skipped_md(result.skipped)
     failed = runs[runs["run_status"] != "ok"]
     if len(failed):

@@ -119,3 +119,28 @@ def test_human_rows_equal_metrics_from_the_recording(
         assert row["replay_start_s"] == pytest.approx(start, abs=1e-6)
         assert ego.loc[vid, "replay_start_s"] == pytest.approx(start, abs=1e-6)
         assert row["collisions"] == 0 and row["collisions_other"] == 0
+    # The report's NGSIM section: the CDF figure, collisions by kind summed from the rows,
+    # and the worst runs with the replay command that repeats each.
+    assert main(["report", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    assert (out / "figures" / "ngsim_cdf.png").stat().st_size > 10_000
+    sec = text[text.index("## NGSIM replays"):]
+    assert "4 successful runs on 2 recorded situations (replace)" in sec
+    for ctrl in ("mpc", "human"):
+        r = runs[runs.controller == ctrl]
+        own, other = int(r.collisions_ego.sum()), int(r.collisions_other.sum())
+        assert f"| {ctrl} | 2 | {own} | {other} | {int((r.collisions_ego > 0).sum())} |" in sec
+    worst = ego.sort_values(["collisions_ego", "min_clearance_m"],
+                            ascending=[False, True]).iloc[0]
+    cmd = (f"erpf-sumo replay {derived_dataset} --period 0400-0415 --window "
+           f"{worst.replay_start_s:.3f}:60.000 --replace {worst.name} --controller mpc "
+           "--seed 0 --end 3.0")
+    assert f"`{cmd}`" in sec
+    # that command repeats the run
+    rc = main([*cmd.split()[1:], "--out", str(tmp_path / "again"), "--no-progress"])
+    assert rc == 0
+    import json
+
+    again = json.loads((tmp_path / "again" / "summary.json").read_text())
+    for key in ("mean_speed_mps", "progress_m", "min_clearance_m", "collisions"):
+        assert again[key] == pytest.approx(worst[key], abs=1e-6), key
