@@ -841,7 +841,7 @@ def replay_cli(args: Any) -> int:
     import tempfile
 
     from erpf_sumo.outputs import check_out_dir, check_seed
-    from erpf_sumo.sim.cli import parse_sets
+    from erpf_sumo.sim.overrides import parse_sets
     from erpf_sumo.sim.runner import SimulationError
 
     out = check_out_dir(args.out)
@@ -895,7 +895,7 @@ def replay_cli(args: Any) -> int:
         if imported is not None:
             shutil.rmtree(imported, ignore_errors=True)
     write_replay(res, out)
-    from erpf_sumo.sim.cli import format_summary
+    from ngsim_import.cli import format_summary
 
     print(format_summary(res.run.summary))
     print(
