@@ -57,7 +57,7 @@ def test_untuned_start_spells_values_as_the_grids_do() -> None:
     assert base["ef_brake"] == "0" and base["ef_shift"] == "0"
     assert base["distance"] == "footprint" and base["multi_start_lanes"] == "all"
     # every key a stage varies is in the start, for every controller
-    for c in pr.CONTROLLERS:
+    for c in pr.TUNABLE:
         keys = set(pr.untuned_base(c))
         for grid in pr.GRIDS[c] + [pr.STAGE2, pr.STAGE3] + pr.EF_STAGE.get(c, []):
             assert set(grid) <= keys, (c, grid)
