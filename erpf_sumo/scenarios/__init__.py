@@ -25,7 +25,14 @@ PAPER_SCENARIOS: tuple[str, ...] = (
 ROAD_SCENARIOS: tuple[str, ...] = ("curve", "merge", "lane_drop")
 """Scenarios on real-road networks: a curve, an on-ramp merge, a lane drop."""
 
-SCENARIO_GROUPS: dict[str, tuple[str, ...]] = {"paper": PAPER_SCENARIOS, "roads": ROAD_SCENARIOS}
+STRESS_SCENARIOS: tuple[str, ...] = ("stress_wall", "stress_brake", "stress_queue",
+                                      "stress_cutin", "stress_stopped")
+"""Emergencies, each avoidable by braking: stopped cars across all lanes, a leader braking
+at 8 m/s^2 between cars, the tail of a slow queue, a cut-in at a short gap, a stopped car
+in the ego's lane."""
+
+SCENARIO_GROUPS: dict[str, tuple[str, ...]] = {"paper": PAPER_SCENARIOS, "roads": ROAD_SCENARIOS,
+                                               "stress": STRESS_SCENARIOS}
 """Names that stand for a set of bundled scenarios (``sweep --scenarios roads``)."""
 
 DEFAULT_SCENARIO = "highway3"

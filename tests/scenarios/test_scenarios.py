@@ -22,7 +22,8 @@ def _ego_vtype(name: str) -> ET.Element:
     raise AssertionError(f"{name}: no ego")
 
 
-@pytest.mark.parametrize("name", [*scenarios.PAPER_SCENARIOS, *scenarios.ROAD_SCENARIOS])
+@pytest.mark.parametrize("name", [*scenarios.PAPER_SCENARIOS, *scenarios.ROAD_SCENARIOS,
+                                  *scenarios.STRESS_SCENARIOS])
 def test_every_grouped_scenario_is_bundled_with_the_default_ego_size(name: str) -> None:
     assert name in scenarios.bundled()
     vtype = _ego_vtype(name)

@@ -1,0 +1,113 @@
+"""The stress suite: each emergency is avoidable by braking, shown from the scenario's own
+numbers (a stopping-distance calculation) and in SUMO (SUMO's own driver avoids each)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from erpf_sumo import scenarios
+from erpf_sumo.sim.runner import RunConfig, run_scenario
+from erpf_sumo.sim.scenario import read_scenario
+
+A_BRAKE = 6.0  # [m/s^2] the controllers' hardest braking (MPCParams.a_min)
+JERK = 10.0  # [m/s^3] its step-change bound (da_max 1 m/s^2 per 0.1 s)
+FLOOR = 2.0  # [m] the clearance the risk-aware controllers keep
+LENGTH = 5.0  # [m] every vehicle of the suite
+
+
+def stopping_distance(v: float, v_end: float = 0.0) -> float:
+    """[m] from v to v_end [m/s]: the braking ramp to A_BRAKE at JERK, then A_BRAKE."""
+    t_ramp = A_BRAKE / JERK
+    dv_ramp = 0.5 * A_BRAKE * t_ramp
+    d_ramp = v * t_ramp - A_BRAKE * t_ramp**2 / 6.0
+    return d_ramp + ((v - dv_ramp) ** 2 - v_end**2) / (2.0 * A_BRAKE)
+
+
+def _vehicles(name: str) -> tuple[dict[str, ET.Element], dict[str, str]]:
+    files = read_scenario(scenarios.resolve_config(name))
+    vehicles: dict[str, ET.Element] = {}
+    for route_file in files.route_files:
+        for veh in ET.parse(route_file).getroot().iter("vehicle"):
+            vehicles[veh.get("id")] = veh
+    return vehicles, files.ego_params
+
+
+def _f(veh: ET.Element, key: str) -> float:
+    return float(veh.get(key))
+
+
+@pytest.mark.parametrize("v0", [10.0, 25.0, 30.0])
+def test_the_stopping_distance_formula(v0: float) -> None:
+    """Against a fine numerical integration of the same braking (to 1 cm)."""
+    dt, x, v, a = 1e-4, 0.0, v0, 0.0
+    while v > 0.0:
+        a = max(a - JERK * dt, -A_BRAKE)
+        x += v * dt + 0.5 * a * dt**2
+        v += a * dt
+    assert stopping_distance(v0) == pytest.approx(x, abs=0.01)
+
+
+def test_a_wall_across_every_lane_can_be_stopped_for() -> None:
+    v, p = _vehicles("stress_wall")
+    ego, sensing = v["ego"], float(p["sensing_radius"])
+    gap = _f(v["w1"], "departPos") - LENGTH - _f(ego, "departPos")  # bumper to bumper
+    seen_at = min(gap, sensing - LENGTH)  # sensed once within the radius
+    assert {_f(v[w], "departLane") for w in ("w0", "w1", "w2")} == {0.0, 1.0, 2.0}
+    need = stopping_distance(_f(ego, "departSpeed")) + FLOOR
+    assert need < seen_at  # 86 m < 145 m
+
+
+def test_a_leader_braking_hard_between_cars_can_be_followed() -> None:
+    v, _ = _vehicles("stress_brake")
+    ego, lead = v["ego"], v["lead"]
+    gap = _f(lead, "departPos") - LENGTH - _f(ego, "departPos")
+    v0 = _f(ego, "departSpeed")
+    assert _f(lead, "departSpeed") == v0 == 25.0
+    lead_stop = v0**2 / (2.0 * 8.0)  # the leader's vType brakes at decel = 8
+    ego_stop = stopping_distance(v0)
+    margin = gap + lead_stop - ego_stop
+    assert margin > FLOOR  # 35 + 39 - 60 = 14 m
+    # cars on both sides: braking is the way out, not a lane change
+    assert {_f(v["s0"], "departLane"), _f(v["s2"], "departLane")} == {0.0, 2.0}
+
+
+def test_the_tail_of_a_slow_queue_can_be_caught_up_with() -> None:
+    v, p = _vehicles("stress_queue")
+    ego = v["ego"]
+    tail = min(_f(v[q], "departPos") for q in v if q.startswith("q")) - LENGTH
+    v0, vq = _f(ego, "departSpeed"), 5.0
+    seen_at = min(tail - _f(ego, "departPos"), float(p["sensing_radius"]) - LENGTH)
+    t_slow = (v0 - vq) / A_BRAKE + A_BRAKE / JERK
+    need = stopping_distance(v0, vq) - vq * t_slow + FLOOR  # the queue moves meanwhile
+    assert need < seen_at
+
+
+def test_a_cut_in_at_a_short_gap_needs_gentle_braking_only() -> None:
+    v, _ = _vehicles("stress_cutin")
+    ego, cut = v["ego"], v["cut"]
+    gap = _f(cut, "departPos") - LENGTH - _f(ego, "departPos")
+    closing = _f(ego, "departSpeed") - _f(cut, "departSpeed")
+    # to stop closing in within the gap (less the floor): a = closing^2 / (2 (gap - floor))
+    assert closing**2 / (2.0 * (gap - FLOOR)) < 1.0  # 0.8 m/s^2
+
+
+def test_a_stopped_car_in_the_lane_can_be_stopped_for() -> None:
+    v, p = _vehicles("stress_stopped")
+    ego = v["ego"]
+    gap = _f(v["st"], "departPos") - LENGTH - _f(ego, "departPos")
+    seen_at = min(gap, float(p["sensing_radius"]) - LENGTH)
+    assert stopping_distance(_f(ego, "departSpeed")) + FLOOR < seen_at
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("name", scenarios.STRESS_SCENARIOS)
+def test_sumos_own_driver_avoids_every_stress_scenario(name: str) -> None:
+    """Avoidable in SUMO too: its own driver (Krauss, collision-free by design) drives each
+    with no contact, nominal and randomised."""
+    for seed in (0, 1):
+        s = run_scenario(RunConfig(scenarios.resolve_config(name), controller="sumo",
+                                   seed=seed)).summary
+        assert s["status"] == "completed", s["error"]
+        assert s["collisions"] == 0 and s["sumo_collisions"] == 0, (name, seed)
