@@ -14,7 +14,7 @@ import pandas as pd
 from erpf_sumo.errors import UserError
 from erpf_sumo.report import figures as F
 from erpf_sumo.report import ngsim as N
-from erpf_sumo.report.paper import paper_note, paper_results
+from erpf_sumo.report.paper import paper_note
 from erpf_sumo.report.tables import column_legend, summarise_runs, to_markdown
 from erpf_sumo.sweep.store import ResultStore
 
@@ -171,10 +171,8 @@ def build_report(
 
 # ---------------------------------------------------------------------- data selection
 def _paper_order() -> tuple[str, ...]:
-    try:
-        from erpf_sumo.scenarios import PAPER_SCENARIOS
-    except ImportError:
-        return tuple(paper_results().get("scenarios", {}))
+    from erpf_sumo.scenarios import PAPER_SCENARIOS
+
     return tuple(PAPER_SCENARIOS)
 
 
@@ -349,12 +347,9 @@ def _default_of(controller: str, key: str) -> object:
         params = {}
     if key in params:
         return params[key]
-    try:
-        from erpf_sumo.sim.params import ScenarioParams
+    from erpf_sumo.sim.params import ScenarioParams
 
-        return getattr(ScenarioParams(), key, None)
-    except ImportError:
-        return None
+    return getattr(ScenarioParams(), key, None)
 
 
 # ---------------------------------------------------------------------- markdown

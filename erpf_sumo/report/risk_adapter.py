@@ -20,10 +20,8 @@ PAPER_INSTANTS = (3.0, 9.0)  # [s] the paper's ERPF vs RPF heatmaps are at t = 3
 
 
 def _risk_figures():
-    try:
-        from erpf_sumo.plots import risk_figures
-    except ImportError as exc:
-        raise MissingData(f"the risk figures module is not available ({exc})") from None
+    from erpf_sumo.plots import risk_figures
+
     return risk_figures
 
 

@@ -78,14 +78,16 @@ def list_params(controller: str) -> str:
     lines = ["Scenario parameters (<param> on the ego in the route file, or --set):"]
     for name, (default, doc) in param_docs().items():
         lines.append(f"  {name} = {default!r}\n      {doc}")
-    try:
-        from erpf_sumo.control.controllers import controller_params
+    from erpf_sumo.control.base import available
+    from erpf_sumo.control.controllers import controller_params
 
+    try:
         ctrl = controller_params(controller)
-    except ImportError:
-        ctrl = {}
     except ValueError as exc:
-        raise UserError(str(exc)) from None
+        if controller not in available():
+            raise UserError(f"unknown controller {controller!r}; valid controllers: "
+                            f"{', '.join(available())}") from exc
+        ctrl = {}  # registered outside the built-in module (the sumo driver): none listed
     lines.append(f"\nParameters of controller {controller!r} (--set NAME=VALUE):")
     lines.extend(f"  {k} = {v!r}" for k, v in ctrl.items())
     return "\n".join(lines)

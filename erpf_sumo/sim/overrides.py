@@ -62,7 +62,8 @@ def split_overrides(
         # A controller registered elsewhere (not listed by the built-in module) gets its
         # parameters checked by its own factory.
         if controller not in available():
-            raise UserError(str(exc)) from None
+            raise UserError(f"unknown controller {controller!r}; valid controllers: "
+                            f"{', '.join(available())}") from exc
         ctrl_names = None
     scen: dict[str, str] = {}
     ctrl: dict[str, str] = {}

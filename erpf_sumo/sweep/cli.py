@@ -319,11 +319,9 @@ def _check_overrides(overrides: dict[str, str], controllers: list[str]) -> None:
             f"--set {stray[0]}:...: controller {stray[0]!r} is not in this sweep "
             f"(--controllers {' '.join(controllers)})"
         )
-    try:
-        from erpf_sumo.control.controllers import build_params, controller_params
-        from erpf_sumo.sim.params import ScenarioParams
-    except ImportError:  # parameters not introspectable: the runner checks them per run
-        return
+    from erpf_sumo.control.controllers import build_params, controller_params
+    from erpf_sumo.sim.params import ScenarioParams
+
     scen_names = set(ScenarioParams.names())
     for ctrl in controllers:
         ov = controller_overrides(overrides, ctrl)

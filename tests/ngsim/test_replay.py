@@ -92,7 +92,7 @@ def test_default_erpf_overtakes_the_truck_on_the_chosen_side(
     assert alongside.any()
     lat = ego_y[: len(d)][alongside] - truck_y
     assert np.all(lat > 2.5) if side in ("left", "auto") else np.all(lat < -2.5)
-    # The issue-7 clearance goal holds against the real truck too.
+    # The 2 m clearance goal holds against the real truck too.
     assert s["min_clearance_m"] > 2.0
 
 
