@@ -249,6 +249,79 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from ngsim_import.replay import replay_cli
+    """Handler of ``erpf-sumo replay``: ``--out`` is checked before anything is imported or
+    simulated; a raw NGSIM file is imported into a temporary dataset under ``OUT/tmp``,
+    removed afterwards."""
+    import shutil
+    import sys
+    import tempfile
 
-    return replay_cli(args)
+    from erpf_sumo.errors import UserError
+    from erpf_sumo.outputs import check_out_dir, check_seed
+    from erpf_sumo.sim.overrides import parse_sets
+    from erpf_sumo.sim.runner import SimulationError
+    from ngsim_import.replay import ReplayConfig, parse_window, run_replay, write_replay
+
+    out = check_out_dir(args.out)
+    out_existed = out.exists()
+    seed = check_seed(args.seed)
+    overrides = parse_sets(args.overrides)
+    window = parse_window(args.window)
+    data = Path(args.data)
+    imported: Path | None = None
+    try:
+        if data.is_file():  # a raw NGSIM file: import it first
+            from ngsim_import.dataset import convert
+
+            imported = Path(tempfile.mkdtemp(prefix="ngsim-", dir=_mk(out / "tmp")))
+            convert(data, imported / "dataset")
+            data = imported / "dataset"
+        cfg = ReplayConfig(
+            data=data,
+            out=out,
+            period=args.period,
+            window=window,
+            leader=args.leader,
+            replace=args.replace,
+            controller=args.controller,
+            side=args.side,
+            gap=args.gap,
+            v_ref=args.v_ref,
+            sumo_traffic=args.sumo_traffic,
+            handover=getattr(args, "handover", False),
+            seed=seed,
+            end=args.end,
+            overrides=overrides,
+            sumo_args=tuple(getattr(args, "sumo_args", ()) or ()),
+        )
+        progress = not getattr(args, "no_progress", False) and sys.stderr.isatty()
+        try:
+            res = run_replay(cfg, progress=progress)
+        except SimulationError as exc:
+            if exc.partial is not None:
+                from erpf_sumo.sim.runner import write_outputs
+
+                write_outputs(exc.partial, out)
+                print(f"partial logs written to {out}", file=sys.stderr)
+            print(f"erpf-sumo replay: simulation error: {exc}", file=sys.stderr)
+            return 3
+    except UserError:
+        if not out_existed:  # bad input: leave no trace of an --out that was not there
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        if imported is not None:
+            shutil.rmtree(imported, ignore_errors=True)
+    write_replay(res, out)
+    print(format_summary(res.run.summary))
+    print(
+        f"\nwrote {out / 'summary.json'}, steps.parquet, neighbours.parquet, "
+        "replay_trace.parquet, replay.json"
+    )
+    return 0
+
+
+def _mk(p: Path) -> Path:
+    """``p``, created if missing."""
+    p.mkdir(parents=True, exist_ok=True)
+    return p
