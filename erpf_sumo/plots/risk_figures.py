@@ -201,7 +201,7 @@ def field_heatmap_figure(
         snap = scene_snapshot(model, scenes)
         fields.append(model.field(snap, X, Y, obs_now))
         snaps.append(snap)
-    fig = Figure(figsize=(11.0, 8.0), layout="constrained")
+    fig = Figure(figsize=(12.0, 4.6), layout="constrained")
     axes = fig.subplots(len(VARIANTS), 1, sharex=True)
     for ax, (title, _, ell), F, snap in zip(axes, VARIANTS, fields, snaps, strict=True):
         # one log colour scale per panel: the ellipse term lifts the whole road, so a
@@ -210,7 +210,7 @@ def field_heatmap_figure(
         norm = LogNorm(vmin=lo, vmax=float(F.max()))
         im = ax.pcolormesh(X, Y, np.maximum(F, lo), norm=norm, cmap="inferno",
                            shading="auto", rasterized=True)
-        fig.colorbar(im, ax=ax, label="cost / step", pad=0.01, fraction=0.04)
+        fig.colorbar(im, ax=ax, label="cost / step", pad=0.01, fraction=0.03, aspect=6)
         for yl in (0.0, LANE_WIDTH, 2 * LANE_WIDTH):
             ax.axhline(yl, color="w", lw=0.8, ls="--", alpha=0.6)
         for i, vid in enumerate(last.ids):
@@ -228,6 +228,8 @@ def field_heatmap_figure(
         ax.text(last.ego_x + last.ego_length / 2 + 0.8, last.ego_y, f"ego {last.ego_v:.0f} m/s",
                 color="lime", fontsize=7.5, ha="left", va="center")
         ax.set_ylim(0.0, 2 * LANE_WIDTH)
+        ax.set_xlim(xs[0], xs[-1])
+        ax.set_aspect("equal")  # metres the same both ways: a 5 x 2 m car looks 5 x 2
         ax.set_ylabel("y [m]")
         ax.set_title(title + ("   (dotted: EF-scaled ellipses)" if ell else ""), fontsize=10,
                      loc="left")
