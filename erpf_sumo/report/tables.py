@@ -21,6 +21,8 @@ _COLUMNS: tuple[tuple[str, str], ...] = (
     ("runs with any", "share of runs with at least one collision"),
     ("mean speed [m/s]", "mean over runs of the run's mean ego speed"),
     ("speed / v_ref", "mean over runs of the run's mean speed over its reference speed"),
+    ("speed / sumo", "mean over the seeds both ran of the run's mean speed over that of "
+                     "SUMO's own driver (controller `sumo`) on the same scenario and seed"),
     ("min clearance [m]", "smallest footprint clearance over all runs"),
     ("min TTC [s]", "smallest time to collision over all runs (— if never closing)"),
     ("RMS jerk [m/s³]", "mean over runs of the run's RMS longitudinal jerk"),
@@ -56,17 +58,21 @@ def summarise_runs(
     -------
     DataFrame indexed by (scenario, controller, overrides), columns ``runs, failed,
     collisions mean, collisions min, collisions max, collisions total, runs with any,
-    mean speed [m/s], speed / v_ref, min clearance [m], min TTC [s], RMS jerk [m/s³],
+    mean speed [m/s], speed / v_ref, speed / sumo, min clearance [m], min TTC [s], RMS jerk [m/s³],
     solve p50 [ms], solve p95 [ms]`` and ``paper`` (the paper's numbers as text, "" if none).
     """
     runs = runs.copy()
     if "overrides" not in runs.columns:
         runs["overrides"] = ""
     runs["overrides"] = runs["overrides"].fillna("")
+    sumo_speed = _sumo_speeds(runs)
     rows = []
     for key, g in runs.groupby(list(GROUP), sort=True, dropna=False):
         ok = g[g["run_status"] == "ok"] if "run_status" in g.columns else g
         coll = _col(ok, "collisions")
+        ref = [sumo_speed.get((key[0], sd), math.nan) for sd in ok.get("seed", [])]
+        vs_sumo = (_col(ok, "mean_speed_mps").to_numpy() / np.asarray(ref, dtype=float)
+                   if len(ref) else np.zeros(0))
         row = {
             "runs": len(ok),
             "failed": len(g) - len(ok),
@@ -77,6 +83,8 @@ def summarise_runs(
             "runs with any": (coll > 0).mean() if coll.notna().any() else math.nan,
             "mean speed [m/s]": _col(ok, "mean_speed_mps").mean(),
             "speed / v_ref": _col(ok, "speed_ratio").mean(),
+            "speed / sumo": float(np.nanmean(vs_sumo)) if np.isfinite(vs_sumo).any()
+            else math.nan,
             "min clearance [m]": _col(ok, "min_clearance_m").min(),
             "min TTC [s]": _col(ok, "min_ttc_s").min(),
             "RMS jerk [m/s³]": _col(ok, "rms_jerk_mps3").mean(),
@@ -92,6 +100,19 @@ def summarise_runs(
     return pd.DataFrame([r for _, r in rows], index=index)
 
 
+def _sumo_speeds(runs: pd.DataFrame) -> dict[tuple[str, int], float]:
+    """(scenario, seed) -> mean speed of SUMO's own driver there (its default parameters)."""
+    if "controller" not in runs.columns or "seed" not in runs.columns:
+        return {}
+    sel = (runs["controller"] == "sumo") & (runs["overrides"] == "")
+    if "run_status" in runs.columns:
+        sel &= runs["run_status"] == "ok"
+    ref = runs[sel]
+    return {(str(sc), int(sd)): float(v) for sc, sd, v in
+            zip(ref["scenario"], ref["seed"], _col(ref, "mean_speed_mps"), strict=True)
+            if math.isfinite(v) and v > 0}
+
+
 def _fmt(v: object, header: str) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "—"
@@ -99,7 +120,7 @@ def _fmt(v: object, header: str) -> str:
         return v or "—"
     if header in ("runs", "failed"):
         return str(int(v))
-    if header in ("runs with any", "speed / v_ref"):
+    if header in ("runs with any", "speed / v_ref", "speed / sumo"):
         return f"{100 * float(v):.0f} %"
     if header == "collisions total":
         return f"{float(v):g}"

@@ -48,7 +48,7 @@ def test_statistics_per_group() -> None:
     assert erpf["paper"] == ""  # only the default parameter set gets the paper's numbers
     assert math.isnan(erpf["min TTC [s]"])
     md = to_markdown(st, ["cbf", "erpf"])
-    assert "| `cbf` | (defaults) | 3 | 1 | 1.00 (0–2) | 3 | 67 % | 32.00 | 80 % | 0.00 |" in md
+    assert "| `cbf` | (defaults) | 3 | 1 | 1.00 (0–2) | 3 | 67 % | 32.00 | 80 % | — | 0.00 |" in md
     assert "| `erpf` | gamma=2 | 1 | 0 | 0.00 (0–0) |" in md
 
 
@@ -69,3 +69,19 @@ def test_paper_numbers_match_the_notes() -> None:
 def test_parse_label_keeps_commas_inside_values() -> None:
     assert parse_label("") == {}
     assert parse_label("a=1,b=x,y,c=3") == {"a": "1", "b": "x,y", "c": "3"}
+
+
+def test_speed_against_sumos_driver_on_the_same_seeds() -> None:
+    """Each run's mean speed over SUMO's driver's on the same scenario and seed, averaged:
+    erpf at 30 and 24 m/s where sumo drove 25 and 20 -> 1.2; seed 2 has no sumo run and is
+    left out; sumo against itself is 1; a scenario without sumo runs gets none."""
+    rows = [("a", "erpf", 0, 30.0), ("a", "erpf", 1, 24.0), ("a", "erpf", 2, 99.0),
+            ("a", "sumo", 0, 25.0), ("a", "sumo", 1, 20.0), ("b", "erpf", 0, 10.0)]
+    runs = pd.DataFrame([{"scenario": sc, "controller": c, "seed": sd, "mean_speed_mps": v,
+                          "run_status": "ok", "overrides": "", "collisions": 0}
+                         for sc, c, sd, v in rows])
+    stats = summarise_runs(runs)
+    assert stats.loc[("a", "erpf", ""), "speed / sumo"] == pytest.approx(1.2)
+    assert stats.loc[("a", "sumo", ""), "speed / sumo"] == pytest.approx(1.0)
+    assert math.isnan(stats.loc[("b", "erpf", ""), "speed / sumo"])
+    assert "| 120 % |" in to_markdown(stats)
