@@ -9,6 +9,7 @@ never deleted or half-written:
 - :func:`atomic_dir` writes a folder's files into a temporary sibling and moves them in
   place only when every file is complete, so a full disk leaves the previous files (or
   none), never a new ``summary.json`` beside a truncated log.
+- :func:`format_summary` prints a run's summary as the commands show it.
 """
 
 from __future__ import annotations
@@ -90,3 +91,19 @@ def atomic_dir(out: str | Path) -> Iterator[Path]:
             os.replace(item, target / item.name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def format_summary(summary: dict[str, object]) -> str:
+    """A run's summary as an aligned two-column table (floats to 4 significant digits,
+    empty values as ``-``)."""
+    rows = []
+    for key, val in summary.items():
+        if isinstance(val, float):
+            text = f"{val:.4g}" if abs(val) < 1e4 else f"{val:.1f}"
+        elif val is None or val == "":
+            text = "-"
+        else:
+            text = str(val)
+        rows.append((key, text))
+    width = max((len(k) for k, _ in rows), default=0)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)

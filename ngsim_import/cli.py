@@ -232,22 +232,6 @@ def _check_csv(csv: Path) -> None:
         raise UserError(f"--csv {str(csv)!r} cannot be written; choose a file you can write")
 
 
-def format_summary(summary: dict[str, Any]) -> str:
-    """A run's summary as an aligned two-column table (floats to 4 significant digits,
-    empty values as ``-``)."""
-    rows = []
-    for key, val in summary.items():
-        if isinstance(val, float):
-            text = f"{val:.4g}" if abs(val) < 1e4 else f"{val:.1f}"
-        elif val is None or val == "":
-            text = "-"
-        else:
-            text = str(val)
-        rows.append((key, text))
-    width = max((len(k) for k, _ in rows), default=0)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
-
-
 def _replay(args: argparse.Namespace) -> int:
     """Handler of ``erpf-sumo replay``: ``--out`` is checked before anything is imported or
     simulated; a raw NGSIM file is imported into a temporary dataset under ``OUT/tmp``,
@@ -257,7 +241,7 @@ def _replay(args: argparse.Namespace) -> int:
     import tempfile
 
     from erpf_sumo.errors import UserError
-    from erpf_sumo.outputs import check_out_dir, check_seed
+    from erpf_sumo.outputs import check_out_dir, check_seed, format_summary
     from erpf_sumo.sim.overrides import parse_sets
     from erpf_sumo.sim.runner import SimulationError
     from ngsim_import.replay import ReplayConfig, parse_window, run_replay, write_replay

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from erpf_sumo.outputs import seed_arg
+from erpf_sumo.outputs import format_summary, seed_arg
 from erpf_sumo.sim.overrides import parse_sets
 
 _EXIT_SIMULATION_ERROR = 3
@@ -53,21 +53,6 @@ def _end_arg(text: str) -> float:
     if not value > 0:  # nan and <= 0
         raise argparse.ArgumentTypeError(f"{text!r}: must be > 0 seconds (or inf)")
     return value
-
-
-def format_summary(summary: dict[str, Any]) -> str:
-    """The summary as an aligned two-column table."""
-    rows = []
-    for key, val in summary.items():
-        if isinstance(val, float):
-            text = f"{val:.4g}" if abs(val) < 1e4 else f"{val:.1f}"
-        elif val is None or val == "":
-            text = "-"
-        else:
-            text = str(val)
-        rows.append((key, text))
-    width = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
 def list_params(controller: str) -> str:
