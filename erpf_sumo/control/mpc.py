@@ -558,16 +558,23 @@ class RiskMPC:
                                              nb.length, nb.width, 0.0, 0.0)
         return self.aeb_latched
 
-    def floor_emergency(self, prob: StepProblem, U: FloatArray) -> bool:
+    def floor_emergency(self, prob: StepProblem, U: FloatArray, obs: Observation) -> bool:
         """No plan keeps the clearance floor to the neighbours ahead in the path: the plan
         ``U`` falls short of it (more than 1 mm), and so did every multi-start candidate
-        (when the multi-start ran). Risk-in-the-cost controllers with the floor on only."""
+        (when the multi-start ran), and braking in lane (:meth:`aeb`) falls short of the
+        floor, against every neighbour, by no more than the plan does. So a swerve that
+        keeps more clearance than braking can (a leader closing too fast to stop for, with
+        room beside it) is kept. Risk-in-the-cost controllers with the floor on only."""
         if not self.risk_in_cost or self.params.clearance_floor <= 0.0:
             return False
         if prob.extra.get("start_front_shortfall", np.inf) <= SHORT_TOL:
             return False
         S = self.rollout(prob.s0, U)
-        return float(self.front_shortfall(S, prob)) > SHORT_TOL
+        if float(self.front_shortfall(S, prob)) <= SHORT_TOL:
+            return False
+        S_brake = self.rollout(prob.s0, self.aeb(obs, prob))
+        return float(self.shortfall(S_brake, prob)) <= float(self.shortfall(S, prob)) + \
+            SHORT_TOL
 
     def aeb(self, obs: Observation, prob: StepProblem) -> FloatArray:
         """The automatic-emergency-brake inputs (N, 2): :func:`.safety.aeb_inputs` towards
@@ -758,7 +765,7 @@ class RiskMPC:
         elif res["ok"]:
             status = "solved"
             U = self._clip(res["U"], prob.s0[2])
-            if self.floor_emergency(prob, U):
+            if self.floor_emergency(prob, U, obs):
                 aeb = "floor"
         else:
             self.qp_failures += 1

@@ -56,6 +56,17 @@ def test_psi_max_of_pi_half_or_more_turns_the_bound_off() -> None:
     assert MPCParams(psi_max=0.3).tan_psi == pytest.approx(math.tan(0.3), rel=1e-15)
 
 
+def _lowest_speed(v0: float, a_prev: float, da: float) -> float:
+    """[m/s] the lowest speed on the way out of braking at a_prev as fast as the jerk bound
+    lets the acceleration rise (da per step): below 0, no input keeps v >= 0."""
+    a, v, low = a_prev, v0, v0
+    while a < 0.0:
+        a = min(a + da, 3.0)
+        v += DT * a
+        low = min(low, v)
+    return low
+
+
 def _risk(rng: np.random.Generator, N: int):
     M = rng.normal(size=(N, 2, 2))
     return np.einsum("kij,klj->kil", M, M) * 0.3, rng.normal(size=(N, 2)) * 2.0
@@ -80,7 +91,7 @@ def test_the_qp_solution_meets_the_heading_bound(v0, y_ref, vy_prev, a_prev, wit
     d = QPInputs(s0, reference(p, s0, 30.0, y_ref), u_prev, 0.9, 6.1, Hr, qr)
     r = cls(p).solve(d)
     if not r.ok:  # only where the speed cannot stay >= 0 under the jerk bound
-        assert with_prev and v0 + DT * (a_prev + p.da_max) < 0.0
+        assert with_prev and _lowest_speed(v0, a_prev, p.da_max - p.bound_backoff) < 1e-3
         return
     S = rollout(s0, r.U, p.dt)
     assert lateral_excess(S) <= FEAS_TOL
