@@ -138,5 +138,6 @@ def _run(args: argparse.Namespace) -> int:
     print(format_summary(result.summary))
     if out is not None:
         save(result, out, "results")
-        print(f"\nwrote {out / 'summary.json'}, steps.parquet, neighbours.parquet")
+        print(f"\nwrote {out / 'summary.json'}, steps.parquet, neighbours.parquet, "
+              f"lanes.parquet (figures: erpf-sumo plot {out})")
     return 0
