@@ -69,11 +69,12 @@ def _coupling(net: str, route: list[str], s0: float, d0: float, m: int, seed: in
     return coupling
 
 
-def _frame_map(coupling) -> None:
-    """The frame's mapping per control step: the sensed centres into (s, d) with their
-    headings, the ego's centre and pose back to SUMO x-y, the curvature under the ego."""
+def _frame_map(coupling, cx: np.ndarray, cy: np.ndarray) -> None:
+    """The frame's mapping per control step: the sensed centres ``cx``, ``cy`` (SUMO x-y)
+    into (s, d) with their headings, the ego's centre and pose back to SUMO x-y, the
+    curvature under the ego."""
     f = coupling.frame
-    s, d = f.to_frame(coupling._bench_cx, coupling._bench_cy, s_hint=coupling.x)
+    s, d = f.to_frame(cx, cy, s_hint=coupling.x)
     f.tangent_angle(s)
     f.to_xy(coupling.x, coupling.y)
     f.xy_heading(coupling.x, coupling.psi)
@@ -137,8 +138,7 @@ def run() -> dict:
         coupling = _coupling(net, route, s0, d0, 12, seed=1)
         sensed = coupling.sense()
         cx, cy = coupling.frame.to_xy(sensed.x, sensed.y)
-        coupling._bench_cx, coupling._bench_cy = cx, cy
-        frame_us = _median_us(lambda c=coupling: _frame_map(c)) + \
+        frame_us = _median_us(lambda c=coupling, x=cx, y=cy: _frame_map(c, x, y)) + \
             _median_us(lambda c=coupling: _frame_lanes(c))
         whole = _median_us(lambda c=coupling: _whole(c))
         out[name] = {"frame_us_per_control_step_12_neighbours": frame_us,

@@ -79,6 +79,8 @@ class RoadAhead:
     y_min: FloatArray
     y_max: FloatArray
     v_max: FloatArray
+    _suffix_argmin: dict[float, NDArray[np.intp]] = field(
+        default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         k = np.asarray(self.x).shape
@@ -106,17 +108,35 @@ class RoadAhead:
         min(v_max(x), min over knots x_j > x of sqrt(v_max_j^2 + 2 decel (x_j - x))): a
         vehicle at this bound, braking at ``decel`` [m/s^2], is at each limit where it
         starts (as SUMO's drivers are), however far beyond a horizon it lies.
+
+        The knot that attains the minimum is the one of least v_max_j^2 + 2 decel x_j among
+        those ahead, the same for every x between two knots: a suffix argmin over the knots,
+        computed once per ``decel``, so a call costs a search, not a pass over all knots.
         """
         xq = np.asarray(x, dtype=float)
         flat = xq.reshape(-1)
-        i = self.rows(flat)
-        out = self.v_max[i].astype(float)
-        ahead = self.x[None, :] > flat[:, None]  # (n, K)
+        out = self.v_max[self.rows(flat)].astype(float)
+        first = np.searchsorted(self.x, flat, side="right")  # the first knot ahead
+        ahead = first < len(self.x)
         if ahead.any():
-            room = np.where(ahead, self.x[None, :] - flat[:, None], np.inf)
-            reach = np.sqrt(self.v_max[None, :] ** 2 + 2.0 * decel * room)
-            out = np.minimum(out, reach.min(axis=1))
+            j = self._binding_knot(float(decel))[first[ahead]]
+            reach = np.sqrt(self.v_max[j] ** 2 + 2.0 * decel * (self.x[j] - flat[ahead]))
+            out[ahead] = np.minimum(out[ahead], reach)
         return out.reshape(xq.shape)
+
+    def _binding_knot(self, decel: float) -> NDArray[np.intp]:
+        """(K,) for each knot k, the knot j >= k of least v_max_j^2 + 2 decel x_j."""
+        cached = self._suffix_argmin.get(decel)
+        if cached is None:
+            e = np.asarray(self.v_max, dtype=float) ** 2 + 2.0 * decel * self.x
+            cached = np.empty(len(e), dtype=np.intp)
+            best = len(e) - 1
+            for k in range(len(e) - 1, -1, -1):  # once per table and decel, not per step
+                if e[k] <= e[best]:
+                    best = k
+                cached[k] = best
+            self._suffix_argmin[decel] = cached
+        return cached
 
 
 @dataclass(frozen=True)

@@ -143,16 +143,13 @@ class EgoCoupling:
         with np.errstate(all="ignore"):
             # a slot's centre where it is absent: its centre elsewhere (the lane policy and
             # the controllers index lanes by slot; absent slots lie outside the road edges)
-            nominal = np.nanmedian(np.where(np.isnan(tab.centre), np.nan, tab.centre), axis=0)
+            nominal = np.nanmedian(tab.centre, axis=0)
             widths = np.nanmedian(tab.width, axis=0)
             limit = np.nanmax(np.where(np.isnan(tab.speed), -np.inf, tab.speed), axis=1)
         self._nominal = nominal
         self._widths = widths
         self.speed_limit = np.where(np.isfinite(limit), limit, np.inf)  # (K,) [m/s]
-        self.speed_limit_scale = float(speed_limit_scale)
-        self._ahead = RoadAhead(tab.s.astype(float), tab.y_min.astype(float),
-                                tab.y_max.astype(float),
-                                self.speed_limit * self.speed_limit_scale)
+        self.set_speed_scale(speed_limit_scale)
         self._d_ref = float(frame.d_ref)
         self.sumo_drives = False
         self.x = self.y = self.v = self.psi = 0.0

@@ -116,3 +116,21 @@ def test_a_lane_that_ends_ahead_is_left_before_it_ends(name) -> None:
     past = log[:, 1] >= 158.0
     assert past.any()
     assert np.max(log[past, 2] + half) <= 7.0 + FEAS_TOL
+
+
+def test_speed_bound_equals_the_minimum_over_every_knot_ahead() -> None:
+    """The suffix-argmin evaluation against the plain minimum over all knots ahead, on
+    random tables (limits of +inf included) and queries before, between and after knots."""
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        k = int(rng.integers(1, 40))
+        x = np.sort(rng.choice(np.arange(-100.0, 3000.0), k, replace=False))
+        v = rng.uniform(5.0, 50.0, k)
+        v[rng.random(k) < 0.2] = np.inf
+        ahead = RoadAhead(x, np.zeros(k), np.ones(k), v)
+        q, decel = rng.uniform(-200.0, 3200.0, (4, 30)), float(rng.uniform(0.5, 3.0))
+        flat = q.ravel()
+        room = np.where(x[None, :] > flat[:, None], x[None, :] - flat[:, None], np.inf)
+        brute = np.minimum(v[ahead.rows(flat)], np.sqrt(v[None, :] ** 2 + 2 * decel * room)
+                           .min(axis=1)).reshape(q.shape)
+        np.testing.assert_allclose(ahead.speed_bound(q, decel), brute, rtol=0, atol=1e-12)
