@@ -161,14 +161,6 @@ class Road:
     lane_width: float
     ahead: RoadAhead | None = None
 
-    def bounds_at(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(y_min, y_max, v_max) at each road-frame ``x`` (arrays of its shape)."""
-        if self.ahead is not None:
-            return self.ahead.at(x)
-        shape = np.shape(x)
-        return (np.full(shape, float(self.y_min)), np.full(shape, float(self.y_max)),
-                np.full(shape, np.inf))
-
 
 @dataclass(frozen=True)
 class Observation:

@@ -250,9 +250,8 @@ class EgoCoupling:
         """Which lanes are at the ego and how far each continues along the route."""
         k = int(self.table.at(self.x))
         end = self.table.end_s[k]
-        present = np.isfinite(self.table.centre[k])
-        room = np.where(present, end - self.x, 0.0)
-        return LaneState(present, np.where(np.isnan(room), 0.0, room))
+        present = np.isfinite(self.table.centre[k])  # end_s is finite or +inf there
+        return LaneState(present, np.where(present, end - self.x, 0.0))
 
     def lane_index(self) -> int:
         """Slot the ego's centre is in (-1: off the road)."""
