@@ -33,7 +33,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from erpf_sumo.errors import UserError
-from ngsim_import.frame import SECTION_LENGTH
+from erpf_sumo.sim import geometry
+from ngsim_import.frame import LANE_WIDTH, SECTION_LENGTH
 
 FloatArray = NDArray[np.float64]
 
@@ -603,22 +604,100 @@ class ReplayPlan:
 TAU0 = 0.1  # [s] the ego is in the simulation after the first SUMO step
 
 
-def _ego_front(rec: Recorded, i: int, x: FloatArray | float, replace: bool, gap: float):
-    """Where the ego's front would be for vehicle index ``i``'s front at ``x``."""
-    return x if replace else x - float(rec.length[i]) - gap
+START_CLEARANCE = 1.0  # [m] the ego starts at least this far from every recorded footprint
+ENTRY_SEARCH = 100.0  # [m] a record starting further into the section resumes after a gap
+_ENTRY_AFTER = 1.0  # [s] a record starting this long after the replay's start is an entry
 
 
-def _first_fit(rec: Recorded, i: int, replace: bool, gap: float) -> float | None:
-    """First recorded time [s] at which vehicle index ``i`` is on the mainline and the ego
-    fits there (behind it, or in its place); None if never."""
+def entry_front(rec: Recorded, skip: int | None = None) -> float:
+    """[m] how far into the section recorded vehicles appear: the largest front position at
+    which a mainline record starts, more than 1 s after the replay's start, within the first
+    ``ENTRY_SEARCH`` m (vehicle index ``skip`` aside); 0 when none does.
+
+    A recorded vehicle appears where the camera first saw it, with its whole footprint, and
+    nothing of it is known before; an ego whose footprint lies there can be overlapped by a
+    vehicle that was not there a step before, which no driver could avoid. The replay
+    therefore starts the ego with its rear beyond this point."""
+    first = rec.starts[:-1]
+    enters = ((rec.t[first] > TAU0 + _ENTRY_AFTER) & (rec.lane_id[first] <= N_MAIN)
+              & (rec.y[first] >= 0.0) & (rec.x[first] <= ENTRY_SEARCH))
+    if skip is not None:
+        enters[skip] = False
+    return float(rec.x[first][enters].max()) if enters.any() else 0.0
+
+
+def _footprints_at(rec: Recorded, tau: float, skip: int) -> tuple[FloatArray, ...]:
+    """Footprints (centre x, y, heading, length, width) of every recorded vehicle present at
+    ``tau`` or whose record starts within 1 s after it (at its first position), vehicle
+    index ``skip`` aside."""
+    first, last = rec.t[rec.starts[:-1]], rec.t[rec.starts[1:] - 1]
+    near = np.flatnonzero((first <= tau + _ENTRY_AFTER) & (last >= tau))
+    near = near[near != skip]
+    pos = [rec.state_at(int(j), max(tau, float(first[j]))) for j in near]
+    x, y, vx, vy = (np.array([p[k] for p in pos], dtype=float).reshape(-1) for k in range(4))
+    h = np.where(np.hypot(vx, vy) < _SLOW, 0.0, np.arctan2(vy, vx))
+    length, width = rec.length[near], rec.width[near]
+    return x - 0.5 * length * np.cos(h), y - 0.5 * length * np.sin(h), h, length, width
+
+
+def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
+                 entry: float) -> float | None:
+    """The ego's front position [m] at ``tau`` for vehicle index ``i`` (behind it, or in its
+    place), or None where the ego does not fit there.
+
+    Behind a leader the ego keeps ``gap`` m to the vehicle directly ahead of it in the
+    leader's lane (the leader, or the last recorded vehicle between). It fits when the
+    vehicle is on the mainline, the ego's rear is beyond the section's entry (``entry``,
+    :func:`entry_front`) and its footprint, at the lane centre, keeps ``START_CLEARANCE``
+    to every recorded one."""
+    x, y, _, _ = rec.state_at(i, tau)
     sl = slice(rec.starts[i], rec.starts[i + 1])
-    ok = (
-        (rec.lane_id[sl] <= N_MAIN)
-        & (rec.y[sl] >= 0.0)
-        & (_ego_front(rec, i, rec.x[sl], replace, gap) >= EGO_LENGTH)
-    )
-    hit = np.flatnonzero(ok)
-    return float(rec.t[sl][hit[0]]) if hit.size else None
+    lane = int(rec.lane_id[sl][min(np.searchsorted(rec.t[sl], tau - 1e-9),
+                                   sl.stop - sl.start - 1)])
+    if lane > N_MAIN or y < 0.0:
+        return None
+    y_c = (N_MAIN - lane + 0.5) * LANE_WIDTH
+    cx, cy, h, length, width = _footprints_at(rec, tau, i)
+    front = x
+    if not replace:
+        # walking back from the leader's rear: the first space in its lane that holds the
+        # ego with START_CLEARANCE to both ends; the ego keeps `gap` to the vehicle ahead
+        # of it, or sits in the middle of a shorter space
+        in_lane = (np.abs(cy - y_c) < 0.5 * (EGO_WIDTH + width)) & (cx < x)
+        fronts = np.sort(cx[in_lane] + 0.5 * length[in_lane])[::-1]
+        rears = dict(zip(cx[in_lane] + 0.5 * length[in_lane], cx[in_lane] - 0.5 * length[in_lane],
+                         strict=True))
+        ahead_rear = x - float(rec.length[i])
+        for f in (*fronts, -np.inf):
+            space = ahead_rear - f
+            if space >= EGO_LENGTH + 2.0 * START_CLEARANCE:
+                front = ahead_rear - min(gap, 0.5 * (space - EGO_LENGTH))
+                break
+            ahead_rear = min(ahead_rear, rears[f]) if np.isfinite(f) else ahead_rear
+    if front - EGO_LENGTH < max(entry, 0.0) or front < EGO_LENGTH:
+        return None
+    if cx.size:
+        ego = (front - 0.5 * EGO_LENGTH, y_c, 0.0, EGO_LENGTH, EGO_WIDTH)
+        if float(geometry.clearance(ego, cx, cy, h, length, width).min()) < START_CLEARANCE:
+            return None
+    return float(front)
+
+
+def _first_fit(rec: Recorded, i: int, replace: bool, gap: float
+               ) -> tuple[float, float] | None:
+    """First recorded time [s] of vehicle index ``i`` at which the ego fits behind it (or
+    in its place), :func:`_start_front`, and the ego's front position [m] there; None if
+    never."""
+    entry = entry_front(rec, skip=i if replace else None)
+    sl = slice(rec.starts[i], rec.starts[i + 1])
+    front = rec.x[sl] if replace else rec.x[sl] - float(rec.length[i]) - gap
+    cheap = (rec.lane_id[sl] <= N_MAIN) & (rec.y[sl] >= 0.0) & \
+        (front - EGO_LENGTH >= max(entry, 0.0)) & (front >= EGO_LENGTH)
+    for tau in rec.t[sl][cheap]:
+        front = _start_front(rec, i, float(tau), replace, gap, entry)
+        if front is not None:
+            return float(tau), front
+    return None
 
 
 def plan_replay(cfg: ReplayConfig) -> ReplayPlan:
@@ -648,16 +727,16 @@ def plan_replay(cfg: ReplayConfig) -> ReplayPlan:
         else (cfg.leader if cfg.leader is not None else _pick_leader(rec))
     )
     ai = rec.index(anchor)
+    fit = _first_fit(rec, ai, replace, cfg.gap) if cfg.fits_start else None
     if cfg.fits_start:
-        t_fit = _first_fit(rec, ai, replace, cfg.gap)
-        if t_fit is None:
+        if fit is None:
             where = "in its place" if replace else f"{cfg.gap:g} m behind it"
             raise UserError(
                 f"the ego never fits {where} while vehicle {anchor} is on the mainline in "
                 f"the window (its front reaches {rec.x[rec.starts[ai + 1] - 1]:.1f} m of the "
                 "section); pick another vehicle" + ("" if replace else " or reduce --gap")
             )
-        shift = max(t_fit - TAU0, 0.0)
+        shift = max(fit[0] - TAU0, 0.0)
         if shift > 1e-9:
             window = (window[0] + shift, window[1])
             if window[1] - window[0] <= TAU0:
@@ -685,7 +764,9 @@ def plan_replay(cfg: ReplayConfig) -> ReplayPlan:
     home = N_MAIN - lane  # SUMO lane index (0 = rightmost = NGSIM lane 6)
     v0 = float(max(np.hypot(vx, vy), 0.0))
     v_mean = float(np.mean(np.hypot(rec.vx[sl], rec.vy[sl])))
-    ego_front = float(_ego_front(rec, ai, x, replace, cfg.gap))
+    # where the search found room (the reloaded window lacks the samples before its start)
+    spot = fit[1] if fit is not None else _start_front(
+        rec, ai, TAU0, replace, cfg.gap, entry_front(rec, skip=ai if replace else None))
     if replace:
         leader = cfg.leader if cfg.leader is not None else _leader_ahead(rec, ai, TAU0, lane)
         if leader is not None:
@@ -694,12 +775,17 @@ def plan_replay(cfg: ReplayConfig) -> ReplayPlan:
     else:
         leader = anchor
         v_ref = cfg.v_ref if cfg.v_ref is not None else max(1.5 * v_mean, v_mean + 3.0)
-    if ego_front < EGO_LENGTH:
+    if spot is None:
+        where = "in the place of" if replace else "behind"
         raise UserError(
-            f"the ego does not fit behind vehicle {anchor} at the window start (its rear is "
-            f"at {x - rec.length[ai]:.1f} m of the section); start the window later, leave "
-            "out --window (the replay then starts when the ego fits) or reduce --gap"
+            f"the ego does not fit {where} vehicle {anchor} at the window start (its rear is "
+            f"at {x - rec.length[ai]:.1f} m of the section; the ego's rear must be "
+            f"{max(entry_front(rec, skip=ai if replace else None), 0.0):.1f} m or more into "
+            f"it, beyond where recorded vehicles enter, and {START_CLEARANCE:g} m from every "
+            "recorded vehicle); start the window later, or leave out --window (the replay then "
+            "starts when the ego fits)" + ("" if replace else " or reduce --gap")
         )
+    ego_front = spot
     params: dict[str, str] = {
         "v_ref": f"{v_ref:.4f}",
         "home_lane": str(home),

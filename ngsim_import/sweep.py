@@ -128,9 +128,10 @@ def replace_candidates(
     rec = load_recorded(dataset, per, (w0, w1))
     rows = []
     for i, vid in enumerate(rec.ids):
-        t_fit = _first_fit(rec, i, True, 0.0)
-        if t_fit is None:
+        fit = _first_fit(rec, i, True, 0.0)
+        if fit is None:
             continue
+        t_fit = fit[0]
         present = float(rec.t[rec.starts[i + 1] - 1]) - t_fit
         if present >= min_present:
             rows.append((int(vid), round(w0 + max(t_fit - TAU0, 0.0), 1), present))

@@ -13,23 +13,34 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from erpf_sumo.sim import geometry
 from erpf_sumo.sim.coupling import Sensed
+
+_TIE = 1e-9  # [m] a clearance this small is contact
 
 
 class CollisionCounter:
     """Collision onsets of one ego over a run; call :meth:`update` after every SUMO step.
 
-    Each of our onsets is also classified by who ran into whom, from the road-frame states at
-    the step the footprints first overlap:
+    Each of our onsets is also classified by who moved into whom over the SUMO step in
+    which the footprints first overlap:
 
-    - ``ego``: the ego's front was involved (the other vehicle ahead of it, the contact
-      along the road), or the ego moved sideways into the other;
-    - ``other``: the other vehicle hit the ego from behind, or moved sideways into it, so the
-      ego could not have avoided it by its own motion alone (a replayed NGSIM vehicle, which
-      follows its recording and cannot react, is the common case).
+    - ``ego``: the ego's own motion over that step closed the footprint gap more than the
+      other's did (the ego ran into a vehicle ahead, or moved sideways into one);
+    - ``other``: the other's motion closed it more: it hit the ego from behind, moved
+      sideways into it, turned its footprint into a stopped ego, or appeared on the ego (a
+      vehicle first sensed already overlapping: a replayed NGSIM vehicle whose record starts
+      there). The ego could not have avoided it by its own motion alone; a replayed NGSIM
+      vehicle, which follows its recording and cannot react, is the common case.
 
-    The contact is *along the road* when the footprints' longitudinal gap was the last to
-    close (the larger of the two signed gaps, both negative at the onset), else *sideways*.
+    Each share is measured with the footprint clearance (true footprints in the road frame):
+    the clearance of the step before, less the clearance with only the ego moved (or only
+    the other). When both shares are the whole gap (either motion alone would have made the
+    contact), or on the first update of a run (no step before), the contact is judged from
+    the states at the onset: *along the road* when the footprints' longitudinal gap was the
+    last to close (the larger of the two signed gaps, both negative at the onset), the
+    ego's when the other is ahead; else *sideways*, the ego's when its lateral speed
+    towards the other is at least the other's towards it.
     """
 
     def __init__(self, ego_id: str) -> None:
@@ -40,6 +51,9 @@ class CollisionCounter:
         self.by_other = 0
         self._overlapping: set[str] = set()
         self._sumo_colliding: set[str] = set()
+        # the step before: the ego's (x, y, psi) and every sensed footprint by id
+        self._ego_before: tuple[float, float, float] | None = None
+        self._before: dict[str, tuple[float, float, float, float, float]] = {}
 
     def update(self, sensed: Sensed, tc: Any, ego: Any | None = None) -> tuple[int, int]:
         """New onsets (ours, SUMO's) since the last call; ``ego`` (the
@@ -56,6 +70,11 @@ class CollisionCounter:
                     self.by_other += 1
         elif new:
             self.by_ego += own  # no state to tell: counted against the ego
+        if ego is not None:
+            self._ego_before = (float(ego.x), float(ego.y), float(ego.psi))
+            self._before = {v: (float(sensed.x[k]), float(sensed.y[k]), float(sensed.psi[k]),
+                                float(sensed.length[k]), float(sensed.width[k]))
+                            for k, v in enumerate(sensed.ids)}
         ego_id = self.ego_id
         sumo_now = {c.victim if c.collider == ego_id else c.collider
                     for c in tc.simulation.getCollisions() if ego_id in (c.collider, c.victim)}
@@ -65,8 +84,28 @@ class CollisionCounter:
         self.sumo += sumo
         return own, sumo
 
+    def _ego_caused(self, s: Sensed, i: int, ego: Any) -> bool:
+        if self._ego_before is None:
+            return self._ego_caused_at_onset(s, i, ego)
+        other_before = self._before.get(s.ids[i])
+        if other_before is None:
+            return False  # it appeared on the ego
+        ex0, ey0, epsi0 = self._ego_before
+        ox0, oy0, opsi0, ol, ow = other_before
+        el, ew = float(ego.length), float(ego.width)
+        ego_then, ego_now = (ex0, ey0, epsi0, el, ew), (float(ego.x), float(ego.y),
+                                                        float(ego.psi), el, ew)
+        c_before, c_ego_moved = (float(geometry.clearance(e, [ox0], [oy0], [opsi0], [ol],
+                                                          [ow])[0]) for e in (ego_then, ego_now))
+        c_other_moved = float(geometry.clearance(ego_then, [s.x[i]], [s.y[i]], [s.psi[i]], [ol],
+                                                 [ow])[0])
+        by_ego, by_other = c_before - c_ego_moved, c_before - c_other_moved
+        if c_ego_moved > _TIE or c_other_moved > _TIE:  # not both alone: the larger share
+            return by_ego > by_other
+        return self._ego_caused_at_onset(s, i, ego)
+
     @staticmethod
-    def _ego_caused(s: Sensed, i: int, ego: Any) -> bool:
+    def _ego_caused_at_onset(s: Sensed, i: int, ego: Any) -> bool:
         dx, dy = float(s.x[i] - ego.x), float(s.y[i] - ego.y)
         gap_x = abs(dx) - 0.5 * (ego.length + float(s.length[i]))
         gap_y = abs(dy) - 0.5 * (ego.width + float(s.width[i]))

@@ -97,9 +97,10 @@ def test_default_erpf_overtakes_the_truck_on_the_chosen_side(
 
 
 def test_multivehicle_replay_and_sumo_driven_traffic(derived_dataset: Path, tmp_path: Path) -> None:
-    # Vehicle 1 (NGSIM lane 2) is present through the whole derived window.
+    # Vehicle 1 (NGSIM lane 2) is present through the whole derived window; from 20 s on
+    # the ego fits behind it with its rear beyond the section's entry.
     cfg = ReplayConfig(
-        derived_dataset, tmp_path / "a", window=(10.0, 30.0), leader=1, controller="mpc",
+        derived_dataset, tmp_path / "a", window=(20.0, 40.0), leader=1, controller="mpc",
         side="auto",
     )
     rep = run_replay(cfg)
@@ -124,7 +125,8 @@ def test_replay_bad_input(truck_dataset: Path, tmp_path: Path) -> None:
         run_replay(ReplayConfig(truck_dataset, tmp_path, leader=99))
     # With a window, the ego must fit behind the leader at its start (0.1 s: rear at 15.8 m).
     with pytest.raises(UserError, match=r"the ego does not fit behind vehicle 36 at the "
-                       r"window start \(its rear is at 15.8 m of the section\)"):
+                       r"window start \(its rear is at 15.8 m of the section; the ego's rear "
+                       r"must be 0.0 m or more into it"):
         run_replay(ReplayConfig(truck_dataset, tmp_path, leader=36, gap=15.0, window=(0, 20)))
     with pytest.raises(UserError, match=r"the ego never fits 600 m behind it while vehicle 36 "
                        r"is on the mainline"):
@@ -202,16 +204,17 @@ def test_same_seed_same_result(derived_dataset: Path, tmp_path: Path) -> None:
 
 
 def test_ego_replaces_a_recorded_vehicle(derived_dataset: Path, tmp_path: Path) -> None:
-    # At 10 s vehicle 11 drives in NGSIM lane 2 with vehicle 1 ahead of it in that lane.
+    # At 21 s vehicle 11 drives in NGSIM lane 2 with vehicle 1 ahead of it in that lane,
+    # its rear beyond the section's entry.
     res = run_replay(
         ReplayConfig(
-            derived_dataset, tmp_path / "r", window=(10.0, 30.0), replace=11, controller="mpc"
+            derived_dataset, tmp_path / "r", window=(21.0, 41.0), replace=11, controller="mpc"
         )
     )
     assert res.run.summary["status"] == "completed"
     assert res.info["replaced_id"] == 11 and res.leader_id == 1
     assert 11 not in set(res.trace.vehicle_id) and 1 in set(res.trace.vehicle_id)
-    rec = load_window(derived_dataset, start=10.0, end=10.5).to_pandas()
+    rec = load_window(derived_dataset, start=21.0, end=21.5).to_pandas()
     r11 = rec[rec.vehicle_id == 11].sort_values("t")
     x_front = float(np.interp(r11.t.iloc[0] + 0.1, r11.t, r11.x))
     v_rec = float(np.interp(r11.t.iloc[0] + 0.1, r11.t, np.hypot(r11.vx, r11.vy)))
@@ -287,3 +290,46 @@ def test_rear_end_by_a_replayed_follower_and_the_handover(tmp_path: Path) -> Non
     gap = safe.run.neighbours
     assert float(gap[gap.id == sumo_id(2)].clearance_m.min()) > 0.5
     assert s["handed_over"] == 1
+
+
+def _start_csv(path: Path) -> Path:
+    """Four recorded vehicles (4.5 m long) at constant speeds for 12 s: 1 in NGSIM lane 3
+    from a front at 80 m and 2 behind it from 64 m, both at 5 m/s; 3 in lane 2 entering
+    the section at 3 s with its front at 30 m, at 5 m/s; 4 in lane 4 from 42 m at 2 m/s."""
+    ft = 0.3048
+    rows = []
+    for vid, x0, v, lane, t_in in ((1, 80.0, 5.0, 3, 0.0), (2, 64.0, 5.0, 3, 0.0),
+                                   (3, 30.0, 5.0, 2, 3.0), (4, 42.0, 2.0, 4, 0.0)):
+        for k, tk in enumerate(np.round(np.arange(t_in, 12.0, 0.1), 1)):
+            x = x0 + v * (tk - t_in)
+            rows.append((vid, k + 1, 1113433136000 + int(round(tk * 1000)),
+                         (lane - 0.5) * 12.0, x / ft, 4.5 / ft, 6.0, 2, v / ft, 0.0, lane, 0, 0))
+    pd.DataFrame(rows, columns=["Vehicle_ID", "Frame_ID", "Global_Time", "Local_X", "Local_Y",
+                                "v_Length", "v_Width", "v_Class", "v_Vel", "v_Acc", "Lane_ID",
+                                "Preceding", "Following"]).to_csv(path, index=False)
+    return path
+
+
+def test_the_ego_starts_clear_of_recorded_vehicles_and_beyond_the_entry(tmp_path: Path) -> None:
+    from ngsim_import.dataset import convert
+    from ngsim_import.replay import entry_front, plan_replay
+
+    ds = tmp_path / "ds"
+    convert(_start_csv(tmp_path / "start.csv"), ds)
+    # 15 m behind vehicle 1 (rear at 75.5 m at 0 s) the ego would overlap vehicle 2
+    # (59.5-64 m); the 11.5 m space between them holds it with 3.25 m to each end.
+    cfg = ReplayConfig(ds, tmp_path / "a", leader=1, window=(0.0, 6.0), controller="mpc")
+    plan = plan_replay(cfg)
+    assert entry_front(plan.rec) == pytest.approx(30.0, abs=1e-6)  # where 3 enters
+    assert plan.ego_front == pytest.approx(75.5 + 0.5 - 3.25, abs=1e-3)
+    res = run_replay(cfg)
+    s = res.run.summary
+    assert s["status"] == "completed" and s["collisions"] == 0
+    assert float(res.run.steps.min_clearance_m.iloc[0]) >= 1.0
+    # Behind the slow vehicle 4 (rear 37.5 + 2 t) the ego's rear (15 m and 5 m further
+    # back) passes 30 m, where vehicle 3 enters, at 6.25 s: the replay starts at the
+    # first record after it (6.3 s), 0.1 s before the ego is in the simulation.
+    late = plan_replay(ReplayConfig(ds, tmp_path / "b", leader=4, controller="mpc"))
+    assert late.window[0] == pytest.approx(6.2, abs=1e-6)
+    ego_rear = late.ego_front - 5.0
+    assert ego_rear == pytest.approx(42.0 + 2.0 * 6.3 - 4.5 - 15.0 - 5.0, abs=1e-3)  # 30.1 m
