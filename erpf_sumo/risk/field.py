@@ -21,7 +21,8 @@ def sigmoid(z: ArrayLike) -> FloatArray:
     z = np.asarray(z, dtype=float)
     # exp of a non-positive number never overflows.
     e = np.exp(-np.abs(z))
-    return np.where(z >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+    den = 1.0 + e
+    return np.where(z >= 0, 1.0 / den, e / den)
 
 
 def phi(d: ArrayLike, p: RiskParams) -> FloatArray:

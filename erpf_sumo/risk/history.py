@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -55,6 +56,7 @@ class DistanceHistory:
         self._slot: dict[str, int] = {}
         self._free: list[int] = list(range(self._cap - 1, -1, -1))
         self._t: float = -np.inf
+        self._age0 = np.arange(self.n_history)  # ring offsets, for the window mask
 
     def reset(self) -> None:
         """Forget every id (keeps the allocated storage)."""
@@ -98,52 +100,67 @@ class DistanceHistory:
         m = len(ids)
         if d.shape != (m,):
             raise ValueError(f"d has shape {d.shape}, expected ({m},) to match ids")
-        if not np.isfinite(t):
+        if not math.isfinite(t):
             raise ValueError(f"t must be finite, got {t!r}")
         if t < self._t:
             raise ValueError(
                 f"time went backwards ({t} < {self._t}); call reset() before a new run"
             )
-        if not np.all(np.isfinite(d)):
+        if m and not np.isfinite(d).all():
             raise ValueError("d must be finite for every id")
         if len(set(ids)) != m:
             raise ValueError(f"ids must be unique, got {list(ids)!r}")
         self._t = t
         self._expire(t)
 
-        slots = np.empty(m, dtype=np.int64)
-        for j, vid in enumerate(ids):
-            slot = self._slot.get(vid)
-            if slot is None:
-                slot = self._alloc()
-                self._slot[vid] = slot
-                self._count[slot] = 0
-                self._pos[slot] = self.n_history - 1
-            slots[j] = slot
+        get = self._slot.get
+        slot_list = [get(vid) for vid in ids]
+        if None in slot_list:
+            for j, vid in enumerate(ids):
+                if slot_list[j] is None:
+                    slot = self._alloc()
+                    self._slot[vid] = slot
+                    self._count[slot] = 0
+                    self._pos[slot] = self.n_history - 1
+                    slot_list[j] = slot
         if m == 0:
             return np.zeros(0)
+        slots = np.array(slot_list, dtype=np.int64)
 
-        same = self._last_t[slots] == t
-        advance = ~same
-        self._pos[slots] = np.where(advance, (self._pos[slots] + 1) % self.n_history,
-                                    self._pos[slots])
-        self._count[slots] = np.where(
-            advance, np.minimum(self._count[slots] + 1, self.n_history), self._count[slots]
-        )
-        self._buf[slots, self._pos[slots]] = d
+        nh = self.n_history
+        pos = self._pos[slots]
+        cnt = self._count[slots]
+        advance = self._last_t[slots] != t  # a second call at the same t replaces its sample
+        if advance.all():
+            pos += 1
+            pos %= nh
+            cnt += 1
+            np.minimum(cnt, nh, out=cnt)
+        else:
+            pos = np.where(advance, (pos + 1) % nh, pos)
+            cnt = np.where(advance, np.minimum(cnt + 1, nh), cnt)
+        self._pos[slots] = pos
+        self._count[slots] = cnt
+        self._buf[slots, pos] = d
         self._last_t[slots] = t
 
         # The ring holds stale values beyond `count`: mask them out of the mean.
-        cnt = self._count[slots]
         rows = self._buf[slots]  # (M, n_history)
-        age = (self._pos[slots, None] - np.arange(self.n_history)[None, :]) % self.n_history
+        if cnt.min() == nh:  # every window full: no stale values
+            return np.sum(rows, axis=1) / cnt
+        age = (pos[:, None] - self._age0) % nh
         valid = age < cnt[:, None]
         return np.sum(np.where(valid, rows, 0.0), axis=1) / cnt
 
     def _expire(self, t: float) -> None:
         if not self._slot:
             return
-        stale = [vid for vid, s in self._slot.items() if t - self._last_t[s] > self.forget_after]
+        # freed slots hold last_t = -inf, so the oldest sample of a remembered id is the
+        # smallest finite last_t; one scan decides whether any id is due
+        last = self._last_t
+        if t - last[np.isfinite(last)].min() <= self.forget_after:
+            return
+        stale = [vid for vid, s in self._slot.items() if t - last[s] > self.forget_after]
         for vid in stale:
             s = self._slot.pop(vid)
             self._count[s] = 0

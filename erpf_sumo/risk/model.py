@@ -27,12 +27,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from erpf_sumo.risk.field import (
-    adaptive_ef,
     ellipse_axes,
     ellipse_risk,
     ellipse_risk_factor,
-    evolution_factor,
     scaled_axes,
+    sigmoid,
     time_to_collision,
     time_window_of_hazard,
 )
@@ -43,8 +42,10 @@ FloatArray = NDArray[np.float64]
 
 _TINY = 1e-12  # [m] below this a distance counts as zero (direction undefined)
 _ZMAX = 50.0  # sigmoid argument clip: sigma(50) == 1 to double precision
-# sign/scale of the kernel's summed rows: cost, -gx, -gy, and halved curvature entries
-_OUT_SIGN = np.array([1.0, -1.0, -1.0, 2.0, 2.0, 2.0, 2.0])
+# the kernel's summed rows (cost, -gx, -gy, hxx/2, hxy/2, hyy/2) -> columns of its (N, 7)
+# result (cost, gx, gy, hxx, hxy, hyx, hyy) and the factor that restores each
+_OUT_MAP = ((0, (0,), 1.0), (1, (1,), -1.0), (2, (2,), -1.0), (3, (3,), 2.0), (4, (4, 5), 2.0),
+            (5, (6,), 2.0))
 
 
 @dataclass(frozen=True)
@@ -227,16 +228,15 @@ class RiskModel:
         p = self.params
         ids = tuple(nb_ids)
         m = len(ids)
-        names = ("nb_x", "nb_y", "nb_vx", "nb_vy", "nb_length", "nb_width")
-        arrs = []
-        for name, val in zip(names, (nb_x, nb_y, nb_vx, nb_vy, nb_length, nb_width),
-                             strict=True):
-            arr = np.asarray(val, dtype=float).reshape(-1)
-            if arr.shape != (m,):
-                raise ValueError(f"{name} has shape {arr.shape}, expected ({m},) to match nb_ids")
-            arrs.append(arr)
+        vals = (nb_x, nb_y, nb_vx, nb_vy, nb_length, nb_width)
+        try:  # the usual case in one conversion: six (M,) arrays
+            arrs = np.array(vals, dtype=float)
+        except (ValueError, TypeError):
+            arrs = None
+        if arrs is None or arrs.shape != (6, m):
+            arrs = _neighbour_arrays(vals, m)
         if m and not np.isfinite(arrs).all():  # one check; find the culprit only on failure
-            for name, arr in zip(names, arrs, strict=True):
+            for name, arr in zip(_NB_NAMES, arrs, strict=True):
                 if not np.all(np.isfinite(arr)):
                     raise ValueError(f"{name} is not finite: {arr!r}")
         x, y, vx, _vy, length, width = arrs
@@ -261,16 +261,23 @@ class RiskModel:
             d = np.hypot(scale * gap, lat)
         else:
             d = np.hypot(scale * _footprint_gap(gap, half_x), _footprint_gap(lat, half_y))
-        if self.use_history:
-            dbar = self.history.update(t, ids, d)
-            eta_now = evolution_factor(dbar, d, p)
-        else:
-            dbar = d.copy()
-            eta_now = np.ones(m)
         ttc = time_to_collision(gap, ego_v, vx, cap=p.ttc_cap)
         twh = time_window_of_hazard(gap, ego_v, vx, p)
         a0, b0 = ellipse_axes(gap, ego_v, vx, twh, width, p, l_obs=length)
-        ef = adaptive_ef(ttc, twh, p)
+        # the sigmoids of evolution_factor and adaptive_ef in one call, same arithmetic
+        z = np.empty((3, m))
+        np.divide(p.ttc_ref - ttc, p.ttc_scale, z[0])
+        np.divide(twh - p.twh_ref, p.twh_scale, z[1])
+        if self.use_history:
+            dbar = self.history.update(t, ids, d)
+            np.divide(dbar - d, p.d_safe, z[2])
+            sg = sigmoid(z)
+            eta_now = 1.0 + p.lam * sg[2]
+        else:
+            dbar = d.copy()
+            sg = sigmoid(z[:2])
+            eta_now = np.ones(m)
+        ef = p.ef_min + p.ef_gain * (p.w_ttc * sg[0] + (1.0 - p.w_ttc) * sg[1])
         a, b = scaled_axes(a0, b0, ef, p, a_floor=0.5 * length, b_floor=0.5 * width)
         erf = ellipse_risk_factor(gap, lat, a, b)
         risk = ellipse_risk(erf, p)
@@ -316,7 +323,7 @@ class RiskModel:
         if ws is None:
             if len(self._ws) > 8:  # horizon/neighbour counts vary little; bound the cache
                 self._ws.clear()
-            ws = self._ws[key] = _Work(n, m, 2 if self.use_ellipse else 1)
+            ws = self._ws[key] = _Work(n, m, 2 if self.use_ellipse else 1, self._c)
         if ws.snap is not snap:
             # per-snapshot constants broadcast once to (.., N, M): later ufuncs skip broadcasting
             ws.coef[...] = snap.coef_t[:, : ws.coef.shape[1]]
@@ -324,6 +331,7 @@ class RiskModel:
             if snap.shrinks:
                 ws.half[0] = snap.half_x
                 ws.half[1] = snap.half_y
+                np.negative(ws.half, ws.nhalf)
             ws.snap = snap
         return ws
 
@@ -353,13 +361,12 @@ class RiskModel:
         np.subtract(ego.T[:, None, :, None], obs.transpose(2, 0, 1)[:, None], w.D)
         if snap.shrinks:
             # clearance metric: the RPF half gets the gap between the footprints,
-            # sign(D) max(|D| - half, 0); d(gap)/dD is 1 where the gap is > 0 and the gap
-            # itself is 0 elsewhere, so the gradient/curvature algebra below is unchanged.
+            # D - clip(D, -half, half) = sign(D) max(|D| - half, 0); d(gap)/dD is 1 where the
+            # gap is > 0 and the gap itself is 0 elsewhere, so the gradient/curvature algebra
+            # below is unchanged.
             D0 = w.D[:, 0]
-            np.abs(D0, w.gap)
-            np.subtract(w.gap, w.half, w.gap)
-            mx(w.gap, c.zero, w.gap)
-            np.copysign(w.gap, D0, D0)
+            _clip(D0, w.nhalf, w.half, w.gap)
+            np.subtract(D0, w.gap, D0)
         mul(w.D, w.coef, w.V)
         mul(w.V, w.D, w.T)
         add(w.T0, w.T1, w.Q)
@@ -368,9 +375,8 @@ class RiskModel:
         np.sqrt(w.Q, w.R)
 
         # --- RPF x history: f(d) = alpha * eta(d) * phi(d) -------------------------
-        inv, phi, p1, p2, eta, e1, w4 = w.inv, w.phi, w.p1, w.p2, w.eta, w.e1, w.w4
-        mx(d, c.eps, inv)
-        np.fmin(inv, c.ds, inv)
+        inv, phi, p1, p2, w4 = w.inv, w.phi, w.p1, w.p2, w.w4
+        _clip(d, c.eps, c.ds, inv)
         np.equal(inv, d, w.act, casting="unsafe")  # 1 where epsilon < d < d_safe
         div(c.one, inv, inv)
         np.subtract(inv, c.ids, phi)  # phi, 0 for d >= d_safe
@@ -381,15 +387,15 @@ class RiskModel:
         if self.use_history:
             # sigmoid(z) = (1 + tanh(z/2))/2 with z = (dbar - d)/d_safe: tanh never
             # overflows, and sigma(1 - sigma) = (1 - th^2)/4, 1 - 2 sigma = -th.
-            th = w.th
+            th, ae = w.th, w.ae
             mul(d, c.th_k, th)
             add(th, w.zoff, th)
             np.tanh(th, th)
-            mul(th, c.eta_k, eta)
-            add(eta, c.eta_c, eta)  # alpha * eta
-            mul(th, th, e1)
-            mul(e1, c.e1_k, e1)
-            add(e1, c.e1_c, e1)  # -alpha eta' = alpha lam/(4 d_safe) (1 - th^2)
+            mul(th, th, w.th2)
+            # (alpha eta, e1) with e1 = -alpha eta' = alpha lam/(4 d_safe) (1 - th^2)
+            mul(w.pw, w.ae_k, ae)
+            add(ae, w.ae_c, ae)
+            eta, e1 = ae
             mul(eta, phi, cost)
             # -f' = alpha (-eta' phi - eta phi') = e1 phi + (alpha eta) p1
             mul(e1, phi, f1)
@@ -407,24 +413,21 @@ class RiskModel:
             mul(phi, c.alpha, cost)
             mul(p1, c.alpha, f1)
             mul(p2, c.alpha, f2)
-        # -g = -f'/d; h/2 = max(f''/2, 0)/d^2; at d == 0 the direction vector v is 0 anyway.
-        mx(d, c.tiny, w4)
-        div(f1, w4, f1)
         mx(f2, c.zero, f2)
-        mx(w.Q0, c.tiny2, w4)
-        div(f2, w4, f2)
 
         # --- ellipse: c(E) = w exp(-alpha_r (E - 1)), E = sqrt(ERF^2 + delta^2) -------
         if ell:
-            ce, x1 = w.cost1, w.x1
+            # numerators of -g = -c'/E = alpha_r c/E and h/2 = c''/(2 E^2) = alpha_r^2 c/(2 E^2)
+            x1 = w.x1
             mul(w.R1, c.ar_neg, x1)
             np.exp(x1, x1)
-            mul(x1, c.ce_k, ce)
-            # -g = -c'/E = alpha_r c / E,  h/2 = c''/(2 E^2) = (-g) alpha_r / (2 E)
-            div(c.ar, w.R1, w4)
-            mul(ce, w4, w.G1)
-            mul(w4, c.half, w4)
-            mul(w.G1, w4, w.H1)
+            mul(x1, c.ce_k, w.cost1)
+            mul(x1, c.cg_k, w.G1)
+            mul(x1, c.ch_k, w.H1)
+        # -g = (-f')/r, h/2 = (f''/2)/r^2 for both halves at once (r = d or E, floored: at
+        # d == 0 the direction vector v is 0 anyway)
+        mx(w.RQ, w.rq_min, w.RQm)
+        div(w.GH, w.RQm, w.GH)
 
         G, H, V0, V1 = w.G, w.H, w.V0, w.V1
         mul(G, V0, w.B1)
@@ -432,20 +435,16 @@ class RiskModel:
         mul(H, V0, w.T0)
         mul(w.T0, V0, w.B3)
         mul(w.T0, V1, w.B4)
-        mul(w.T0, V1, w.B5)
         mul(H, V1, w.T1)
-        mul(w.T1, V1, w.B6)
-        # sums over obstacles per channel and half, then over the halves
+        mul(w.T1, V1, w.B5)
+        # sums over obstacles per row and half, then one product that adds the halves,
+        # restores the signs and factors 2 (powers of two: exact) and copies hxy/2 into
+        # both off-diagonal entries: (N, 7) rows cost, gx, gy, hxx, hxy, hxy, hyy
         np.dot(w.Bflat, w.ones, w.Sh)
-        if ell:
-            add(w.Sh0, w.Sh1, w.S7)
-        else:
-            np.copyto(w.S7, w.Sh0)
-        # rows cost, -gx, -gy, hxx/2, hxy/2, hxy/2, hyy/2 -> (N, 7) with signs restored
-        out = mul(w.S7.T, _OUT_SIGN)
+        out = np.dot(w.ShT, w.Wout)
         per_obs = add(w.cost0[0], w.cost1[0]) if ell else w.cost0[0].copy()
         return RiskEval(
-            math.fsum(w.S7[0].tolist()), out[:, 1:3], out[:, 3:7].reshape(n, 2, 2), out[:, 0],
+            math.fsum(out[:, 0].tolist()), out[:, 1:3], out[:, 3:7].reshape(n, 2, 2), out[:, 0],
             per_obs,
         )
 
@@ -483,6 +482,21 @@ class RiskModel:
         return cost.sum(axis=1).reshape(X.shape)
 
 
+_NB_NAMES = ("nb_x", "nb_y", "nb_vx", "nb_vy", "nb_length", "nb_width")
+
+
+def _neighbour_arrays(vals: Sequence[ArrayLike], m: int) -> FloatArray:
+    """The six neighbour arrays as rows of a (6, M) float array, or a ValueError naming the
+    one whose shape does not match the M ids."""
+    out = np.empty((6, m))
+    for j, (name, val) in enumerate(zip(_NB_NAMES, vals, strict=True)):
+        arr = np.asarray(val, dtype=float).reshape(-1)
+        if arr.shape != (m,):
+            raise ValueError(f"{name} has shape {arr.shape}, expected ({m},) to match nb_ids")
+        out[j] = arr
+    return out
+
+
 def _footprint_gap(offset: ArrayLike, half: ArrayLike) -> FloatArray:
     """sign(offset) max(|offset| - half, 0): a centre offset shrunk by the half-extents, the
     per-axis gap between two footprints of the ``"clearance"`` metric (the offset itself
@@ -491,21 +505,29 @@ def _footprint_gap(offset: ArrayLike, half: ArrayLike) -> FloatArray:
     return np.copysign(np.maximum(np.abs(offset) - half, 0.0), offset)
 
 
+def _clip_ufunc() -> np.ufunc:
+    # the clip ufunc itself: np.clip's Python wrapper costs more than its arithmetic here
+    from numpy._core import umath
+
+    return umath.clip
+
+
+_clip = _clip_ufunc()
+
+
 class _Consts:
     """Kernel constants as 0-d arrays (a ufunc converts a Python float on every call)."""
 
     def __init__(self, p: RiskParams) -> None:
+        ce_k = p.w_ellipse * math.exp(p.alpha_r)
+        self.p = p
         vals = {
             "eps": p.epsilon, "ds": p.d_safe, "ids": 1.0 / p.d_safe, "one": 1.0, "zero": 0.0,
-            "half": 0.5, "tiny": _TINY, "tiny2": _TINY * _TINY,
             "th_k": -0.5 / p.d_safe,  # z/2 = dbar/(2 d_safe) - d/(2 d_safe)
-            "eta_k": 0.5 * p.alpha * p.lam,  # alpha eta = eta_c + eta_k th
-            "eta_c": p.alpha * (1.0 + 0.5 * p.lam),
-            "e1_k": -0.25 * p.alpha * p.lam / p.d_safe,  # e1 = e1_c + e1_k th^2
-            "e1_c": 0.25 * p.alpha * p.lam / p.d_safe,
             "e2_k": -0.5 / p.d_safe,
-            "alpha": p.alpha, "ar_neg": -p.alpha_r, "ar": p.alpha_r,
-            "ce_k": p.w_ellipse * math.exp(p.alpha_r), "delta2": p.erf_smooth**2,
+            "alpha": p.alpha, "ar_neg": -p.alpha_r,
+            "ce_k": ce_k, "cg_k": ce_k * p.alpha_r, "ch_k": 0.5 * ce_k * p.alpha_r**2,
+            "delta2": p.erf_smooth**2,
         }
         for k, v in vals.items():
             setattr(self, k, np.array(v))
@@ -514,40 +536,56 @@ class _Consts:
 class _Work:
     """Preallocated buffers and their views for one (N, M) problem size."""
 
-    def __init__(self, n: int, m: int, h: int) -> None:
+    def __init__(self, n: int, m: int, h: int, c: _Consts) -> None:
         e = np.empty
         self.snap: RiskSnapshot | None = None
         self.coef = e((2, h, n, m))
         self.zoff = e((n, m))
         self.D = e((2, h, n, m))
         self.half = e((2, n, m))  # half-extents of the clearance metric, per snapshot
+        self.nhalf = e((2, n, m))
         self.gap = e((2, n, m))
         self.V = e((2, h, n, m))
         self.V0, self.V1 = self.V
         self.T = e((2, h, n, m))
         self.T0, self.T1 = self.T
-        self.Q = e((h, n, m))
-        self.R = e((h, n, m))
-        self.G = e((h, n, m))
-        self.H = e((h, n, m))
-        self.B = e((7, h, n, m))
-        self.B1, self.B2, self.B3, self.B4, self.B5, self.B6 = self.B[1:]
-        self.Bflat = self.B.reshape(7 * h * n, m)
-        self.Sh = e(7 * h * n)
-        sh = self.Sh.reshape(7, h, n)
-        self.S7 = e((7, n))
+        # (r, r^2) and (-g, h/2) stacked, so one floor and one division serve both halves;
+        # constants are full-size: a ufunc on equal contiguous shapes skips its iterator
+        self.RQ = e((2, h, n, m))
+        self.R, self.Q = self.RQ
+        self.RQm = e((2, h, n, m))
+        self.rq_min = np.empty((2, h, n, m))
+        self.rq_min[0] = _TINY
+        self.rq_min[1] = _TINY * _TINY
+        self.GH = e((2, h, n, m))
+        self.G, self.H = self.GH
+        # summed rows: cost, -g v (2), h/2 v v^T (3: xx, xy, yy), per half
+        self.B = e((6, h, n, m))
+        self.B1, self.B2, self.B3, self.B4, self.B5 = self.B[1:]
+        self.Bflat = self.B.reshape(6 * h * n, m)
+        self.Sh = e(6 * h * n)
+        self.ShT = self.Sh.reshape(6 * h, n).T
+        self.Wout = np.zeros((6 * h, 7))
+        for row, cols, sign in _OUT_MAP:
+            for col in cols:
+                self.Wout[row * h : (row + 1) * h, col] = sign
         self.ones = np.ones(m)
         self.Q0, self.d, self.G0, self.H0 = self.Q[0], self.R[0], self.G[0], self.H[0]
         self.cost0 = self.B[0, 0]
-        self.Sh0 = sh[:, 0]
         if h == 2:
             self.Q1, self.R1, self.G1, self.H1 = self.Q[1], self.R[1], self.G[1], self.H[1]
             self.cost1 = self.B[0, 1]
-            self.Sh1 = sh[:, 1]
-        self.inv, self.phi, self.p1, self.p2, self.act, self.eta, self.e1, self.w4 = (
-            e((n, m)) for _ in range(8)
-        )
-        self.th = e((n, m))
+        self.inv, self.phi, self.p1, self.p2, self.act, self.w4 = (e((n, m)) for _ in range(6))
+        self.pw = e((2, n, m))  # th, th^2
+        self.th, self.th2 = self.pw
+        self.ae = e((2, n, m))  # alpha eta, e1
+        self.ae_k = np.empty((2, n, m))
+        self.ae_c = np.empty((2, n, m))
+        p = c.p
+        self.ae_k[0] = 0.5 * p.alpha * p.lam  # alpha eta = ae_c + ae_k th
+        self.ae_k[1] = -0.25 * p.alpha * p.lam / p.d_safe  # e1 = ae_c + ae_k th^2
+        self.ae_c[0] = p.alpha * (1.0 + 0.5 * p.lam)
+        self.ae_c[1] = 0.25 * p.alpha * p.lam / p.d_safe
         self.x1 = e((n, m))
 
 
