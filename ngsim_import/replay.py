@@ -605,6 +605,7 @@ TAU0 = 0.1  # [s] the ego is in the simulation after the first SUMO step
 
 
 START_CLEARANCE = 1.0  # [m] the ego starts at least this far from every recorded footprint
+START_HORIZON = 2.0  # [s] ... and in its lane also this long after, at constant speeds
 ENTRY_SEARCH = 100.0  # [m] a record starting further into the section resumes after a gap
 _ENTRY_AFTER = 1.0  # [s] a record starting this long after the replay's start is an entry
 
@@ -627,9 +628,9 @@ def entry_front(rec: Recorded, skip: int | None = None) -> float:
 
 
 def _footprints_at(rec: Recorded, tau: float, skip: int) -> tuple[FloatArray, ...]:
-    """Footprints (centre x, y, heading, length, width) of every recorded vehicle present at
-    ``tau`` or whose record starts within 1 s after it (at its first position), vehicle
-    index ``skip`` aside."""
+    """Footprints (centre x, y, heading, length, width) and speed along the road of every
+    recorded vehicle present at ``tau`` or whose record starts within 1 s after it (at its
+    first position), vehicle index ``skip`` aside."""
     first, last = rec.t[rec.starts[:-1]], rec.t[rec.starts[1:] - 1]
     near = np.flatnonzero((first <= tau + _ENTRY_AFTER) & (last >= tau))
     near = near[near != skip]
@@ -637,7 +638,7 @@ def _footprints_at(rec: Recorded, tau: float, skip: int) -> tuple[FloatArray, ..
     x, y, vx, vy = (np.array([p[k] for p in pos], dtype=float).reshape(-1) for k in range(4))
     h = np.where(np.hypot(vx, vy) < _SLOW, 0.0, np.arctan2(vy, vx))
     length, width = rec.length[near], rec.width[near]
-    return x - 0.5 * length * np.cos(h), y - 0.5 * length * np.sin(h), h, length, width
+    return x - 0.5 * length * np.cos(h), y - 0.5 * length * np.sin(h), h, length, width, vx
 
 
 def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
@@ -649,15 +650,17 @@ def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
     leader's lane (the leader, or the last recorded vehicle between). It fits when the
     vehicle is on the mainline, the ego's rear is beyond the section's entry (``entry``,
     :func:`entry_front`) and its footprint, at the lane centre, keeps ``START_CLEARANCE``
-    to every recorded one."""
-    x, y, _, _ = rec.state_at(i, tau)
+    to every recorded one, also after ``START_HORIZON`` s for the vehicles ahead and
+    behind it in its lane (the ego at its starting speed, the vehicle's, constant):
+    a recorded follower closing in from a short gap would run into it."""
+    x, y, vx_i, vy_i = rec.state_at(i, tau)
     sl = slice(rec.starts[i], rec.starts[i + 1])
     lane = int(rec.lane_id[sl][min(np.searchsorted(rec.t[sl], tau - 1e-9),
                                    sl.stop - sl.start - 1)])
     if lane > N_MAIN or y < 0.0:
         return None
     y_c = (N_MAIN - lane + 0.5) * LANE_WIDTH
-    cx, cy, h, length, width = _footprints_at(rec, tau, i)
+    cx, cy, h, length, width, vx = _footprints_at(rec, tau, i)
     front = x
     if not replace:
         # walking back from the leader's rear: the first space in its lane that holds the
@@ -679,6 +682,14 @@ def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
     if cx.size:
         ego = (front - 0.5 * EGO_LENGTH, y_c, 0.0, EGO_LENGTH, EGO_WIDTH)
         if float(geometry.clearance(ego, cx, cy, h, length, width).min()) < START_CLEARANCE:
+            return None
+        v0 = math.hypot(vx_i, vy_i)
+        lane_mates = np.abs(cy - y_c) < 0.5 * (EGO_WIDTH + width)
+        dx = cx - (front - 0.5 * EGO_LENGTH)
+        gap = np.abs(dx) - 0.5 * (EGO_LENGTH + length)
+        closing = np.where(dx >= 0.0, v0 - vx, vx - v0)
+        if np.any(lane_mates & (gap - np.maximum(closing, 0.0) * START_HORIZON
+                                < START_CLEARANCE)):
             return None
     return float(front)
 

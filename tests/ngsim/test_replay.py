@@ -188,7 +188,7 @@ def test_same_seed_same_result(derived_dataset: Path, tmp_path: Path) -> None:
             ReplayConfig(
                 derived_dataset,
                 tmp_path / name,
-                window=(10.0, 20.0),
+                window=(20.0, 30.0),
                 leader=1,
                 controller="erpf",
                 sumo_traffic=True,
@@ -333,3 +333,25 @@ def test_the_ego_starts_clear_of_recorded_vehicles_and_beyond_the_entry(tmp_path
     assert late.window[0] == pytest.approx(6.2, abs=1e-6)
     ego_rear = late.ego_front - 5.0
     assert ego_rear == pytest.approx(42.0 + 2.0 * 6.3 - 4.5 - 15.0 - 5.0, abs=1e-3)  # 30.1 m
+
+
+def test_no_start_where_a_recorded_follower_closes_in() -> None:
+    """Leader A (4.5 m, NGSIM lane 3) with its front at 100 m at 3 m/s, follower F's front at
+    83.5 m: the 12 m space holds the ego in its middle, 3.5 m from each. F at 3 m/s keeps
+    the 3.5 m: the ego fits. F at 5 m/s closes 2 m/s x 2 s = 4 m of them: it does not."""
+    from ngsim_import.replay import Recorded, _start_front
+
+    def rec(v_f: float) -> Recorded:
+        t = np.round(np.arange(0.0, 5.0, 0.1), 1)
+        n = t.size
+        y = np.full(2 * n, (6 - 3 + 0.5) * 3.6576)
+        return Recorded(ids=np.array([1, 2]), starts=np.array([0, n, 2 * n]),
+                        t=np.concatenate([t, t]),
+                        x=np.concatenate([100.0 + 3.0 * t, 83.5 + v_f * t]), y=y,
+                        vx=np.concatenate([np.full(n, 3.0), np.full(n, v_f)]),
+                        vy=np.zeros(2 * n), length=np.array([4.5, 4.5]),
+                        width=np.array([2.0, 2.0]), v_class=np.array([2, 2]),
+                        lane_id=np.full(2 * n, 3), t0=0.0)
+
+    assert _start_front(rec(3.0), 0, 0.0, False, 15.0, 0.0) == pytest.approx(92.0, abs=1e-9)
+    assert _start_front(rec(5.0), 0, 0.0, False, 15.0, 0.0) is None
