@@ -1,8 +1,10 @@
 """A run's logs: numpy arrays that grow with the run, turned into tables once, and written.
 
 No pandas in the loop: :class:`RunLogs` appends to preallocated arrays (the capacity doubles
-when full, so memory follows the steps taken, not the requested end) and :meth:`RunLogs.frames`
-builds the DataFrames at the end. :func:`write_outputs` writes a run folder atomically.
+when full, so memory follows the steps taken, not the requested end) and :meth:`RunLogs.tables`
+builds Arrow tables from them at the end, with no pandas round trip: a sweep's worker encodes
+them to Parquet as they are, and a DataFrame is made only when someone asks for one
+(:class:`erpf_sumo.sim.runner.RunResult`). :func:`write_outputs` writes a run folder atomically.
 
 A run folder holds
 
@@ -96,49 +98,59 @@ class RunLogs:
         """Per-neighbour columns of the current control step (all of one length)."""
         self.nb_chunks.append(columns)
 
-    def frames(self) -> tuple[Any, Any]:
-        """(steps, neighbours) DataFrames of everything logged."""
-        import pandas as pd
+    def tables(self) -> tuple[Any, Any]:
+        """(steps, neighbours) as ``pyarrow.Table``: the columns of ``steps.parquet`` and
+        ``neighbours.parquet``, built from the arrays without copying through pandas."""
+        import pyarrow as pa
 
         k = self.k
-        steps = pd.DataFrame({
+        cols: dict[str, Any] = {
             "t": self.t[:k], "x": self.x[:k], "y": self.y[:k], "v": self.v[:k],
             "psi": self.psi[:k], "accel": self.accel[:k], "v_lat": self.v_lat[:k],
             "y_ref": self.y_ref[:k], "target_lane": self.target_lane[:k],
             "lane": self.lane[:k], "solve_time_s": self.solve_time_s[:k],
-            "iterations": self.iterations[:k], "status": self.status[:k].astype(str),
+            "iterations": self.iterations[:k],
+            "status": pa.array(self.status[:k].astype(str), type=pa.large_string()),
             "fallback": self.fallback[:k], "n_neighbours": self.n_nb[:k],
             "min_clearance_m": self.min_clearance[:k], "min_ttc_s": self.min_ttc[:k],
             "collision_onsets": self.collision_onsets[:k],
             "sumo_collision_onsets": self.sumo_collision_onsets[:k],
             "ego_position_error_m": self.pos_err[:k],
-        })
-        if self.nb_chunks:
-            keys = list(dict.fromkeys(kk for ch in self.nb_chunks for kk in ch))
-            cols = {}
-            for key in keys:
-                parts = [ch[key] if key in ch else np.full(len(ch["step"]), np.nan)
-                         for ch in self.nb_chunks]
-                cols[key] = np.concatenate(parts)
-            neighbours = pd.DataFrame(cols)
-            neighbours["id"] = neighbours["id"].astype(str)
-        else:
-            neighbours = pd.DataFrame({c: [] for c in NEIGHBOUR_COLUMNS})
-        return steps, neighbours
+        }
+        steps = pa.table(cols)
+        if not self.nb_chunks:
+            return steps, empty_neighbours_table()
+        keys = list(dict.fromkeys(kk for ch in self.nb_chunks for kk in ch))
+        nb: dict[str, Any] = {}
+        for key in keys:
+            parts = [ch[key] if key in ch else np.full(len(ch["step"]), np.nan)
+                     for ch in self.nb_chunks]
+            nb[key] = np.concatenate(parts)
+        nb["id"] = pa.array(nb["id"].astype(str), type=pa.large_string())
+        return steps, pa.table(nb)
 
 
-def lanes_frame(table: Any) -> Any:
-    """The lane table of a route (:class:`erpf_sumo.sim.frame.LaneTable`) as a DataFrame."""
-    import pandas as pd
+def empty_neighbours_table() -> Any:
+    """The neighbours table of a run that never sensed anyone (no rows, typed columns)."""
+    import pyarrow as pa
+
+    types = {"step": pa.int64(), "id": pa.large_string(), "overlap": pa.bool_()}
+    return pa.schema([(c, types.get(c, pa.float64())) for c in NEIGHBOUR_COLUMNS]).empty_table()
+
+
+def lanes_table(table: Any) -> Any:
+    """The lane table of a route (:class:`erpf_sumo.sim.frame.LaneTable`) as a
+    ``pyarrow.Table`` (the columns of ``lanes.parquet``)."""
+    import pyarrow as pa
 
     cols: dict[str, Any] = {"s": np.asarray(table.s, dtype=float),
                             "y_min": np.asarray(table.y_min, dtype=float),
                             "y_max": np.asarray(table.y_max, dtype=float)}
     for i in range(table.centre.shape[1]):
-        cols[f"centre_{i}"] = np.asarray(table.centre[:, i], dtype=float)
+        cols[f"centre_{i}"] = np.ascontiguousarray(table.centre[:, i], dtype=float)
     for i in range(table.width.shape[1]):
-        cols[f"width_{i}"] = np.asarray(table.width[:, i], dtype=float)
-    return pd.DataFrame(cols)
+        cols[f"width_{i}"] = np.ascontiguousarray(table.width[:, i], dtype=float)
+    return pa.table(cols)
 
 
 def _json_value(v: Any) -> Any:
@@ -161,12 +173,29 @@ def write_outputs(result: Any, out_dir: Path) -> None:
     """
     import json
 
+    import pyarrow.parquet as pq
+
     summary = {k: _json_value(v) for k, v in result.summary.items()}
     text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
     with atomic_dir(out_dir) as tmp:
-        result.steps.to_parquet(tmp / "steps.parquet", index=False)
-        result.neighbours.to_parquet(tmp / "neighbours.parquet", index=False)
-        lanes = getattr(result, "lanes", None)
+        pq.write_table(as_table(result, "steps"), tmp / "steps.parquet")
+        pq.write_table(as_table(result, "neighbours"), tmp / "neighbours.parquet")
+        lanes = as_table(result, "lanes")
         if lanes is not None:
-            lanes.to_parquet(tmp / "lanes.parquet", index=False)
+            pq.write_table(lanes, tmp / "lanes.parquet")
         (tmp / "summary.json").write_text(text)
+
+
+def as_table(result: Any, name: str) -> Any:
+    """``result``'s log ``name`` ("steps", "neighbours" or "lanes") as a ``pyarrow.Table``
+    (None when it has none): the table a :class:`~erpf_sumo.sim.runner.RunResult` holds, or
+    any other run function's DataFrame converted."""
+    table = getattr(result, f"{name}_table", None)
+    if table is not None:
+        return table
+    df = getattr(result, name, None)
+    if df is None:
+        return None
+    import pyarrow as pa
+
+    return pa.Table.from_pandas(df, preserve_index=False)

@@ -49,7 +49,7 @@ from erpf_sumo.sim.frame import RouteFrame
 from erpf_sumo.sim.hdv import RandomAccelerations, hold_constant
 from erpf_sumo.sim.insertion import EgoNotInserted, step_until_departed
 from erpf_sumo.sim.layout import randomised_route_files
-from erpf_sumo.sim.logs import RunLogs, lanes_frame, write_outputs
+from erpf_sumo.sim.logs import RunLogs, lanes_table, write_outputs
 from erpf_sumo.sim.metrics import summarise
 from erpf_sumo.sim.overrides import controller_param_names, split_overrides
 from erpf_sumo.sim.params import ScenarioParams
@@ -112,9 +112,11 @@ class RunConfig:
             raise ValueError("RunConfig.ego_id must not be empty")
 
 
-@dataclass
 class RunResult:
     """What a run produced.
+
+    The logs are held as Arrow tables (what the Parquet files are written from); each is
+    turned into a DataFrame on first use of its attribute, and that DataFrame is kept.
 
     Attributes
     ----------
@@ -123,22 +125,99 @@ class RunResult:
         ``seed``, ``status`` ("completed" or "error") and ``error`` (message or "").
         JSON-serialisable; units in the key names.
     steps : pandas.DataFrame
-        One row per control step.
+        One row per control step (``steps_table``: the same as a ``pyarrow.Table``).
     neighbours : pandas.DataFrame
-        One row per control step and sensed neighbour.
+        One row per control step and sensed neighbour (``neighbours_table``).
     lanes : pandas.DataFrame or None
-        The road along the ego's route (:func:`erpf_sumo.sim.logs.lanes_frame`).
+        The road along the ego's route (:func:`erpf_sumo.sim.logs.lanes_table`;
+        ``lanes_table``).
     warnings : list[str]
         What the user should know about the run although it ran: the ego starting on top
         of another vehicle, no traffic at all, SUMO's warnings (counted in the summary's
         ``sumo_warnings``, the first one quoted; SUMO prints them all to stderr itself).
+
+    Parameters
+    ----------
+    summary : dict
+    steps, neighbours : pyarrow.Table or pandas.DataFrame
+    warnings : list[str], optional
+    lanes : pyarrow.Table or pandas.DataFrame, optional
     """
 
-    summary: dict[str, Any]
-    steps: Any
-    neighbours: Any
-    warnings: list[str] = field(default_factory=list)
-    lanes: Any = None
+    _LOGS = ("steps", "neighbours", "lanes")
+
+    def __init__(self, summary: dict[str, Any], steps: Any, neighbours: Any,
+                 warnings: Sequence[str] = (), lanes: Any = None) -> None:
+        self.summary = summary
+        self.warnings = list(warnings)
+        self._tables: dict[str, Any] = {}
+        self._frames: dict[str, Any] = {}
+        for name, value in zip(self._LOGS, (steps, neighbours, lanes), strict=True):
+            self._set(name, value)
+
+    def _set(self, name: str, value: Any) -> None:
+        import pyarrow as pa
+
+        self._tables.pop(name, None)
+        self._frames.pop(name, None)
+        if isinstance(value, pa.Table):
+            self._tables[name] = value
+        else:
+            self._frames[name] = value
+
+    def _frame(self, name: str) -> Any:
+        if name not in self._frames:
+            self._frames[name] = self._tables[name].to_pandas()
+        return self._frames[name]
+
+    def _table(self, name: str) -> Any:
+        if name not in self._tables:
+            df = self._frames[name]
+            if df is None:
+                return None
+            import pyarrow as pa
+
+            self._tables[name] = pa.Table.from_pandas(df, preserve_index=False)
+        return self._tables[name]
+
+    @property
+    def steps(self) -> Any:
+        return self._frame("steps")
+
+    @steps.setter
+    def steps(self, value: Any) -> None:
+        self._set("steps", value)
+
+    @property
+    def neighbours(self) -> Any:
+        return self._frame("neighbours")
+
+    @neighbours.setter
+    def neighbours(self, value: Any) -> None:
+        self._set("neighbours", value)
+
+    @property
+    def lanes(self) -> Any:
+        return self._frame("lanes")
+
+    @lanes.setter
+    def lanes(self, value: Any) -> None:
+        self._set("lanes", value)
+
+    @property
+    def steps_table(self) -> Any:
+        """``pyarrow.Table`` of :attr:`steps`."""
+        return self._table("steps")
+
+    @property
+    def neighbours_table(self) -> Any:
+        """``pyarrow.Table`` of :attr:`neighbours`."""
+        return self._table("neighbours")
+
+    @property
+    def lanes_table(self) -> Any:
+        """``pyarrow.Table`` of :attr:`lanes` (None when the run has no road)."""
+        return self._table("lanes")
 
 
 class SimulationError(Exception):
@@ -448,9 +527,12 @@ class _Run:
             }
             n_obs = len(obs.neighbours)  # the sensed vehicles first, then a lane end
             for key, val in cmd.diagnostics.items():
-                arr = np.asarray(val) if not np.isscalar(val) else None
-                if arr is not None and arr.shape == (n_obs,):
-                    chunk[key] = arr[:m].astype(float)
+                if not isinstance(val, np.ndarray):  # arrays are the common case
+                    if np.isscalar(val):
+                        continue
+                    val = np.asarray(val)
+                if val.shape == (n_obs,):
+                    chunk[key] = val[:m].astype(float)
             logs.add_neighbours(chunk)
         logs.k += 1
 
@@ -509,7 +591,7 @@ class _Run:
 
     # ------------------------------------------------------------------ results
     def result(self, status: str) -> RunResult:
-        import pandas as pd
+        import pyarrow as pa
 
         logs, ego = self.logs, self.ego
         base = {
@@ -530,7 +612,7 @@ class _Run:
             )
             empty["v_ref_mps"] = None if math.isnan(p.v_ref) else p.v_ref
             empty.update(initial_overlaps=0, collisions_ego=0, collisions_other=0)
-            return RunResult({**base, **empty}, pd.DataFrame(), pd.DataFrame(),
+            return RunResult({**base, **empty}, pa.table({}), pa.table({}),
                              list(self.warnings))
         k, j = logs.k, logs.j
         summary = summarise(
@@ -569,9 +651,9 @@ class _Run:
                    "collisions_other": self.collisions.by_other,
                    "initial_overlaps": len(self.initial_overlaps),
                    "ended_at_road_end": self.reached_road_end}
-        steps, neighbours = logs.frames()
+        steps, neighbours = logs.tables()
         return RunResult(summary, steps, neighbours, list(self.warnings),
-                         lanes_frame(ego.table))
+                         lanes_table(ego.table))
 
 
 def run_scenario(

@@ -106,6 +106,8 @@ def parse_user_args(args: Sequence[str]) -> list[tuple[str, str | None]]:
     Raises UserError for a stray value, an unknown option or an option that needs a value
     and has none.
     """
+    if not args:  # the usual run: no need to ask SUMO for its option table (a subprocess)
+        return []
     types = sumo_option_types()
     out: list[tuple[str, str | None]] = []
     args = list(args)
@@ -176,6 +178,8 @@ def merge_options(ours: Sequence[str], extra: Sequence[str]) -> list[str]:
 
     ``extra`` is checked with :func:`check_user_args` first.
     """
+    if not extra:
+        return list(ours)
     check_user_args(extra)
     given = {name for name, _ in parse_user_args(extra)}
     types = sumo_option_types()

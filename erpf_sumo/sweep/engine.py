@@ -247,18 +247,25 @@ def _run_local(
             max_tasks_per_child=max_tasks_per_child,
         )
         inflight: dict[Any, RunSpec] = {}
+        task = (run_fn, timeout_s)
         try:
-            while queue or inflight:
-                while queue and len(inflight) < size:
-                    spec = queue.popleft()
-                    inflight[pool.submit(execute_run, spec, run_fn, timeout_s)] = spec
+            _refill(pool, queue, inflight, size, task)
+            while inflight:
                 done, _ = wait(inflight, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    _collect(fut, inflight.pop(fut), record, suspects)
+                outcomes = [_collect(fut, inflight.pop(fut), suspects) for fut in done]
+                if not suspects:
+                    # the freed workers start their next runs while this process stores
+                    # the finished ones (writing a run's files takes tens of ms)
+                    _refill(pool, queue, inflight, size, task)
+                for outcome in outcomes:
+                    if outcome is not None:
+                        record(outcome)
                 if suspects:  # the pool is broken: every run still in flight fails too
                     done, _ = wait(inflight)
                     for fut in done:
-                        _collect(fut, inflight.pop(fut), record, suspects)
+                        outcome = _collect(fut, inflight.pop(fut), suspects)
+                        if outcome is not None:
+                            record(outcome)
                     break
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
@@ -268,16 +275,29 @@ def _run_local(
             record(_run_isolated(spec, run_fn, ctx, timeout_s))
 
 
-def _collect(fut: Any, spec: RunSpec, record: Callable[[RunOutcome], None],
-             suspects: list[RunSpec]) -> None:
+def _refill(pool: ProcessPoolExecutor, queue: deque[RunSpec], inflight: dict[Any, RunSpec],
+            size: int, task: tuple[RunFn | None, float | None]) -> None:
+    """Submit runs from ``queue`` until ``size`` are in flight."""
+    while queue and len(inflight) < size:
+        spec = queue.popleft()
+        try:
+            fut = pool.submit(execute_run, spec, *task)
+        except BrokenProcessPool:  # a worker died: the runs in flight say which
+            queue.appendleft(spec)
+            return
+        inflight[fut] = spec
+
+
+def _collect(fut: Any, spec: RunSpec, suspects: list[RunSpec]) -> RunOutcome | None:
+    """The outcome of a finished future; None (and ``spec`` added to ``suspects``) when its
+    worker process died."""
     try:
-        outcome = fut.result()
+        return fut.result()
     except BrokenProcessPool:
         suspects.append(spec)
-        return
+        return None
     except Exception as exc:  # e.g. the result could not be unpickled
-        outcome = failed_outcome(spec, exc)
-    record(outcome)
+        return failed_outcome(spec, exc)
 
 
 def _run_isolated(spec: RunSpec, run_fn: RunFn | None, ctx: mp.context.BaseContext,

@@ -7,7 +7,9 @@ here, on the worker, so that the client only writes bytes to disk.
 
 The run function is injectable: any picklable callable ``run_fn(spec) -> result`` where
 ``result`` has ``summary`` (a JSON-able dict), ``steps`` (a DataFrame) and optionally
-``neighbours`` (a DataFrame or None). A spec may name its own (``RunSpec.runner``,
+``neighbours`` (a DataFrame or None); a result that also has ``steps_table`` /
+``neighbours_table`` (``pyarrow.Table``, as :class:`~erpf_sumo.sim.runner.RunResult` does)
+is encoded from those, without a pandas round trip. A spec may name its own (``RunSpec.runner``,
 ``MODULE:FUNCTION``, imported on the worker: e.g. ``ngsim_import.sweep:run_spec`` for NGSIM
 replays); otherwise the default, :func:`run_real`, drives SUMO through
 ``erpf_sumo.sim.runner.run_scenario``.
@@ -220,8 +222,10 @@ def execute_run(
     steps = neighbours = None
     if result is not None:
         try:
-            steps = _encode_frame(getattr(result, "steps", None), spec)
-            neighbours = _encode_frame(getattr(result, "neighbours", None), spec)
+            from erpf_sumo.sim.logs import as_table
+
+            steps = _encode_table(as_table(result, "steps"), spec)
+            neighbours = _encode_table(as_table(result, "neighbours"), spec)
         except Exception as exc:
             if error is None:
                 row["run_status"] = FAILED
@@ -231,20 +235,26 @@ def execute_run(
     return RunOutcome(spec=spec, row=row, steps=steps, neighbours=neighbours)
 
 
-def _encode_frame(df: Any, spec: RunSpec) -> bytes | None:
-    if df is None:
+def _encode_table(table: Any, spec: RunSpec) -> bytes | None:
+    """Parquet bytes of a log with the run's key columns first (zstd)."""
+    if table is None:
         return None
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pandas(df, preserve_index=False)
-    for name, value in reversed(list(key_columns(spec).items())):
-        if name in table.column_names:
-            table = table.drop_columns([name])
+    keys = key_columns(spec)
+    n = table.num_rows
+    names, arrays = [], []
+    for name, value in keys.items():
         typ = pa.int64() if isinstance(value, int) else pa.string()
-        table = table.add_column(0, name, pa.array([value] * table.num_rows, type=typ))
+        names.append(name)
+        arrays.append(pa.repeat(pa.scalar(value, type=typ), n))
+    for name in table.column_names:
+        if name not in keys:
+            names.append(name)
+            arrays.append(table.column(name))
     buf = io.BytesIO()
-    pq.write_table(table, buf, compression="zstd")
+    pq.write_table(pa.Table.from_arrays(arrays, names=names), buf, compression="zstd")
     return buf.getvalue()
 
 
