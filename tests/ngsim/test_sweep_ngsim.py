@@ -27,7 +27,9 @@ def test_two_segment_sweep_resumes(
     out = tmp_path / "store"
     base = ["sweep", "--ngsim", str(derived_dataset), "--min-dv", "1", "--controllers", "mpc",
             "--end", "3", "--workers", "2", "--out", str(out), "--no-progress"]
-    # `ngsim segments --min-dv 1` lists vehicle 11 at 6.0 s first, then vehicle 1 at 4.0 s.
+    # `ngsim segments --min-dv 1` lists vehicle 11 at 6.0 s first, then vehicle 1 at 4.0 s;
+    # the ego first fits behind them (its rear beyond the section's entry, clear of every
+    # recorded vehicle) at 25.9 s and 18.4 s.
     assert main([*base, "--segments", "1"]) == 0
     assert "sweep: 1 runs: 0 already stored, 1 done, 0 failed" in capsys.readouterr().out
     assert main([*base, "--segments", "2"]) == 0
@@ -39,7 +41,7 @@ def test_two_segment_sweep_resumes(
                                    "ngsim_0400-0415_leader1_t4.0"]
     assert set(runs.run_status) == {"ok"} and set(runs.status) == {"completed"}
     assert list(runs.leader_id) == [11, 1] and list(runs.side) == ["left", "left"]
-    assert runs.replay_start_s.tolist() == pytest.approx([6.0, 4.0], abs=1e-6)
+    assert runs.replay_start_s.tolist() == pytest.approx([25.9, 18.4], abs=1e-6)
     assert runs.sim_time_s.tolist() == pytest.approx([2.9, 2.9], abs=0.011)
     assert (runs.collisions == runs.collisions_ego + runs.collisions_other).all()
     for key in runs.run_key:
@@ -105,16 +107,18 @@ def test_human_rows_equal_metrics_from_the_recording(
     assert rc == 0, capsys.readouterr().err
     runs = _runs(out)
     # vehicles 1 and 2 are the first two on the mainline for 10 s with room for the ego
-    assert sorted(set(runs.scenario)) == ["ngsim_0400-0415_replace1_t0.0",
-                                          "ngsim_0400-0415_replace2_t32.5"]
+    assert sorted(set(runs.scenario)) == ["ngsim_0400-0415_replace1_t10.4",
+                                          "ngsim_0400-0415_replace2_t41.5"]
     assert sorted(runs.controller) == ["human", "human", "mpc", "mpc"]
     human = runs[runs.controller == "human"].set_index("ngsim_vehicle")
     ego = runs[runs.controller == "mpc"].set_index("ngsim_vehicle")
-    for vid, start in ((1, 0.0), (2, 32.5)):
+    for vid, start in ((1, 10.4), (2, 41.5)):
         exp = _expected_human(derived_dataset, vid, start, 3.0)
         row = human.loc[vid]
+        # 1e-5: window starts are added to epoch seconds (~1.1e9 s, resolved to 2.4e-7 s)
+        # in two ways, which moves interpolated positions by up to ~2e-6 m at 8 m/s
         for key in ("mean_speed_mps", "progress_m", "min_clearance_m", "rms_jerk_mps3"):
-            assert row[key] == pytest.approx(exp[key], abs=1e-6), key
+            assert row[key] == pytest.approx(exp[key], abs=1e-5), key
         assert row["steps"] == exp["steps"] == ego.loc[vid, "steps"]
         assert row["replay_start_s"] == pytest.approx(start, abs=1e-6)
         assert ego.loc[vid, "replay_start_s"] == pytest.approx(start, abs=1e-6)
