@@ -173,16 +173,14 @@ def write_outputs(result: Any, out_dir: Path) -> None:
     """
     import json
 
-    import pyarrow.parquet as pq
-
     summary = {k: _json_value(v) for k, v in result.summary.items()}
     text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
     with atomic_dir(out_dir) as tmp:
-        pq.write_table(as_table(result, "steps"), tmp / "steps.parquet")
-        pq.write_table(as_table(result, "neighbours"), tmp / "neighbours.parquet")
-        lanes = as_table(result, "lanes")
+        result.steps.to_parquet(tmp / "steps.parquet", index=False)
+        result.neighbours.to_parquet(tmp / "neighbours.parquet", index=False)
+        lanes = getattr(result, "lanes", None)
         if lanes is not None:
-            pq.write_table(lanes, tmp / "lanes.parquet")
+            lanes.to_parquet(tmp / "lanes.parquet", index=False)
         (tmp / "summary.json").write_text(text)
 
 

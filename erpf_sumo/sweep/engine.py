@@ -218,9 +218,19 @@ def run_sweep(
 
 
 # ---------------------------------------------------------------------- local pool
+# Imported once by the forkserver, before it forks the workers: each worker starts with them
+# loaded instead of importing them itself (about 2 s of CPU per worker here). Not libsumo:
+# a fork after libsumo is loaded is unsafe, and none of these imports it.
+FORKSERVER_PRELOAD = ("__main__", "erpf_sumo.sweep.execute", "erpf_sumo.sim.runner",
+                      "erpf_sumo.control", "erpf_sumo.scenarios", "pyarrow.parquet")
+
+
 def _context() -> mp.context.BaseContext:
-    methods = mp.get_all_start_methods()
-    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))  # once started, the server keeps its own
+    return ctx
 
 
 def _run_local(
