@@ -134,9 +134,7 @@ def _slsqp_compare(ctrl, obs) -> dict[str, float]:
     )
     for label, U0, u_prev, params in variants:
         twin.params = params
-        prob.U_init, prob.u_prev = U0, u_prev
-        if label != "warm":
-            prob.extra.pop("start_eval", None)
+        prob.U_init, prob.u_prev = U0, u_prev  # a start other than the pick: evaluated again
         twin.solve(prob)  # OSQP set up / warmed as in the running controller
         reps = []
         for _ in range(5):
@@ -146,12 +144,12 @@ def _slsqp_compare(ctrl, obs) -> dict[str, float]:
         t_ours = float(np.median(reps))
         nlp = build_nlp(twin, prob)
         ref = solve_slsqp(nlp, U0)
-        j_ours = nlp.fun(res["U"].reshape(-1))
+        j_ours = nlp.fun(res.U.reshape(-1))
         out.update({
             f"gap_{label}": (j_ours - ref["J"]) / abs(ref["J"]),
             f"ratio_{label}": ref["time_s"] / t_ours,
             f"t_ours_{label}": t_ours, f"t_slsqp_{label}": ref["time_s"],
-            f"slsqp_iters_{label}": ref["iterations"], f"passes_{label}": res["passes"],
+            f"slsqp_iters_{label}": ref["iterations"], f"passes_{label}": res.passes,
         })
         if label != "cold_conv":
             fd = solve_slsqp(nlp, U0, analytic_gradient=False)

@@ -36,6 +36,7 @@ filtered input, so ``Command.plan`` is consistent and within bounds.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -229,27 +230,27 @@ class CBFController:
         res = mpc.not_run("not run (contact)") if contact else mpc.solve(prob)
         info: dict[str, Any] = {"cbf_h": np.full(len(obs.neighbours), np.nan),
                                 "cbf_slack": 0.0, "cbf_active": False}
-        if res["ok"]:
-            U_nom = mpc._clip(res["U"], prob.s0[2])
+        if res.ok:
+            U_nom = mpc.clip_inputs(res.U, prob.s0[2])
             ok, u_f, finfo, it = self._filter(prob, obs, U_nom[0])
             info.update(finfo)
-            res["iterations"] += it
+            res = replace(res, iterations=res.iterations + it)
             if not ok:
-                res = dict(res, ok=False, qp_status="cbf-infeasible")
+                res = replace(res, ok=False, status="cbf-infeasible")
             elif float(np.max(np.abs(u_f - U_nom[0]))) > 1e-6:
                 info["cbf_active"] = True
                 self.filter_active_steps += 1
                 r = mpc.qp.solve(prob.qp_inputs(u0_fix=u_f))
-                res["iterations"] += r.iterations
+                res = replace(res, iterations=res.iterations + r.iterations)
                 if r.ok:
                     U = r.U
                     U[0] = u_f
-                    res["U"] = U
-                    res["J"] = mpc.objective(U, prob)[0]
+                    J, _, S = mpc.objective(U, prob)
+                    res = replace(res, U=U, S=S, J=J)
                 else:
                     # the filtered u_0 has no admissible continuation: not a valid plan
-                    res = dict(res, ok=False, qp_status="cbf-replan-" + r.status)
-        cmd = mpc._finish(obs, prob, res, t0)
+                    res = replace(res, ok=False, status="cbf-replan-" + r.status)
+        cmd = mpc.finish(obs, prob, res, t0)
         cmd.diagnostics.update(info)
         cmd.diagnostics["cbf_active_steps"] = self.filter_active_steps
         cmd.solve_time_s = time.perf_counter() - t0

@@ -26,7 +26,7 @@ returned command keeps the heading bound |v_y| <= tan(psi_max) min(v_k, v_{k+1})
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -78,9 +78,84 @@ class RiskEvaluator(Protocol):
     def evaluate(self, snap: Any, ego_xy: FloatArray, obs_xy: FloatArray) -> Any: ...
 
 
+@dataclass(frozen=True, slots=True)
+class StartPick:
+    """The multi-start's choice (:meth:`RiskMPC.pick_start`).
+
+    Attributes
+    ----------
+    index : int
+        Row of :meth:`RiskMPC.candidates` picked; 0 is the shifted previous plan.
+    U : (N, 2) float
+        The picked inputs (``StepProblem.U_init`` after the pick).
+    J : float or None
+        True objective of the pick on the whole horizon, when it is candidate 0 (evaluated
+        in the ranking's call); None otherwise (the others are ranked on strided steps).
+    ev : RiskEval or None
+        Its risk evaluation (with ``J``).
+    S : (N+1, 3) float or None
+        Its states (with ``J``).
+    shortfall : float [m]
+        :meth:`RiskMPC.shortfall` of the pick (0 with the floor off).
+    front_shortfall : float [m]
+        The least :meth:`RiskMPC.front_shortfall` over all candidates (inf with the floor off).
+    """
+
+    index: int
+    U: FloatArray
+    J: float | None = None
+    ev: Any = None
+    S: FloatArray | None = None
+    shortfall: float = 0.0
+    front_shortfall: float = np.inf
+
+
+@dataclass(frozen=True, slots=True)
+class SQPResult:
+    """One :meth:`RiskMPC.solve` (the SQP, or the single tracking QP).
+
+    Attributes
+    ----------
+    ok : bool
+        A QP was solved (the plan ``U`` is a feasible QP solution).
+    U : (N, 2) float or None
+        The plan's inputs (a [m/s^2], v_y [m/s]); None when no QP was solved.
+    S : (N+1, 3) float or None
+        Its states; None when no QP was solved.
+    J : float
+        True objective at ``U`` (NaN when no QP was solved).
+    ev : RiskEval or None
+        Risk evaluation at ``U`` (None without risk in the cost).
+    passes : int
+        SQP passes (QP solves of the SQP loop).
+    iterations : int
+        OSQP iterations over all QP solves.
+    status : str
+        The last OSQP status ("solved", ...), or why no QP ran.
+    shortfall : float [m]
+        :meth:`RiskMPC.shortfall` of ``U`` (0 with the floor off or without risk in the cost).
+    """
+
+    ok: bool
+    U: FloatArray | None
+    S: FloatArray | None = None
+    J: float = np.nan
+    ev: Any = None
+    passes: int = 0
+    iterations: int = 0
+    status: str = "not run"
+    shortfall: float = 0.0
+
+
 @dataclass
 class StepProblem:
-    """Everything that defines one control step's optimisation problem (for benchmarks)."""
+    """Everything that defines one control step's optimisation problem (for benchmarks).
+
+    ``U_shift`` is the shifted previous plan (the fallback's first choice); ``U_init`` the
+    SQP's start, the multi-start's pick ``start`` when it ran. ``front`` indexes the
+    neighbours ahead in the ego's path (the floor's emergency test); ``half`` and
+    ``pred_floor`` are set only where the floor is used (risk in the cost, floor > 0).
+    """
 
     s0: FloatArray
     s_ref: FloatArray
@@ -90,14 +165,23 @@ class StepProblem:
     pred: FloatArray  # (N+1, M, 2)
     snap: Any
     U_init: FloatArray  # (N, 2)
-    extra: dict[str, Any] = field(default_factory=dict)
+    U_shift: FloatArray | None = None  # (N, 2)
+    start: StartPick | None = None
+    ef_response: bool = False
+    front: NDArray[np.intp] | None = None
     y_lo_k: FloatArray | None = None  # (N,) reachable road bounds (see RiskMPC.reachable)
     y_hi_k: FloatArray | None = None
     v_hi_k: FloatArray | None = None
     v_cap_k: FloatArray | None = None  # (N,) the plain speed bound, min(v_max, road's limit)
     half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
-    # (half and pred_floor are set only where the floor is used: risk in the cost, floor > 0)
+
+    def start_eval(self) -> tuple[float, Any, FloatArray] | None:
+        """(J, ev, S) of ``U_init`` when the multi-start evaluated it already, else None."""
+        st = self.start
+        if st is None or st.J is None or self.U_init is not st.U:
+            return None
+        return st.J, st.ev, st.S
 
     def qp_inputs(self, **kw: Any) -> QPInputs:
         """The QP data of this step (bounds per step), plus ``kw`` (risk terms, pins...)."""
@@ -301,12 +385,12 @@ class RiskMPC:
             np.clip(out[:, :, 1], -b, b, out=out[:, :, 1])
         return out
 
-    def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> tuple[FloatArray, int]:
-        """The candidate of :meth:`candidates` with the lowest true objective, and its index.
+    def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> StartPick:
+        """The candidate of :meth:`candidates` with the lowest true objective.
 
         Candidate 0 (the initial guess) is evaluated on the whole horizon in the same call as
-        the others' strided samples; when it wins, that evaluation is kept in
-        ``prob.extra["start_eval"]`` so the SQP does not evaluate its start again.
+        the others' strided samples; when it wins, that evaluation is kept in the pick
+        (``J``, ``ev``, ``S``) so the SQP does not evaluate its start again.
         """
         p = self.params
         cand = self.candidates(prob, lane_centres)
@@ -336,16 +420,18 @@ class RiskMPC:
             short = np.round(short_all, 3)
             score[short > short.min()] = np.inf
         i = int(np.argmin(score))
+        short_i, front = 0.0, np.inf
         if p.clearance_floor > 0.0:
-            prob.extra["start_shortfall"] = float(short_all[i])
-            prob.extra["start_front_shortfall"] = float(np.min(self.front_shortfall(S, prob)))
+            short_i = float(short_all[i])
+            front = float(np.min(self.front_shortfall(S, prob)))
         if i == 0:
             from erpf_sumo.risk.model import RiskEval
 
             ev0 = RiskEval(float(per[:N].sum()), ev.grad[:N], ev.curv[:N], per[:N],
                            ev.per_obstacle)
-            prob.extra["start_eval"] = (float(Jt[0] + p.gamma * ev0.value), ev0, S[0])
-        return cand[i], i
+            return StartPick(0, cand[0], float(Jt[0] + p.gamma * ev0.value), ev0, S[0],
+                             short_i, front)
+        return StartPick(i, cand[i], shortfall=short_i, front_shortfall=front)
 
     def shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m]: max(floor - the
@@ -362,8 +448,8 @@ class RiskMPC:
 
     def front_shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """:meth:`shortfall` against the neighbours ahead in the ego's path only
-        (``prob.extra["front"]``): the clearance that braking in lane acts on [m]."""
-        front = prob.extra.get("front")
+        (``prob.front``): the clearance that braking in lane acts on [m]."""
+        front = prob.front
         if front is None or front.size == 0 or self.params.clearance_floor <= 0.0:
             return np.zeros(S.shape[:-2])
         k = self._floor_k
@@ -371,7 +457,7 @@ class RiskMPC:
                              prob.half[front])
         return np.maximum(self.params.clearance_floor - clr, 0.0)
 
-    def _clip(self, U: FloatArray, v0: float) -> FloatArray:
+    def clip_inputs(self, U: FloatArray, v0: float) -> FloatArray:
         """``U`` within the input box, and its lateral speeds within the heading bound of
         its own speeds from ``v0`` (exactly: v depends on a only)."""
         U = np.minimum(np.maximum(U, self._u_lo), self._u_hi)
@@ -520,14 +606,13 @@ class RiskMPC:
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)
             k = self._floor_k
             gap = np.abs(prob.pred_floor[: k + 1, :, 1] - obs.y) - prob.half[:, 1]
-            prob.extra["front"] = np.flatnonzero(
+            prob.front = np.flatnonzero(
                 (np.asarray(nb.x, dtype=float) > obs.x) & (gap.min(axis=0) < PATH_SIDE_GAP))
-        prob.extra["start"] = 0
-        prob.extra["ef_response"] = ef_hit
-        prob.extra["U_shift"] = prob.U_init
+        prob.ef_response = ef_hit
+        prob.U_shift = prob.U_init
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
-            prob.U_init, prob.extra["start"] = self.pick_start(prob, obs.road.lane_centres)
-            prob.extra["start_U"] = prob.U_init
+            prob.start = self.pick_start(prob, obs.road.lane_centres)
+            prob.U_init = prob.start.U
         return prob
 
     def _previous_input(self, s0: FloatArray) -> FloatArray | None:
@@ -567,7 +652,7 @@ class RiskMPC:
         room beside it) is kept. Risk-in-the-cost controllers with the floor on only."""
         if not self.risk_in_cost or self.params.clearance_floor <= 0.0:
             return False
-        if prob.extra.get("start_front_shortfall", np.inf) <= SHORT_TOL:
+        if prob.start is not None and prob.start.front_shortfall <= SHORT_TOL:
             return False
         S = self.rollout(prob.s0, U)
         if float(self.front_shortfall(S, prob)) <= SHORT_TOL:
@@ -587,10 +672,9 @@ class RiskMPC:
                           y_centre=y_c)
 
     @staticmethod
-    def not_run(status: str) -> dict[str, Any]:
+    def not_run(status: str) -> SQPResult:
         """A :meth:`solve` result for a step on which no QP was solved."""
-        return dict(ok=False, U=None, passes=0, iterations=0, qp_status=status, ev=None,
-                    J=np.nan)
+        return SQPResult(ok=False, U=None, status=status)
 
     def ef_response(self, obs: Observation, snap: Any) -> tuple[float, float | None, bool]:
         """The paper's response to a critical neighbour (EF > ef_threshold) ahead in the
@@ -628,34 +712,27 @@ class RiskMPC:
             y_ref += side * min(rp.ef_shift, room)
         return y_ref, cap, True
 
-    def solve(self, prob: StepProblem) -> dict[str, Any]:
-        """Run the SQP (or the single tracking QP) on ``prob``.
-
-        Returns
-        -------
-        dict with ``ok`` (a QP was solved), ``U`` (N, 2), ``J``, ``ev``, ``passes``,
-        ``iterations``, ``qp_status``.
-        """
+    def solve(self, prob: StepProblem) -> SQPResult:
+        """Run the SQP (or the single tracking QP) on ``prob``."""
         p = self.params
         U = prob.U_init
         if not (self.risk_in_cost and prob.pred.shape[1] > 0):
             r = self.qp.solve(prob.qp_inputs())
-            out = dict(ok=r.ok, U=r.U, passes=1, iterations=r.iterations, qp_status=r.status,
-                       ev=None, J=np.nan)
-            if r.ok:
-                out["J"] = self.objective(r.U, prob)[0]
-            return out
+            if not r.ok:
+                return SQPResult(ok=False, U=r.U, passes=1, iterations=r.iterations,
+                                 status=r.status)
+            J, _, S = self.objective(r.U, prob)
+            return SQPResult(ok=True, U=r.U, S=S, J=J, passes=1, iterations=r.iterations,
+                             status=r.status)
 
-        if "start_eval" in prob.extra and prob.U_init is prob.extra.get("start_U"):
-            J, ev, S = prob.extra["start_eval"]
-        else:
-            J, ev, S = self.objective(U, prob)
+        pre = prob.start_eval()
+        J, ev, S = self.objective(U, prob) if pre is None else pre
         feas = self.feasible(U, S, prob)
         floor_on = p.clearance_floor > 0.0
         short = 0.0
         if floor_on:  # the multi-start's value for its pick, unless the start was replaced
-            picked = prob.U_init is prob.extra.get("start_U")
-            short = prob.extra["start_shortfall"] if picked else float(self.shortfall(S, prob))
+            picked = prob.start is not None and prob.U_init is prob.start.U
+            short = prob.start.shortfall if picked else float(self.shortfall(S, prob))
         short_new = short
         ok = False
         iters = 0
@@ -745,7 +822,8 @@ class RiskMPC:
             U, J, ev, S, short = U_new, J_new, ev_new, S_new, short_new
             if step <= p.sqp_step_tol or abs(dec) <= p.sqp_tol * max(1.0, abs(J)):
                 break
-        return dict(ok=ok, U=U, passes=passes, iterations=iters, qp_status=status, ev=ev, J=J)
+        return SQPResult(ok=ok, U=U, S=S, J=J, ev=ev, passes=passes, iterations=iters,
+                         status=status, shortfall=short)
 
     def step(self, obs: Observation) -> Command:
         """Plan from ``obs``; see the module docstring."""
@@ -753,24 +831,28 @@ class RiskMPC:
         prob = self.prepare(obs)
         self.last_problem = prob
         res = self.not_run("not run (contact)") if self.contact(obs) else self.solve(prob)
-        return self._finish(obs, prob, res, t0)
+        return self.finish(obs, prob, res, t0)
 
-    def _finish(self, obs: Observation, prob: StepProblem, res: dict[str, Any], t0: float
-                ) -> Command:
+    def finish(self, obs: Observation, prob: StepProblem, res: SQPResult, t0: float
+               ) -> Command:
+        """The step's command from the solve's result ``res`` (``t0``: the step's start,
+        from ``time.perf_counter``): the plan's inputs within their bounds, unless the
+        automatic emergency brake (:meth:`aeb`) or a fallback (:meth:`fallback`, after a
+        failed solve) takes the step; updates the warm start and the counters."""
         p = self.params
         self.steps += 1
         aeb = "contact" if self.contact(obs) else ""
         if aeb:
             pass
-        elif res["ok"]:
+        elif res.ok:
             status = "solved"
-            U = self._clip(res["U"], prob.s0[2])
+            U = self.clip_inputs(res.U, prob.s0[2])
             if self.floor_emergency(prob, U, obs):
                 aeb = "floor"
         else:
             self.qp_failures += 1
             self.fallbacks += 1
-            status, U = self._fallback(obs, prob)
+            status, U = self.fallback(obs, prob)
         if aeb:
             self.fallbacks += 1
             self.aeb_steps += 1
@@ -779,7 +861,7 @@ class RiskMPC:
         self._U_prev = U
         self._u_applied = U[0].copy()
         diag = self._diagnostics(obs, prob, res, plan)
-        diag["qp_status"] = res["qp_status"]
+        diag["qp_status"] = res.status
         diag["aeb"] = aeb
         diag["aeb_steps"] = int(self.aeb_steps)
         return Command(
@@ -787,16 +869,20 @@ class RiskMPC:
             v_lat=float(U[0, 1]),
             plan=plan,
             status=status,
-            iterations=int(res["iterations"]),
+            iterations=int(res.iterations),
             solve_time_s=time.perf_counter() - t0,
             diagnostics=diag,
         )
 
-    def _fallback(self, obs: Observation, prob: StepProblem) -> tuple[str, FloatArray]:
+    def fallback(self, obs: Observation, prob: StepProblem) -> tuple[str, FloatArray]:
+        """(status, inputs (N, 2)) after a failed solve: the shifted previous plan if it is
+        still collision-free under this step's prediction ("fallback-shifted"), else the
+        emergency stop (:func:`.safety.emergency_plan`, "fallback-emergency")."""
         p = self.params
         nb = obs.neighbours
         if self._U_prev is not None:
-            U = self._clip(prob.extra.get("U_shift", prob.U_init), prob.s0[2])
+            U_shift = prob.U_init if prob.U_shift is None else prob.U_shift
+            U = self.clip_inputs(U_shift, prob.s0[2])
             S = rollout(prob.s0, U, p.dt)
             if not plan_collides(S[1:, :2], prob.pred[1:], obs.ego_length, obs.ego_width,
                                  nb.length, nb.width, p.collision_margin_x,
@@ -805,24 +891,24 @@ class RiskMPC:
         U, _ = emergency_plan(prob.s0, p.N, p.dt, p.a_min)
         return "fallback-emergency", U
 
-    def _diagnostics(self, obs: Observation, prob: StepProblem, res: dict[str, Any],
+    def _diagnostics(self, obs: Observation, prob: StepProblem, res: SQPResult,
                      plan: FloatArray) -> dict[str, Any]:
         m = len(obs.neighbours)
         diag: dict[str, Any] = {
             "controller": self.name,
-            "sqp_passes": int(res["passes"]),
-            "objective": float(res["J"]),
+            "sqp_passes": int(res.passes),
+            "objective": float(res.J),
             "fallbacks": int(self.fallbacks),
             "qp_failures": int(self.qp_failures),
-            "start": int(prob.extra.get("start", 0)),
-            "ef_response": bool(prob.extra.get("ef_response", False)),
+            "start": 0 if prob.start is None else int(prob.start.index),
+            "ef_response": bool(prob.ef_response),
         }
         snap = prob.snap
         if snap is not None and m > 0:
             for k, v in snap.diagnostics().items():
                 diag[k] = np.asarray(v, dtype=float).copy()
-            ev = res.get("ev")
-            if self.risk_in_cost and ev is not None and res["ok"]:
+            ev = res.ev
+            if self.risk_in_cost and ev is not None and res.ok:
                 diag["risk_cost"] = np.asarray(ev.per_obstacle, dtype=float).copy()
             else:
                 diag["risk_cost"] = np.full(m, np.nan)

@@ -126,10 +126,10 @@ def test_the_sqp_never_deepens_the_shortfall_of_a_feasible_start(v0, y0, y_ref, 
         S0 = ctrl.rollout(prob.s0, U0)
         start = float(ctrl.shortfall(S0, prob))
         res = ctrl.solve(prob)
-        if res["ok"] and ctrl.feasible(U0, S0, prob):
-            got = float(ctrl.shortfall(ctrl.rollout(prob.s0, res["U"]), prob))
+        if res.ok and ctrl.feasible(U0, S0, prob):
+            got = float(ctrl.shortfall(ctrl.rollout(prob.s0, res.U), prob))
             assert got <= start + 1e-9
-        cmd = ctrl._finish(obs, prob, res, 0.0)
+        cmd = ctrl.finish(obs, prob, res, 0.0)
         nb = neighbours([[c[0] + 0.1 * (i + 1) * c[2], c[1] + 0.1 * (i + 1) * c[3]]
                          for c in cars], [[c[2], c[3]] for c in cars])
         obs = make_obs(x=cmd.plan[1, 0], y=cmd.plan[1, 1], v=cmd.plan[1, 2], y_ref=y_ref,

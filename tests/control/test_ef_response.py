@@ -28,13 +28,13 @@ def test_the_closing_car_is_critical() -> None:
 
 def test_off_by_default() -> None:
     _, obs, prob = prepared(**CLOSING)
-    assert prob.extra["ef_response"] is False
+    assert prob.ef_response is False
     np.testing.assert_allclose(prob.s_ref[:, 2], obs.v_ref)
 
 
 def test_braking_pulse_caps_the_first_step_speed() -> None:
     ctrl, obs, prob = prepared(**CLOSING, ef_brake=1.5)
-    assert prob.extra["ef_response"] is True
+    assert prob.ef_response is True
     assert prob.v_hi_k[0] == pytest.approx(obs.v - 0.1 * 1.5)  # a_0 <= -1.5 (first step)
     np.testing.assert_array_equal(prob.v_hi_k[1:], ctrl.reachable(prob.s0, 0, 7)[2][1:])
     np.testing.assert_allclose(prob.s_ref[:, 2], obs.v_ref)  # the reference is untouched
@@ -77,7 +77,7 @@ def test_shift_moves_away_from_the_car_inside_the_lane(shift: float, moved: floa
 ])
 def test_no_response_outside_the_path_or_without_a_critical_car(xy, vxy) -> None:
     ctrl, obs, prob = prepared(xy, vxy, ef_brake=2.0, ef_shift=0.5)
-    assert prob.extra["ef_response"] is False
+    assert prob.ef_response is False
     np.testing.assert_array_equal(prob.v_hi_k, ctrl.reachable(prob.s0, 0, 7)[2])
     np.testing.assert_allclose(prob.s_ref[-1, 1], obs.y_ref)
 

@@ -248,11 +248,11 @@ def test_sqp_matches_slsqp_on_the_nonconvex_problem(name) -> None:
     res = ctrl.solve(prob)
     nlp = build_nlp(ctrl, prob)
     J0 = nlp.fun(prob.U_init.reshape(-1))
-    assert res["J"] <= J0 + 1e-9  # the line search never increases the true objective
-    assert res["J"] == pytest.approx(ctrl.objective(res["U"], prob)[0])
+    assert res.J <= J0 + 1e-9  # the line search never increases the true objective
+    assert res.J == pytest.approx(ctrl.objective(res.U, prob)[0])
     ref = solve_slsqp(nlp, prob.U_init)
     assert ref["success"]
-    assert (res["J"] - ref["J"]) / abs(ref["J"]) < 0.01  # the bench's target
+    assert (res.J - ref["J"]) / abs(ref["J"]) < 0.01  # the bench's target
 
 
 def test_cbf_keeps_the_barrier_behind_a_slow_leader() -> None:

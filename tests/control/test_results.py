@@ -1,0 +1,82 @@
+"""The typed results of a control step: the multi-start's pick and the SQP's result."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from oracles.toyworld import TWO_LANES, ToyWorld
+
+from erpf_sumo.control import make_controller
+from erpf_sumo.control.mpc import SQPResult, StartPick, StepProblem
+
+
+def _warm(name: str, steps: int = 8):
+    """A controller after ``steps`` closed-loop steps behind a slow leader, and the world."""
+    w = ToyWorld(ego=[0.0, 1.75, 30.0], nb_xy=[[50.0, 1.9], [40.0, 5.25]],
+                 nb_v=[[12.0, 0.0], [20.0, 0.0]], road=TWO_LANES)
+    ctrl = make_controller(name)
+    ctrl.reset()
+    for _ in range(steps):
+        w.advance(ctrl.step(w.observe()), 0.1)
+    return ctrl, w
+
+
+def test_step_problem_has_no_string_keyed_state() -> None:
+    names = {f.name for f in dataclasses.fields(StepProblem)}
+    assert "extra" not in names
+    assert {"U_shift", "start", "ef_response", "front"} <= names
+
+
+def test_sqp_result_is_typed_and_consistent_with_the_objective() -> None:
+    ctrl, w = _warm("erpf")
+    prob = ctrl.prepare(w.observe())
+    res = ctrl.solve(prob)
+    assert isinstance(res, SQPResult) and res.ok and res.status == "solved"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.J = 0.0  # type: ignore[misc]
+    J, ev, S = ctrl.objective(res.U, prob)
+    assert res.J == pytest.approx(J, rel=1e-12)
+    np.testing.assert_allclose(res.S, S, rtol=0, atol=1e-12)
+    assert float(ev.value) == pytest.approx(float(res.ev.value), rel=1e-12)
+    assert 1 <= res.passes <= ctrl.params.sqp_max_passes and res.iterations > 0
+    assert res.shortfall == pytest.approx(float(ctrl.shortfall(S, prob)), abs=1e-12)
+
+
+def test_start_pick_carries_the_evaluation_of_candidate_zero() -> None:
+    ctrl, w = _warm("erpf")
+    obs = w.observe()
+    prob = ctrl.prepare(obs)
+    pick = prob.start
+    assert isinstance(pick, StartPick)
+    assert prob.U_init is pick.U and prob.U_shift is not None
+    cand = ctrl.candidates(prob, obs.road.lane_centres)
+    np.testing.assert_array_equal(cand[pick.index], pick.U)
+    if pick.index == 0:  # evaluated on the whole horizon in the ranking's call
+        J, _, S = ctrl.objective(pick.U, prob)
+        assert pick.J == pytest.approx(J, rel=1e-12)
+        assert prob.start_eval() is not None
+    else:
+        assert pick.J is None and prob.start_eval() is None
+    # a start other than the pick is evaluated again
+    prob.U_init = pick.U.copy()
+    assert prob.start_eval() is None
+
+
+def test_mpc_has_no_multi_start_and_a_tracking_only_result() -> None:
+    ctrl, w = _warm("mpc")
+    prob = ctrl.prepare(w.observe())
+    assert prob.start is None and prob.front is None
+    res = ctrl.solve(prob)
+    assert res.ok and res.passes == 1 and res.ev is None
+    assert res.J == pytest.approx(ctrl.objective(res.U, prob)[0], rel=1e-12)
+    cmd = ctrl.finish(w.observe(), prob, res, 0.0)
+    assert cmd.diagnostics["start"] == 0 and cmd.diagnostics["objective"] == res.J
+
+
+def test_not_run_result() -> None:
+    r = make_controller("erpf").not_run("not run (contact)")
+    assert (r.ok, r.U, r.passes, r.iterations, r.status) == (False, None, 0, 0,
+                                                              "not run (contact)")
+    assert np.isnan(r.J)
