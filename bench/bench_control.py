@@ -2,7 +2,10 @@
 density, and the SQP against SLSQP on the same nonconvex ERPF problem.
 
 ``run()`` returns ``{"controllers": {NAME: {"1"|"6"|"12": {"median_ms", "p95_ms",
-"iterations_median", ...}}}, "flops": {...}, "meta": {...}}``; for ``erpf`` each density
+"iterations_median", "osqp_ms", "step_over_osqp", "breakdown_ms", ...}}}, "flops": {...},
+"meta": {...}}``: ``osqp_ms`` is the median OSQP time (update + solve) per control step,
+``step_over_osqp`` the median step over it, ``breakdown_ms`` the median of each phase of
+``Command.timing`` (:data:`erpf_sumo.control.mpc.TIMING_KEYS`); for ``erpf`` each density
 also carries ``slsqp_ratio`` (SLSQP wall time / our WHOLE control step: snapshot,
 multi-start, SQP passes, diagnostics), ``slsqp_ratio_sqp`` (SLSQP / our SQP passes alone, on
 the closed loop's own problem from the same start, the controller's multi-start pick) and
@@ -54,7 +57,7 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
     ctrl = make_controller(name)
     w = world(m)
     ctrl.reset()
-    times, iters, passes, cpu = [], [], [], []
+    times, iters, passes, cpu, timing = [], [], [], [], []
     snaps = []
     collided = False
     for i in range(STEPS):
@@ -65,13 +68,19 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
         cmd = ctrl.step(obs)
         cpu.append(time.thread_time() - c0)
         times.append(cmd.solve_time_s)
+        timing.append(cmd.timing)
         iters.append(cmd.iterations)
         passes.append(cmd.diagnostics["sqp_passes"])
         w.advance(cmd, ctrl.params.dt)
         collided = collided or w.collided()
     t = np.array(times[1:]) * 1e3
+    phases = {k: 1e3 * np.array([tm[k] for tm in timing[1:]]) for k in timing[-1]}
+    osqp_ms = float(np.median(phases["osqp"]))
     out: dict[str, object] = {
         "median_ms": float(np.median(t)),
+        "osqp_ms": osqp_ms,
+        "step_over_osqp": float(np.median(t)) / osqp_ms,
+        "breakdown_ms": {k: float(np.median(v)) for k, v in phases.items() if k != "total"},
         "p95_ms": float(np.percentile(t, 95)),
         "cpu_median_ms": float(np.median(cpu[1:]) * 1e3),
         "iterations_median": float(np.median(iters[1:])),
@@ -240,6 +249,7 @@ def run() -> dict[str, object]:
 def _table(doc: dict[str, object]) -> str:
     lines = []
     hdr = (f"{'controller':<11} {'nb':>3} {'median ms':>10} {'p95 ms':>8} {'cpu ms':>7} "
+           f"{'OSQP ms':>8} {'x OSQP':>6} "
            f"{'OSQP it':>8} {'passes':>6} {'fallb':>5} {'coll':>4} {'SLSQP x':>8} "
            f"{'x step':>7} {'J gap':>9} {'FD x':>6} {'cold x':>7} {'cold gap':>9}")
     lines.append(hdr)
@@ -252,7 +262,8 @@ def _table(doc: dict[str, object]) -> str:
         for m, r in per.items():
             lines.append(
                 f"{name:<11} {m:>3} {r['median_ms']:>10.3f} {r['p95_ms']:>8.3f} "
-                f"{r['cpu_median_ms']:>7.3f} {r['iterations_median']:>8.0f} "
+                f"{r['cpu_median_ms']:>7.3f} {r['osqp_ms']:>8.3f} {r['step_over_osqp']:>6.2f} "
+                f"{r['iterations_median']:>8.0f} "
                 f"{r['sqp_passes_mean']:>6.2f} {r['fallbacks']:>5d} {int(r['collided']):>4d} "
                 f"{fmt(r, 'slsqp_ratio_sqp', '.0f'):>8} {fmt(r, 'slsqp_ratio', '.0f'):>7} "
                 f"{fmt(r, 'objective_gap', '+.1e'):>9} {fmt(r, 'slsqp_ratio_fd', '.0f'):>6} "
@@ -264,6 +275,17 @@ def _table(doc: dict[str, object]) -> str:
         "from the same start (median of 4 snapshots); x step: the same against our whole "
         "control step; J gap: (J_ours - J_slsqp)/|J_slsqp|, worst snapshot; FD x: SLSQP with "
         "its default finite-difference gradient; cold: first step of a run from U = 0")
+    lines.append("x OSQP: median step / median OSQP time (update + solve) per step")
+    lines.append("")
+    keys = list(next(iter(next(iter(doc["controllers"].values())).values()))["breakdown_ms"])
+    keys += ["filter"]
+    lines.append("median ms per phase: " + f"{'controller':<11} {'nb':>3} "
+                 + " ".join(f"{k[:11]:>11}" for k in keys))
+    for name, per in doc["controllers"].items():
+        for m, r in per.items():
+            b = r["breakdown_ms"]
+            lines.append(" " * 21 + f"{name:<11} {m:>3} " + " ".join(
+                f"{b[k]:>11.3f}" if k in b else f"{'':>11}" for k in keys))
     f = doc["flops"]
     lines.append("")
     lines.append(f"{'FLOPs':<16} {'ours (erpf, 6 nb)':>18} {'paper':>8}")

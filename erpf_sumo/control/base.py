@@ -237,6 +237,9 @@ class Command:
         Per-neighbour arrays keyed by name (``eta``, ``ef``, ``a``, ``b``, ``ttc``, ``twh``,
         ``risk``), aligned with ``Observation.neighbours.ids``; and scalars such as
         ``sqp_passes`` and ``objective``.
+    timing : dict[str, float]
+        Wall time [s] of the step's phases, keyed by phase (the MPC controllers:
+        :data:`erpf_sumo.control.mpc.TIMING_KEYS`); for profiling, not logged by the runner.
     """
 
     accel: float
@@ -246,6 +249,7 @@ class Command:
     iterations: int = 0
     solve_time_s: float = 0.0
     diagnostics: dict[str, Any] = field(default_factory=dict)
+    timing: dict[str, float] = field(default_factory=dict)
 
     @property
     def is_fallback(self) -> bool:

@@ -35,8 +35,8 @@ filtered input, so ``Command.plan`` is consistent and within bounds.
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
+from time import perf_counter
 from typing import Any
 
 import numpy as np
@@ -111,11 +111,18 @@ class CBFController:
         self.mpc.reset()
         self._solver: osqp.OSQP | None = None
         self.filter_active_steps = 0
+        #: Wall time [s] of the filter's OSQP (setup, update, solve) since construction.
+        self.osqp_s = 0.0
 
     def __getstate__(self) -> dict[str, object]:
         state = dict(self.__dict__)
         state["_solver"] = None  # OSQP objects do not copy; set up again on first use
         return state
+
+    @property
+    def timing(self) -> dict[str, float]:
+        """The last step's phase times [s] (:data:`.mpc.TIMING_KEYS` and "filter")."""
+        return self.mpc.timing
 
     @property
     def fallbacks(self) -> int:
@@ -201,6 +208,7 @@ class CBFController:
             Ax[self._A_pos[r, 3]] = behind.astype(float)
             l_all[4 + r] = rhs[order] * sc
         q = np.array([-2.0 * c.w_a * u_nom[0], -2.0 * c.w_vy * u_nom[1], W_F, W_R])
+        t_osqp = perf_counter()
         if self._solver is None:
             self._solver = osqp.OSQP()
             A = self._A_pat.copy()
@@ -210,6 +218,7 @@ class CBFController:
         else:
             self._solver.update(q=q, l=l_all, u=u_all, Ax=Ax)
         res = self._solver.solve(raise_error=False)
+        self.osqp_s += perf_counter() - t_osqp
         ok = int(res.info.status_val) == _SOLVED
         info["cbf_status"] = str(res.info.status)
         if not ok:
@@ -222,12 +231,17 @@ class CBFController:
         return True, u, info, int(res.info.iter)
 
     def step(self, obs: Observation) -> Command:
-        t0 = time.perf_counter()
         mpc = self.mpc
+        t0 = mpc.start_timing()
+        tm = mpc.timing
         prob = mpc.prepare(obs)
         mpc.last_problem = prob
+        t = perf_counter()
         contact = mpc.contact(obs)
+        tm["floor"] += perf_counter() - t
         res = mpc.not_run("not run (contact)") if contact else mpc.solve(prob)
+        t_f = perf_counter()
+        osqp_in = mpc.qp.osqp_s + self.osqp_s
         info: dict[str, Any] = {"cbf_h": np.full(len(obs.neighbours), np.nan),
                                 "cbf_slack": 0.0, "cbf_active": False}
         if res.ok:
@@ -250,8 +264,14 @@ class CBFController:
                 else:
                     # the filtered u_0 has no admissible continuation: not a valid plan
                     res = replace(res, ok=False, status="cbf-replan-" + r.status)
+        t_osqp = mpc.qp.osqp_s + self.osqp_s - osqp_in
+        tm["osqp"] += t_osqp
+        tm["filter"] = perf_counter() - t_f - t_osqp
         cmd = mpc.finish(obs, prob, res, t0)
+        t = perf_counter()
         cmd.diagnostics.update(info)
         cmd.diagnostics["cbf_active_steps"] = self.filter_active_steps
-        cmd.solve_time_s = time.perf_counter() - t0
+        end = perf_counter()
+        tm["diagnostics"] += end - t
+        tm["total"] = cmd.solve_time_s = end - t0
         return cmd

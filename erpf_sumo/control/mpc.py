@@ -25,8 +25,8 @@ returned command keeps the heading bound |v_y| <= tan(psi_max) min(v_k, v_{k+1})
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
+from time import perf_counter
 from typing import Any, Protocol
 
 import numpy as np
@@ -42,7 +42,7 @@ from erpf_sumo.control.model import (
 )
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, Predictor, stop_at_lane_centre
-from erpf_sumo.control.qp import QPInputs, make_qp
+from erpf_sumo.control.qp import QPInputs, QPResult, make_qp
 from erpf_sumo.control.safety import (
     aeb_inputs,
     emergency_plan,
@@ -59,6 +59,17 @@ FloatArray = NDArray[np.float64]
 FEAS_TOL = 1e-3
 
 DIAG_KEYS = ("eta", "ef", "a", "b", "ttc", "twh", "risk")
+
+#: Phases of :attr:`Command.timing` [s]: the neighbours' prediction (and the floor's), the
+#: risk snapshot (history, TTC, ellipses), the rest of the problem set-up (reference, road
+#: and reachable bounds, EF response), the multi-start, the SQP's QP data and OSQP calls
+#: without OSQP itself ("qp_build"), OSQP's update + solve ("osqp"), the SQP's objective
+#: evaluations, model checks and line search ("line_search"), the contact / floor / AEB
+#: checks, fallbacks and the plan's clipping and rollout ("floor"), the diagnostics, and the
+#: whole step ("total"). ``cbf``
+#: adds its filter ("filter", without its OSQP time, which is in "osqp").
+TIMING_KEYS = ("prediction", "snapshot", "setup", "multi_start", "qp_build", "osqp",
+               "line_search", "floor", "diagnostics", "total")
 
 #: A neighbour ahead whose predicted side gap to the ego comes below this within the floor
 #: horizon is "in the ego's path": braking in lane acts on the clearance to it [m].
@@ -239,6 +250,8 @@ class RiskMPC:
         self.steps = 0
         self.aeb_steps = 0
         self.aeb_latched = False
+        self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
+        self._t_qp = 0.0
 
     # ------------------------------------------------------------------ helpers
     def _bounds(self, obs: Observation) -> tuple[float, float]:
@@ -569,13 +582,18 @@ class RiskMPC:
     # ------------------------------------------------------------------ the step
     def prepare(self, obs: Observation) -> StepProblem:
         """Validate ``obs`` and build this step's problem (updates the risk history once)."""
+        tm = self.timing
+        t_in = perf_counter()
         obs.validate()
         p = self.params
         s0 = np.array([obs.x, obs.y, obs.v], dtype=float)
         y_lo, y_hi = self._bounds(obs)
         nb = obs.neighbours
+        t = perf_counter()
         pred = self.predictor.predict(nb, p.N, p.dt)
+        t_pred = perf_counter() - t
         snap = None
+        t = perf_counter()
         if self.risk is not None:
             snap = self.risk.snapshot(
                 obs.t, obs.x, obs.y, obs.v, obs.ego_length, obs.ego_width,
@@ -583,6 +601,7 @@ class RiskMPC:
                 np.asarray(nb.vx, float), np.asarray(nb.vy, float),
                 np.asarray(nb.length, float), np.asarray(nb.width, float),
             )
+        t_snap = perf_counter() - t
         y_ref, v1_cap, ef_hit = obs.y_ref, None, False
         if snap is not None and self.risk_in_cost and len(nb) > 0:
             y_ref, v1_cap, ef_hit = self.ef_response(obs, snap)
@@ -599,7 +618,9 @@ class RiskMPC:
             prob.v_hi_k[0] = min(prob.v_hi_k[0], v1_cap)
         if p.clearance_floor > 0.0 and self.risk_in_cost and len(nb) > 0:
             # only the SQP and its multi-start use the floor (not mpc's or cbf's nominal)
+            t = perf_counter()
             prob.pred_floor = stop_at_lane_centre(pred, nb.y, nb.vy, obs.road.lane_centres)
+            t_pred += perf_counter() - t
             prob.half = 0.5 * np.column_stack([
                 obs.ego_length + np.asarray(nb.length, dtype=float),
                 obs.ego_width + np.asarray(nb.width, dtype=float)])
@@ -610,9 +631,16 @@ class RiskMPC:
                 (np.asarray(nb.x, dtype=float) > obs.x) & (gap.min(axis=0) < PATH_SIDE_GAP))
         prob.ef_response = ef_hit
         prob.U_shift = prob.U_init
+        t_ms = 0.0
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
+            t = perf_counter()
             prob.start = self.pick_start(prob, obs.road.lane_centres)
             prob.U_init = prob.start.U
+            t_ms = perf_counter() - t
+        tm["prediction"] += t_pred
+        tm["snapshot"] += t_snap
+        tm["multi_start"] += t_ms
+        tm["setup"] += perf_counter() - t_in - t_pred - t_snap - t_ms
         return prob
 
     def _previous_input(self, s0: FloatArray) -> FloatArray | None:
@@ -714,10 +742,31 @@ class RiskMPC:
 
     def solve(self, prob: StepProblem) -> SQPResult:
         """Run the SQP (or the single tracking QP) on ``prob``."""
+        t_in = perf_counter()
+        osqp_in = self.qp.osqp_s
+        try:
+            return self._solve(prob)
+        finally:
+            t_sqp = perf_counter() - t_in
+            t_qp, t_osqp = self._t_qp, self.qp.osqp_s - osqp_in
+            tm = self.timing
+            tm["osqp"] += t_osqp
+            tm["qp_build"] += t_qp - t_osqp
+            tm["line_search"] += t_sqp - t_qp
+
+    def _qp(self, d: QPInputs) -> QPResult:
+        """``self.qp.solve(d)``, timed into the step's QP time."""
+        t = perf_counter()
+        r = self.qp.solve(d)
+        self._t_qp += perf_counter() - t
+        return r
+
+    def _solve(self, prob: StepProblem) -> SQPResult:
         p = self.params
         U = prob.U_init
+        self._t_qp = 0.0
         if not (self.risk_in_cost and prob.pred.shape[1] > 0):
-            r = self.qp.solve(prob.qp_inputs())
+            r = self._qp(prob.qp_inputs())
             if not r.ok:
                 return SQPResult(ok=False, U=r.U, passes=1, iterations=r.iterations,
                                  status=r.status)
@@ -743,6 +792,7 @@ class RiskMPC:
         mu = 0.0
         for _ in range(p.sqp_max_passes):
             passes += 1
+            t = perf_counter()
             P_bar = S[1:, :2]
             curv = beta * np.asarray(ev.curv, dtype=float)
             grad = np.asarray(ev.grad, dtype=float)
@@ -750,7 +800,8 @@ class RiskMPC:
             CP = curv[:, :, 0] * P_bar[:, :1]
             CP += curv[:, :, 1] * P_bar[:, 1:]
             risk_q = gamma * (grad - CP)
-            r = self.qp.solve(prob.qp_inputs(risk_H=risk_H, risk_q=risk_q, prox=mu, U_prox=U))
+            self._t_qp += perf_counter() - t
+            r = self._qp(prob.qp_inputs(risk_H=risk_H, risk_q=risk_q, prox=mu, U_prox=U))
             iters += r.iterations
             status = r.status
             if not r.ok:
@@ -827,11 +878,20 @@ class RiskMPC:
 
     def step(self, obs: Observation) -> Command:
         """Plan from ``obs``; see the module docstring."""
-        t0 = time.perf_counter()
+        t0 = self.start_timing()
         prob = self.prepare(obs)
         self.last_problem = prob
-        res = self.not_run("not run (contact)") if self.contact(obs) else self.solve(prob)
+        t = perf_counter()
+        contact = self.contact(obs)
+        self.timing["floor"] += perf_counter() - t
+        res = self.not_run("not run (contact)") if contact else self.solve(prob)
         return self.finish(obs, prob, res, t0)
+
+    def start_timing(self) -> float:
+        """Start a step's :attr:`timing` (all phases 0); returns its start time
+        (``time.perf_counter``), the ``t0`` of :meth:`finish`."""
+        self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
+        return perf_counter()
 
     def finish(self, obs: Observation, prob: StepProblem, res: SQPResult, t0: float
                ) -> Command:
@@ -840,6 +900,8 @@ class RiskMPC:
         automatic emergency brake (:meth:`aeb`) or a fallback (:meth:`fallback`, after a
         failed solve) takes the step; updates the warm start and the counters."""
         p = self.params
+        tm = self.timing
+        t_floor = perf_counter()
         self.steps += 1
         aeb = "contact" if self.contact(obs) else ""
         if aeb:
@@ -860,18 +922,24 @@ class RiskMPC:
         plan = rollout(prob.s0, U, p.dt)
         self._U_prev = U
         self._u_applied = U[0].copy()
+        t = perf_counter()
+        tm["floor"] += t - t_floor
         diag = self._diagnostics(obs, prob, res, plan)
         diag["qp_status"] = res.status
         diag["aeb"] = aeb
         diag["aeb_steps"] = int(self.aeb_steps)
+        end = perf_counter()
+        tm["diagnostics"] += end - t
+        tm["total"] = end - t0
         return Command(
             accel=float(U[0, 0]),
             v_lat=float(U[0, 1]),
             plan=plan,
             status=status,
             iterations=int(res.iterations),
-            solve_time_s=time.perf_counter() - t0,
+            solve_time_s=end - t0,
             diagnostics=diag,
+            timing=tm,
         )
 
     def fallback(self, obs: Observation, prob: StepProblem) -> tuple[str, FloatArray]:

@@ -17,6 +17,7 @@ explicit (possibly zero) entries. ``A`` never changes.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,6 +119,9 @@ class _Base:
         self.solver: osqp.OSQP | None = None
         self._core = None
         self.Q, self.QN, self.R, self.Rd = weights(p)
+        #: Wall time [s] spent in OSQP (setup, data update and solve) since construction;
+        #: the controllers take differences of it for their per-step timing.
+        self.osqp_s = 0.0
 
     def reset(self) -> None:
         """Drop the OSQP object (a new run sets it up again on its first solve)."""
@@ -136,6 +140,7 @@ class _Base:
             # OSQP refuses such data (at setup with an exception; an update would be ignored
             # and the previous problem solved): report it as the infeasibility it is.
             return np.full(self.n, np.nan), False, "primal infeasible (crossing bounds)", 0
+        t0 = time.perf_counter()
         if self.solver is None:
             self.solver = osqp.OSQP()
             P = self._P_pattern.copy()
@@ -162,6 +167,7 @@ class _Base:
                 core.update_data_mat(P_x=P_data, P_i=None, A_x=None, A_i=None)
             core.solve()
             info, x = core.info, core.solution.x
+        self.osqp_s += time.perf_counter() - t0
         self._first = False
         ok = int(info.status_val) == _SOLVED
         return np.array(x), ok, str(info.status), int(info.iter)

@@ -80,3 +80,23 @@ def test_not_run_result() -> None:
     assert (r.ok, r.U, r.passes, r.iterations, r.status) == (False, None, 0, 0,
                                                               "not run (contact)")
     assert np.isnan(r.J)
+
+
+@pytest.mark.parametrize("name", ["mpc", "cbf", "erpf"])
+def test_step_timing_covers_the_step_in_disjoint_phases(name) -> None:
+    from erpf_sumo.control.mpc import TIMING_KEYS
+
+    ctrl, w = _warm(name, steps=3)
+    cmd = ctrl.step(w.observe())
+    tm = cmd.timing
+    want = set(TIMING_KEYS) | ({"filter"} if name == "cbf" else set())
+    assert set(tm) == want
+    assert all(v >= 0.0 for v in tm.values())
+    assert tm["total"] == cmd.solve_time_s
+    assert tm["osqp"] > 0.0  # a QP was solved
+    assert (tm["multi_start"] > 0.0) == (name == "erpf")
+    parts = sum(v for k, v in tm.items() if k != "total")
+    # disjoint intervals inside the step: at most the whole, and most of it (the gaps
+    # between them are a few statements)
+    assert 0.5 * tm["total"] <= parts <= tm["total"] * (1 + 1e-9)
+    assert ctrl.step(w.observe()).timing is not tm  # a fresh record per step
