@@ -5,7 +5,9 @@ density, and the SQP against SLSQP on the same nonconvex ERPF problem.
 "iterations_median", "osqp_ms", "step_over_osqp", "breakdown_ms", ...}}}, "flops": {...},
 "meta": {...}}``: ``osqp_ms`` is the median OSQP time (update + solve) per control step,
 ``step_over_osqp`` the median step over it, ``breakdown_ms`` the median of each phase of
-``Command.timing`` (:data:`erpf_sumo.control.mpc.TIMING_KEYS`); for ``erpf`` each density
+``Command.timing`` (:data:`erpf_sumo.control.mpc.TIMING_KEYS`), ``report_ms`` the median
+time to read a step's diagnostics as the runner logs them, after the step (for ``mpc`` and
+``cbf`` their risk snapshot, deferred to that read); for ``erpf`` each density
 also carries ``slsqp_ratio`` (SLSQP wall time / our WHOLE control step: snapshot,
 multi-start, SQP passes, diagnostics), ``slsqp_ratio_sqp`` (SLSQP / our SQP passes alone, on
 the closed loop's own problem from the same start, the controller's multi-start pick) and
@@ -57,7 +59,7 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
     ctrl = make_controller(name)
     w = world(m)
     ctrl.reset()
-    times, iters, passes, cpu, timing = [], [], [], [], []
+    times, iters, passes, cpu, timing, report = [], [], [], [], [], []
     snaps = []
     collided = False
     for i in range(STEPS):
@@ -69,6 +71,10 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
         cpu.append(time.thread_time() - c0)
         times.append(cmd.solve_time_s)
         timing.append(cmd.timing)
+        r0 = time.perf_counter()
+        for _ in cmd.diagnostics.items():  # as the runner logs them (mpc, cbf: the snapshot)
+            pass
+        report.append(time.perf_counter() - r0)
         iters.append(cmd.iterations)
         passes.append(cmd.diagnostics["sqp_passes"])
         w.advance(cmd, ctrl.params.dt)
@@ -81,6 +87,7 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
         "osqp_ms": osqp_ms,
         "step_over_osqp": float(np.median(t)) / osqp_ms,
         "breakdown_ms": {k: float(np.median(v)) for k, v in phases.items() if k != "total"},
+        "report_ms": float(np.median(report[1:]) * 1e3),
         "p95_ms": float(np.percentile(t, 95)),
         "cpu_median_ms": float(np.median(cpu[1:]) * 1e3),
         "iterations_median": float(np.median(iters[1:])),

@@ -14,7 +14,7 @@ speeds in m/s, times in s. The SUMO x-y to road-frame mapping lives in
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, MutableMapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -233,10 +233,11 @@ class Command:
         Total OSQP iterations over all SQP passes this step.
     solve_time_s : float [s]
         Wall time of the whole control step (all passes).
-    diagnostics : dict
+    diagnostics : mapping
         Per-neighbour arrays keyed by name (``eta``, ``ef``, ``a``, ``b``, ``ttc``, ``twh``,
         ``risk``), aligned with ``Observation.neighbours.ids``; and scalars such as
-        ``sqp_passes`` and ``objective``.
+        ``sqp_passes`` and ``objective``. A dict, or a mapping that computes some entries
+        when first read (:class:`erpf_sumo.control.diagnostics.Diagnostics`).
     timing : dict[str, float]
         Wall time [s] of the step's phases, keyed by phase (the MPC controllers:
         :data:`erpf_sumo.control.mpc.TIMING_KEYS`); for profiling, not logged by the runner.
@@ -248,7 +249,7 @@ class Command:
     status: str = "solved"
     iterations: int = 0
     solve_time_s: float = 0.0
-    diagnostics: dict[str, Any] = field(default_factory=dict)
+    diagnostics: MutableMapping[str, Any] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
 
     @property

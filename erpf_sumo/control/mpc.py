@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from erpf_sumo.control.base import Command, Observation
+from erpf_sumo.control.diagnostics import DeferredSnapshots, Diagnostics, PendingSnapshot
 from erpf_sumo.control.model import (
     NU,
     reference,
@@ -59,6 +60,8 @@ FloatArray = NDArray[np.float64]
 FEAS_TOL = 1e-3
 
 DIAG_KEYS = ("eta", "ef", "a", "b", "ttc", "twh", "risk")
+#: The per-neighbour entries of the risk snapshot in ``Command.diagnostics``, in order.
+SNAPSHOT_KEYS = DIAG_KEYS + ("dbar", "d")
 
 #: Phases of :attr:`Command.timing` [s]: the neighbours' prediction (and the floor's), the
 #: risk snapshot (history, TTC, ellipses), the rest of the problem set-up (reference, road
@@ -166,6 +169,9 @@ class StepProblem:
     SQP's start, the multi-start's pick ``start`` when it ran. ``front`` indexes the
     neighbours ahead in the ego's path (the floor's emergency test); ``half`` and
     ``pred_floor`` are set only where the floor is used (risk in the cost, floor > 0).
+    ``snap`` is the risk snapshot where the risk is in the cost; a controller that only
+    reports the risk (``mpc``, ``cbf``) has ``snap`` None and takes its snapshot when its
+    diagnostics are read (``risk_report``, :mod:`.diagnostics`).
     """
 
     s0: FloatArray
@@ -186,6 +192,7 @@ class StepProblem:
     v_cap_k: FloatArray | None = None  # (N,) the plain speed bound, min(v_max, road's limit)
     half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
+    risk_report: PendingSnapshot | None = None  # without risk in the cost: snap deferred
 
     def start_eval(self) -> tuple[float, Any, FloatArray] | None:
         """(J, ev, S) of ``U_init`` when the multi-start evaluated it already, else None."""
@@ -233,6 +240,7 @@ class RiskMPC:
         self.risk_in_cost = bool(risk_in_cost and risk is not None)
         self.predictor: Predictor = predictor if predictor is not None else ConstantVelocity()
         self.qp = make_qp(params)
+        self._deferred = None if risk is None or self.risk_in_cost else DeferredSnapshots(risk)
         self._precompute()
         self.last_problem: StepProblem | None = None
         self.reset()
@@ -241,6 +249,8 @@ class RiskMPC:
     def reset(self) -> None:
         """Forget histories, warm starts and counters; the QP is set up again on first use."""
         self.qp.reset()
+        if self._deferred is not None:  # the last run's reports keep their own values
+            self._deferred.flush()
         if self.risk is not None:
             self.risk.reset()
         self._U_prev: FloatArray | None = None
@@ -592,15 +602,16 @@ class RiskMPC:
         t = perf_counter()
         pred = self.predictor.predict(nb, p.N, p.dt)
         t_pred = perf_counter() - t
-        snap = None
+        snap = report = None
         t = perf_counter()
         if self.risk is not None:
-            snap = self.risk.snapshot(
-                obs.t, obs.x, obs.y, obs.v, obs.ego_length, obs.ego_width,
-                nb.ids, np.asarray(nb.x, float), np.asarray(nb.y, float),
-                np.asarray(nb.vx, float), np.asarray(nb.vy, float),
-                np.asarray(nb.length, float), np.asarray(nb.width, float),
-            )
+            args = (obs.t, obs.x, obs.y, obs.v, obs.ego_length, obs.ego_width, nb.ids,
+                    *(np.array(a, dtype=float) for a in (nb.x, nb.y, nb.vx, nb.vy, nb.length,
+                                                          nb.width)))
+            if self._deferred is None:
+                snap = self.risk.snapshot(*args)
+            else:  # only reported: taken when the diagnostics are read
+                report = self._deferred.defer(args)
         t_snap = perf_counter() - t
         y_ref, v1_cap, ef_hit = obs.y_ref, None, False
         if snap is not None and self.risk_in_cost and len(nb) > 0:
@@ -609,6 +620,7 @@ class RiskMPC:
         prob = StepProblem(
             s0=s0, s_ref=s_ref, u_prev=self._previous_input(s0),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
+            risk_report=report,
         )
         edges, prob.v_cap_k = self.road_bounds(obs, s0, prob.U_init)
         prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi, prob.v_cap_k,
@@ -960,7 +972,7 @@ class RiskMPC:
         return "fallback-emergency", U
 
     def _diagnostics(self, obs: Observation, prob: StepProblem, res: SQPResult,
-                     plan: FloatArray) -> dict[str, Any]:
+                     plan: FloatArray) -> Diagnostics:
         m = len(obs.neighbours)
         diag: dict[str, Any] = {
             "controller": self.name,
@@ -973,14 +985,37 @@ class RiskMPC:
         }
         snap = prob.snap
         if snap is not None and m > 0:
-            for k, v in snap.diagnostics().items():
-                diag[k] = np.asarray(v, dtype=float).copy()
+            _snapshot_entries(diag, snap)
             ev = res.ev
             if self.risk_in_cost and ev is not None and res.ok:
                 diag["risk_cost"] = np.asarray(ev.per_obstacle, dtype=float).copy()
             else:
                 diag["risk_cost"] = np.full(m, np.nan)
+        elif prob.risk_report is not None and m > 0:
+            # the snapshot is taken when its entries are first read (in key order here)
+            diag.update(dict.fromkeys(SNAPSHOT_KEYS))
+            diag["risk_cost"] = np.full(m, np.nan)
+            return Diagnostics(diag, frozenset(SNAPSHOT_KEYS),
+                               _ReportFill(self._deferred, prob.risk_report))
         else:
-            for k in DIAG_KEYS + ("dbar", "d", "risk_cost"):
+            for k in SNAPSHOT_KEYS + ("risk_cost",):
                 diag[k] = np.full(m, np.nan)
-        return diag
+        return Diagnostics(diag)
+
+
+def _snapshot_entries(diag: dict[str, Any], snap: Any) -> None:
+    """The snapshot's per-neighbour arrays (:data:`SNAPSHOT_KEYS`) into ``diag``, copied."""
+    for k, v in snap.diagnostics().items():
+        diag[k] = np.asarray(v, dtype=float).copy()
+
+
+class _ReportFill:
+    """Fills a step's snapshot entries from its deferred snapshot (see :mod:`.diagnostics`)."""
+
+    __slots__ = ("deferred", "rec")
+
+    def __init__(self, deferred: DeferredSnapshots, rec: PendingSnapshot) -> None:
+        self.deferred, self.rec = deferred, rec
+
+    def __call__(self, diag: dict[str, Any]) -> None:
+        _snapshot_entries(diag, self.deferred.take(self.rec))
