@@ -49,6 +49,7 @@ from erpf_sumo.control.safety import (
     emergency_plan,
     heading_bound,
     plan_clearance,
+    plan_clearance_each,
     plan_collides,
 )
 
@@ -260,6 +261,7 @@ class RiskMPC:
         self.steps = 0
         self.aeb_steps = 0
         self.aeb_latched = False
+        self._contact_obs: Observation | None = None
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
         self._t_qp = 0.0
 
@@ -420,18 +422,15 @@ class RiskMPC:
         C = cand.shape[0]
         S = self.rollout_many(prob.s0, cand)
         Jt = self.tracking_many(S, cand, prob)
-        m = prob.pred.shape[1]
         N = p.N
         # risk on every stride-th step (k = stride, 2 stride, ..), weighted by the stride;
         # candidate 0 on every step (rows 0..N-1), the others strided (rows N..)
         st = p.multi_start_stride
-        ks = np.arange(st, N + 1, st)
+        ks = self._ks
         nk = ks.size
-        ego = np.concatenate([S[0, 1:, :2], S[1:, ks, :2].reshape(-1, 2)])
-        obs = np.concatenate([
-            prob.pred[1:],
-            np.broadcast_to(prob.pred[None, ks], (C - 1, nk, m, 2)).reshape(-1, m, 2),
-        ])
+        rows = self._rank_rows(C)
+        ego = S[:, :, :2].reshape(-1, 2)[rows[0]]
+        obs = prob.pred[rows[1]]  # (N + (C-1) nk, M, 2)
         ev = self.risk.evaluate(prob.snap, ego, obs)
         per = np.asarray(ev.per_step)
         score = Jt.copy()
@@ -439,14 +438,14 @@ class RiskMPC:
         score[1:] += p.gamma * st * per[N:].reshape(C - 1, nk).sum(axis=1)
         if p.clearance_floor > 0.0:
             # the least shortfall below the floor first (1 mm bins), then the score
-            short_all = self.shortfall(S, prob)
+            short_all, front_all = self.shortfalls(S, prob)
             short = np.round(short_all, 3)
             score[short > short.min()] = np.inf
         i = int(np.argmin(score))
         short_i, front = 0.0, np.inf
         if p.clearance_floor > 0.0:
             short_i = float(short_all[i])
-            front = float(np.min(self.front_shortfall(S, prob)))
+            front = float(np.min(front_all))
         if i == 0:
             from erpf_sumo.risk.model import RiskEval
 
@@ -455,6 +454,19 @@ class RiskMPC:
             return StartPick(0, cand[0], float(Jt[0] + p.gamma * ev0.value), ev0, S[0],
                              short_i, front)
         return StartPick(i, cand[i], shortfall=short_i, front_shortfall=front)
+
+    def _rank_rows(self, C: int) -> NDArray[np.intp]:
+        """(2, N + (C-1) nk): rows of the candidates' states (C (N+1) of them) and of the
+        prediction (N+1) the ranking evaluates: candidate 0 at k = 1..N, the others at the
+        strided k (cached per C)."""
+        rows = self._rank_cache.get(C)
+        if rows is None:
+            N1, ks = self.params.N + 1, self._ks
+            c = np.arange(1, C)[:, None]
+            ego = np.concatenate([np.arange(1, N1), (c * N1 + ks).reshape(-1)])
+            pred = np.concatenate([np.arange(1, N1), np.tile(ks, C - 1)])
+            rows = self._rank_cache[C] = np.stack([ego, pred])
+        return rows
 
     def shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m]: max(floor - the
@@ -468,6 +480,22 @@ class RiskMPC:
         k = self._floor_k
         clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1], prob.half)
         return np.maximum(floor - clr, 0.0)
+
+    def shortfalls(self, S: FloatArray, prob: StepProblem) -> tuple[FloatArray, FloatArray]:
+        """(:meth:`shortfall`, :meth:`front_shortfall`) of plans (..., N+1, 3), from one
+        evaluation of the clearances to each neighbour (the same values)."""
+        floor = self.params.clearance_floor
+        if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
+            z = np.zeros(S.shape[:-2])
+            return z, z.copy()
+        k = self._floor_k
+        each = plan_clearance_each(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
+                                   prob.half)
+        short = np.maximum(floor - each.min(axis=-1), 0.0)
+        front = prob.front
+        if front is None or front.size == 0:
+            return short, np.zeros(S.shape[:-2])
+        return short, np.maximum(floor - each[..., front].min(axis=-1), 0.0)
 
     def front_shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """:meth:`shortfall` against the neighbours ahead in the ego's path only
@@ -490,7 +518,9 @@ class RiskMPC:
             v[0] = v0
             v[1:] = v0 + self.params.dt * np.cumsum(U[:, 0])
             b = heading_bound(v, t)
-            U[:, 1] = np.clip(U[:, 1], -b, b)
+            vy = U[:, 1]
+            np.maximum(vy, -b, out=vy)
+            np.minimum(vy, b, out=vy)
         return U
 
     def _precompute(self) -> None:
@@ -515,6 +545,9 @@ class RiskMPC:
         self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
+        self._feas_w = np.empty(11 * N)  # feasible()'s violations
+        self._ks = np.arange(p.multi_start_stride, N + 1, p.multi_start_stride)
+        self._rank_cache: dict[int, NDArray[np.intp]] = {}
         self._lanes_key: tuple[float, ...] | None = None
         self._lanes_arr = np.zeros(0)
 
@@ -572,22 +605,37 @@ class RiskMPC:
                  ) -> bool:
         """Inputs, step changes and states within their bounds (+ ``tol``)."""
         p = self.params
-        dU = U[1:] - U[:-1]
-        d0 = -1.0 if prob.u_prev is None else float(
-            np.max(np.abs(U[0] - prob.u_prev) - self._du_max))
+        N = p.N
+        # every violation into one buffer, one reduction: (2, N, 2) input box, (N-1, 2)
+        # step changes, (2,) the first change, (5, N) road edges, speed >= 0, speed bound
+        # and heading bound
+        w = self._feas_w
+        box = w[: 4 * N].reshape(2, N, 2)
+        np.subtract(self._u_lo, U, out=box[0])
+        np.subtract(U, self._u_hi, out=box[1])
+        du = w[4 * N : 6 * N - 2].reshape(N - 1, 2)
+        np.subtract(U[1:], U[:-1], out=du)
+        np.abs(du, out=du)
+        du -= self._du_max
+        d0 = w[6 * N - 2 : 6 * N]
+        if prob.u_prev is None:
+            d0[:] = -1.0
+        else:
+            np.subtract(U[0], prob.u_prev, out=d0)
+            np.abs(d0, out=d0)
+            d0 -= self._du_max
+        st = w[6 * N :].reshape(5, N)
         y, v = S[1:, 1], S[1:, 2]
-        y_lo = prob.y_lo if prob.y_lo_k is None else prob.y_lo_k
-        y_hi = prob.y_hi if prob.y_hi_k is None else prob.y_hi_k
-        v_hi = p.v_max if prob.v_hi_k is None else prob.v_hi_k
-        worst = max(
-            float(np.max(self._u_lo - U)), float(np.max(U - self._u_hi)),
-            float(np.max(np.abs(dU) - self._du_max)), d0,
-            float(np.max(y_lo - y)), float(np.max(y - y_hi)),
-            -float(v.min()), float(np.max(v - v_hi)),
-        )
+        np.subtract(prob.y_lo if prob.y_lo_k is None else prob.y_lo_k, y, out=st[0])
+        np.subtract(y, prob.y_hi if prob.y_hi_k is None else prob.y_hi_k, out=st[1])
+        np.negative(v, out=st[2])
+        np.subtract(v, p.v_max if prob.v_hi_k is None else prob.v_hi_k, out=st[3])
         if np.isfinite(p.tan_psi):
-            worst = max(worst, float(np.max(np.abs(U[:, 1]) - heading_bound(S[:, 2], p.tan_psi))))
-        return worst <= tol
+            np.abs(U[:, 1], out=st[4])
+            st[4] -= heading_bound(S[:, 2], p.tan_psi)
+        else:
+            st[4] = -1.0
+        return float(w.max()) <= tol
 
     # ------------------------------------------------------------------ the step
     def prepare(self, obs: Observation) -> StepProblem:
@@ -675,12 +723,13 @@ class RiskMPC:
     def contact(self, obs: Observation) -> bool:
         """True once the ego's footprint has overlapped a neighbour's in an observation of
         this run (latched until :meth:`reset`)."""
-        if not self.aeb_latched and len(obs.neighbours) > 0:
+        if not self.aeb_latched and len(obs.neighbours) > 0 and obs is not self._contact_obs:
+            self._contact_obs = obs  # checked once per observation
             nb = obs.neighbours
-            ego = np.array([[obs.x, obs.y]])
-            here = np.column_stack([np.asarray(nb.x, float), np.asarray(nb.y, float)])[None]
-            self.aeb_latched = plan_collides(ego, here, obs.ego_length, obs.ego_width,
-                                             nb.length, nb.width, 0.0, 0.0)
+            hx = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
+            hy = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
+            self.aeb_latched = bool(np.any((np.abs(np.asarray(nb.x, float) - obs.x) < hx)
+                                           & (np.abs(np.asarray(nb.y, float) - obs.y) < hy)))
         return self.aeb_latched
 
     def floor_emergency(self, prob: StepProblem, U: FloatArray, obs: Observation) -> bool:
@@ -695,11 +744,11 @@ class RiskMPC:
         if prob.start is not None and prob.start.front_shortfall <= SHORT_TOL:
             return False
         S = self.rollout(prob.s0, U)
-        if float(self.front_shortfall(S, prob)) <= SHORT_TOL:
+        short, front = self.shortfalls(S, prob)
+        if float(front) <= SHORT_TOL:
             return False
         S_brake = self.rollout(prob.s0, self.aeb(obs, prob))
-        return float(self.shortfall(S_brake, prob)) <= float(self.shortfall(S, prob)) + \
-            SHORT_TOL
+        return float(self.shortfall(S_brake, prob)) <= float(short) + SHORT_TOL
 
     def aeb(self, obs: Observation, prob: StepProblem) -> FloatArray:
         """The automatic-emergency-brake inputs (N, 2): :func:`.safety.aeb_inputs` towards

@@ -51,7 +51,11 @@ def stop_at_lane_centre(pred: FloatArray, y: FloatArray, vy: FloatArray,
     y = np.asarray(y, dtype=float)
     vy = np.asarray(vy, dtype=float)
     out = pred.copy()
-    if c.size == 0 or y.size == 0:
+    moving = np.flatnonzero(vy != 0.0)  # nothing to stop for the others
+    if c.size == 0 or moving.size == 0:
+        return out
+    if moving.size < y.size:
+        out[:, moving] = stop_at_lane_centre(pred[:, moving], y[moving], vy[moving], c)
         return out
     near = c[np.argmin(np.abs(y[:, None] - c[None, :]), axis=1)]  # (M,)
     up = vy > 0

@@ -59,13 +59,25 @@ def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -
     plan_xy = np.asarray(plan_xy, dtype=float)
     if pred_xy.shape[1] == 0:
         return np.full(plan_xy.shape[:-2], np.inf)
+    return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=(-2, -1)))
+
+
+def plan_clearance_each(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray
+                        ) -> FloatArray:
+    """:func:`plan_clearance` to each neighbour: (..., M), the minimum over the K steps
+    only (so its minimum over M is :func:`plan_clearance`, exactly) [m]."""
+    plan_xy = np.asarray(plan_xy, dtype=float)
+    return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=-2))
+
+
+def _clearance_sq(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
+    """Squared footprint clearances (..., K, M) (sqrt after the minimum: it is monotone)."""
     g = pred_xy - plan_xy[..., :, None, :]  # (..., K, M, 2)
     np.abs(g, out=g)
     g -= half
     np.maximum(g, 0.0, out=g)
     g *= g
-    sq = g[..., 0] + g[..., 1]  # squared clearance (..., K, M); sqrt after the minimum
-    return np.sqrt(sq.min(axis=(-2, -1)))
+    return g[..., 0] + g[..., 1]
 
 
 def emergency_inputs(v0: float, N: int, dt: float, a_min: float) -> FloatArray:

@@ -162,3 +162,45 @@ def test_floor_off_changes_nothing_without_neighbours_in_range() -> None:
 def test_negative_floor_settings_are_named(name: str) -> None:
     with pytest.raises(ValueError, match=name):
         MPCParams(**{name: -1.0})
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1.0, 9.0), st.sampled_from([0.0, 0.0, -1.3, 0.7, 2.0])),
+                min_size=1, max_size=6))
+def test_stop_at_lane_centre_treats_each_neighbour_alone(cars) -> None:
+    # neighbours without lateral speed keep their prediction; the others are stopped as if
+    # each were the only one
+    nb = neighbours([[10.0 * i, c[0]] for i, c in enumerate(cars)],
+                    [[20.0, c[1]] for c in cars])
+    pred = ConstantVelocity().predict(nb, 30, 0.1)
+    out = stop_at_lane_centre(pred, nb.y, nb.vy, CENTRES)
+    for i in range(len(cars)):
+        one = stop_at_lane_centre(pred[:, i : i + 1], nb.y[i : i + 1], nb.vy[i : i + 1],
+                                  CENTRES)
+        np.testing.assert_array_equal(out[:, i : i + 1], one)
+        if cars[i][1] == 0.0:
+            np.testing.assert_array_equal(out[:, i], pred[:, i])
+
+
+def test_clearance_to_each_neighbour_and_the_shortfalls_agree() -> None:
+    from erpf_sumo.control.safety import plan_clearance_each
+
+    rng = np.random.default_rng(3)
+    plans = rng.uniform(-5, 5, (4, 7, 2))
+    pred = rng.uniform(-5, 5, (7, 3, 2))
+    half = np.array([[2.5, 0.9], [3.0, 1.0], [2.0, 0.8]])
+    each = plan_clearance_each(plans, pred, half)
+    assert each.shape == (4, 3)
+    np.testing.assert_array_equal(each.min(axis=-1), plan_clearance(plans, pred, half))
+    # by hand for plan 0 and neighbour 1
+    g = np.maximum(np.abs(pred[:, 1] - plans[0]) - half[1], 0.0)
+    assert each[0, 1] == pytest.approx(np.hypot(g[:, 0], g[:, 1]).min(), abs=1e-12)
+    # the controller's pair from one evaluation equals the two separate ones
+    ctrl = make_controller("erpf")
+    nb = neighbours([[20.0, 1.75], [8.0, 5.25], [-10.0, 1.75]], [[25.0, 0.0]] * 3)
+    prob = ctrl.prepare(make_obs(nb=nb))
+    S = ctrl.rollout_many(prob.s0, ctrl.candidates(prob, np.array([1.75, 5.25])))
+    short, front = ctrl.shortfalls(S, prob)
+    np.testing.assert_array_equal(short, ctrl.shortfall(S, prob))
+    np.testing.assert_array_equal(front, ctrl.front_shortfall(S, prob))
+    assert prob.front.tolist() == [0] and short.max() > 0.0
