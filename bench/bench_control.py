@@ -5,10 +5,11 @@ density, and the SQP against SLSQP on the same nonconvex ERPF problem.
 "iterations_median", "osqp_ms", "step_over_osqp", "breakdown_ms", ...}}}, "flops": {...},
 "meta": {...}}``: ``osqp_ms`` is the median OSQP time (update + solve) per control step,
 ``step_over_osqp`` the median step over it, ``breakdown_ms`` the median of each phase of
-``Command.timing`` (:data:`erpf_sumo.control.mpc.TIMING_KEYS`), ``report_ms`` the median
-time to read a step's diagnostics as the runner logs them, after the step (for ``mpc`` and
-``cbf`` their risk snapshot, deferred to that read); for ``erpf`` each density
-also carries ``slsqp_ratio`` (SLSQP wall time / our WHOLE control step: snapshot,
+``Command.timing`` (:data:`erpf_sumo.control.mpc.TIMING_KEYS`), all three over the
+``qp_steps`` steps on which a QP ran (not those the emergency brake takes after a contact:
+``mpc`` drives into its leader here), ``report_ms`` the median time to read a step's
+diagnostics as the runner logs them, after the step (for ``mpc`` and ``cbf`` their risk
+snapshot, deferred to that read); for ``erpf`` each density also carries ``slsqp_ratio`` (SLSQP wall time / our WHOLE control step: snapshot,
 multi-start, SQP passes, diagnostics), ``slsqp_ratio_sqp`` (SLSQP / our SQP passes alone, on
 the closed loop's own problem from the same start, the controller's multi-start pick) and
 ``objective_gap``
@@ -80,13 +81,17 @@ def _closed_loop(name: str, m: int) -> dict[str, object]:
         w.advance(cmd, ctrl.params.dt)
         collided = collided or w.collided()
     t = np.array(times[1:]) * 1e3
-    phases = {k: 1e3 * np.array([tm[k] for tm in timing[1:]]) for k in timing[-1]}
-    osqp_ms = float(np.median(phases["osqp"]))
+    # the steps on which a QP ran (not those the emergency brake took after a contact)
+    phases = {k: 1e3 * np.array([tm.get(k, 0.0) for tm in timing[1:]]) for k in timing[-1]}
+    qp = phases["osqp"] > 0.0
+    osqp_ms = float(np.median(phases["osqp"][qp]))
     out: dict[str, object] = {
         "median_ms": float(np.median(t)),
         "osqp_ms": osqp_ms,
-        "step_over_osqp": float(np.median(t)) / osqp_ms,
-        "breakdown_ms": {k: float(np.median(v)) for k, v in phases.items() if k != "total"},
+        "step_over_osqp": float(np.median(t[qp])) / osqp_ms,
+        "qp_steps": int(qp.sum()),
+        "breakdown_ms": {k: float(np.median(v[qp])) for k, v in phases.items()
+                         if k != "total"},
         "report_ms": float(np.median(report[1:]) * 1e3),
         "p95_ms": float(np.percentile(t, 95)),
         "cpu_median_ms": float(np.median(cpu[1:]) * 1e3),

@@ -259,8 +259,7 @@ class CBFController:
                 if r.ok:
                     U = r.U
                     U[0] = u_f
-                    J, _, S = mpc.objective(U, prob)
-                    res = replace(res, U=U, S=S, J=J)
+                    res = replace(res, U=U)  # its objective: evaluated when read
                 else:
                     # the filtered u_0 has no admissible continuation: not a valid plan
                     res = replace(res, ok=False, status="cbf-replan-" + r.status)

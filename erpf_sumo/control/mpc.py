@@ -25,6 +25,7 @@ returned command keeps the heading bound |v_y| <= tan(psi_max) min(v_k, v_{k+1})
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from time import perf_counter
 from typing import Any, Protocol
@@ -136,9 +137,11 @@ class SQPResult:
     U : (N, 2) float or None
         The plan's inputs (a [m/s^2], v_y [m/s]); None when no QP was solved.
     S : (N+1, 3) float or None
-        Its states; None when no QP was solved.
+        Its states; None when no QP was solved, or for the single tracking QP.
     J : float
-        True objective at ``U`` (NaN when no QP was solved).
+        True objective at ``U``; NaN when no QP was solved, or for the single tracking QP
+        (no risk in the cost or nobody around), whose objective nothing but the
+        diagnostics needs: ``Command.diagnostics["objective"]`` evaluates it when read.
     ev : RiskEval or None
         Risk evaluation at ``U`` (None without risk in the cost).
     passes : int
@@ -831,8 +834,8 @@ class RiskMPC:
             if not r.ok:
                 return SQPResult(ok=False, U=r.U, passes=1, iterations=r.iterations,
                                  status=r.status)
-            J, _, S = self.objective(r.U, prob)
-            return SQPResult(ok=True, U=r.U, S=S, J=J, passes=1, iterations=r.iterations,
+            # J (a diagnostic only, not logged) is evaluated when the diagnostics are read
+            return SQPResult(ok=True, U=r.U, passes=1, iterations=r.iterations,
                              status=r.status)
 
         pre = prob.start_eval()
@@ -1023,6 +1026,7 @@ class RiskMPC:
     def _diagnostics(self, obs: Observation, prob: StepProblem, res: SQPResult,
                      plan: FloatArray) -> Diagnostics:
         m = len(obs.neighbours)
+        lazy_J = bool(res.ok and res.U is not None and math.isnan(res.J))
         diag: dict[str, Any] = {
             "controller": self.name,
             "sqp_passes": int(res.passes),
@@ -1044,11 +1048,14 @@ class RiskMPC:
             # the snapshot is taken when its entries are first read (in key order here)
             diag.update(dict.fromkeys(SNAPSHOT_KEYS))
             diag["risk_cost"] = np.full(m, np.nan)
-            return Diagnostics(diag, frozenset(SNAPSHOT_KEYS),
-                               _ReportFill(self._deferred, prob.risk_report))
+            return Diagnostics(diag, frozenset(SNAPSHOT_KEYS + ("objective",) * lazy_J),
+                               _ReportFill(self, prob, res.U if lazy_J else None,
+                                           prob.risk_report))
         else:
             for k in SNAPSHOT_KEYS + ("risk_cost",):
                 diag[k] = np.full(m, np.nan)
+        if lazy_J:
+            return Diagnostics(diag, frozenset({"objective"}), _ReportFill(self, prob, res.U))
         return Diagnostics(diag)
 
 
@@ -1059,12 +1066,18 @@ def _snapshot_entries(diag: dict[str, Any], snap: Any) -> None:
 
 
 class _ReportFill:
-    """Fills a step's snapshot entries from its deferred snapshot (see :mod:`.diagnostics`)."""
+    """Fills a step's diagnostics that are computed when read (see :mod:`.diagnostics`):
+    the objective of the tracking QP's plan ``U`` (if not None) and the snapshot entries of
+    the deferred snapshot ``rec`` (if not None)."""
 
-    __slots__ = ("deferred", "rec")
+    __slots__ = ("ctrl", "prob", "U", "rec")
 
-    def __init__(self, deferred: DeferredSnapshots, rec: PendingSnapshot) -> None:
-        self.deferred, self.rec = deferred, rec
+    def __init__(self, ctrl: RiskMPC, prob: StepProblem, U: FloatArray | None,
+                 rec: PendingSnapshot | None = None) -> None:
+        self.ctrl, self.prob, self.U, self.rec = ctrl, prob, U, rec
 
     def __call__(self, diag: dict[str, Any]) -> None:
-        _snapshot_entries(diag, self.deferred.take(self.rec))
+        if self.U is not None:
+            diag["objective"] = float(self.ctrl.objective(self.U, self.prob)[0])
+        if self.rec is not None:
+            _snapshot_entries(diag, self.ctrl._deferred.take(self.rec))

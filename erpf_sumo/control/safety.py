@@ -140,14 +140,16 @@ def aeb_inputs(
     v[1:] = np.maximum(v0 + dt * np.cumsum(a), 0.0)
     U = np.empty((N, 2))
     U[:, 0] = np.diff(v) / dt
-    b = np.minimum(heading_bound(v, tan_psi), vy_max)
+    b = np.minimum(heading_bound(v, tan_psi), vy_max).tolist()
     vy_prev = None if u_prev is None else float(u_prev[1])
-    for j in range(N):  # feedback on y: a short loop, on the fallback path only
+    vys = []
+    for bj in b:  # feedback on y: a short loop over Python floats, on the fallback path only
         vy = (y_centre - y) / AEB_TAU_Y
         if vy_prev is not None:
             vy = min(max(vy, vy_prev - dvy_max), vy_prev + dvy_max)
-        vy = min(max(vy, -b[j]), b[j])
-        U[j, 1] = vy
+        vy = min(max(vy, -bj), bj)
+        vys.append(vy)
         y += dt * vy
         vy_prev = vy
+    U[:, 1] = vys
     return U

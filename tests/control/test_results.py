@@ -70,9 +70,10 @@ def test_mpc_has_no_multi_start_and_a_tracking_only_result() -> None:
     assert prob.start is None and prob.front is None
     res = ctrl.solve(prob)
     assert res.ok and res.passes == 1 and res.ev is None
-    assert res.J == pytest.approx(ctrl.objective(res.U, prob)[0], rel=1e-12)
+    assert np.isnan(res.J) and res.S is None  # nothing but the diagnostics needs them
     cmd = ctrl.finish(w.observe(), prob, res, 0.0)
-    assert cmd.diagnostics["start"] == 0 and cmd.diagnostics["objective"] == res.J
+    assert cmd.diagnostics["start"] == 0
+    assert cmd.diagnostics["objective"] == ctrl.objective(res.U, prob)[0]  # when read
 
 
 def test_not_run_result() -> None:
