@@ -376,7 +376,7 @@ class RiskMPC:
         a_ramp = np.maximum(self._brake_targets, a0 - self._da_k)  # (2, N)
         v = np.empty((2, N + 1))
         v[:, 0] = prob.s0[2]
-        np.cumsum(a_ramp, axis=1, out=v[:, 1:])
+        a_ramp.cumsum(axis=1, out=v[:, 1:])
         v[:, 1:] *= dt
         v[:, 1:] += prob.s0[2]
         np.maximum(v, 0.0, out=v)
@@ -390,7 +390,7 @@ class RiskMPC:
         nv = 1 + L
         out = np.empty((3 * nv, N, NU))
         out[:nv, :, 0] = base[:, 0]
-        out[nv:, :, 0] = np.repeat((v[:, 1:] - v[:, :-1]) * (1.0 / dt), nv, axis=0)
+        out[nv:, :, 0] = ((v[:, 1:] - v[:, :-1]) * (1.0 / dt)).repeat(nv, axis=0)
         out[::nv, :, 1] = base[:, 1]
         if L:
             dy = (c - y0)[:, None]  # (L, 1)
@@ -406,11 +406,13 @@ class RiskMPC:
         if np.isfinite(t):  # each candidate's lateral speed within its own heading bound
             vc = np.empty((out.shape[0], N + 1))
             vc[:, 0] = prob.s0[2]
-            np.cumsum(out[:, :, 0], axis=1, out=vc[:, 1:])
+            out[:, :, 0].cumsum(axis=1, out=vc[:, 1:])
             vc[:, 1:] *= dt
             vc[:, 1:] += prob.s0[2]
             b = heading_bound(vc, t)
-            np.clip(out[:, :, 1], -b, b, out=out[:, :, 1])
+            vy = out[:, :, 1]
+            np.maximum(vy, -b, out=vy)
+            np.minimum(vy, b, out=vy)
         return out
 
     def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> StartPick:

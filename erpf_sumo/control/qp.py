@@ -136,7 +136,7 @@ class _Base:
         return state
 
     def _solve(self, P_data, q, lo, hi) -> tuple[FloatArray, bool, str, int]:
-        if np.any(lo > hi):
+        if (lo > hi).any():
             # OSQP refuses such data (at setup with an exception; an update would be ignored
             # and the previous problem solved): report it as the infeasibility it is.
             return np.full(self.n, np.nan), False, "primal infeasible (crossing bounds)", 0
