@@ -9,10 +9,10 @@ density, and the SQP against SLSQP on the same nonconvex ERPF problem.
 ``qp_steps`` steps on which a QP ran (not those the emergency brake takes after a contact:
 ``mpc`` drives into its leader here), ``report_ms`` the median time to read a step's
 diagnostics as the runner logs them, after the step (for ``mpc`` and ``cbf`` their risk
-snapshot, deferred to that read); for ``erpf`` each density also carries ``slsqp_ratio`` (SLSQP wall time / our WHOLE control step: snapshot,
-multi-start, SQP passes, diagnostics), ``slsqp_ratio_sqp`` (SLSQP / our SQP passes alone, on
-the closed loop's own problem from the same start, the controller's multi-start pick) and
-``objective_gap``
+snapshot, deferred to that read). For ``erpf`` each density also carries ``slsqp_ratio``
+(SLSQP wall time / our WHOLE control step: snapshot, multi-start, SQP passes,
+diagnostics), ``slsqp_ratio_sqp`` (SLSQP / our SQP passes alone, on the closed loop's own
+problem from the same start, the controller's multi-start pick) and ``objective_gap``
 ((J_ours - J_slsqp) / |J_slsqp| on the true nonconvex objective, the worst of 4 snapshots);
 ``*_cold`` variants solve the same instants from U = 0 as a first step, ``*_fd`` give SLSQP
 its default finite-difference gradient. ``python bench/bench_control.py`` prints a table.
