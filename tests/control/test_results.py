@@ -96,8 +96,10 @@ def test_step_timing_covers_the_step_in_disjoint_phases(name) -> None:
     assert tm["total"] == cmd.solve_time_s
     assert tm["osqp"] > 0.0  # a QP was solved
     assert (tm["multi_start"] > 0.0) == (name == "erpf")
+    for k in ("prediction", "setup", "qp_build", "line_search", "floor", "diagnostics"):
+        assert tm[k] > 0.0, k  # every phase of a solved step ran
     parts = sum(v for k, v in tm.items() if k != "total")
-    # disjoint intervals inside the step: at most the whole, and most of it (the gaps
-    # between them are a few statements)
-    assert 0.5 * tm["total"] <= parts <= tm["total"] * (1 + 1e-9)
+    # disjoint intervals inside the step: nothing counted twice (no assertion on how much of
+    # the step they cover: on a loaded machine a gap between them can be descheduled)
+    assert parts <= tm["total"] * (1 + 1e-9)
     assert ctrl.step(w.observe()).timing is not tm  # a fresh record per step
