@@ -25,14 +25,16 @@ returned command keeps the heading bound |v_y| <= tan(psi_max) min(v_k, v_{k+1})
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass
+from time import perf_counter
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from erpf_sumo.control.base import Command, Observation
+from erpf_sumo.control.diagnostics import DeferredSnapshots, Diagnostics, PendingSnapshot
 from erpf_sumo.control.model import (
     NU,
     reference,
@@ -42,12 +44,13 @@ from erpf_sumo.control.model import (
 )
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, Predictor, stop_at_lane_centre
-from erpf_sumo.control.qp import QPInputs, make_qp
+from erpf_sumo.control.qp import QPInputs, QPResult, make_qp
 from erpf_sumo.control.safety import (
     aeb_inputs,
     emergency_plan,
     heading_bound,
     plan_clearance,
+    plan_clearance_each,
     plan_collides,
 )
 
@@ -59,6 +62,19 @@ FloatArray = NDArray[np.float64]
 FEAS_TOL = 1e-3
 
 DIAG_KEYS = ("eta", "ef", "a", "b", "ttc", "twh", "risk")
+#: The per-neighbour entries of the risk snapshot in ``Command.diagnostics``, in order.
+SNAPSHOT_KEYS = DIAG_KEYS + ("dbar", "d")
+
+#: Phases of :attr:`Command.timing` [s]: the neighbours' prediction (and the floor's), the
+#: risk snapshot (history, TTC, ellipses), the rest of the problem set-up (reference, road
+#: and reachable bounds, EF response), the multi-start, the SQP's QP data and OSQP calls
+#: without OSQP itself ("qp_build"), OSQP's update + solve ("osqp"), the SQP's objective
+#: evaluations, model checks and line search ("line_search"), the contact / floor / AEB
+#: checks, fallbacks and the plan's clipping and rollout ("floor"), the diagnostics, and the
+#: whole step ("total"). ``cbf``
+#: adds its filter ("filter", without its OSQP time, which is in "osqp").
+TIMING_KEYS = ("prediction", "snapshot", "setup", "multi_start", "qp_build", "osqp",
+               "line_search", "floor", "diagnostics", "total")
 
 #: A neighbour ahead whose predicted side gap to the ego comes below this within the floor
 #: horizon is "in the ego's path": braking in lane acts on the clearance to it [m].
@@ -78,9 +94,89 @@ class RiskEvaluator(Protocol):
     def evaluate(self, snap: Any, ego_xy: FloatArray, obs_xy: FloatArray) -> Any: ...
 
 
+@dataclass(frozen=True, slots=True)
+class StartPick:
+    """The multi-start's choice (:meth:`RiskMPC.pick_start`).
+
+    Attributes
+    ----------
+    index : int
+        Row of :meth:`RiskMPC.candidates` picked; 0 is the shifted previous plan.
+    U : (N, 2) float
+        The picked inputs (``StepProblem.U_init`` after the pick).
+    J : float or None
+        True objective of the pick on the whole horizon, when it is candidate 0 (evaluated
+        in the ranking's call); None otherwise (the others are ranked on strided steps).
+    ev : RiskEval or None
+        Its risk evaluation (with ``J``).
+    S : (N+1, 3) float or None
+        Its states (with ``J``).
+    shortfall : float [m]
+        :meth:`RiskMPC.shortfall` of the pick (0 with the floor off).
+    front_shortfall : float [m]
+        The least :meth:`RiskMPC.front_shortfall` over all candidates (inf with the floor off).
+    """
+
+    index: int
+    U: FloatArray
+    J: float | None = None
+    ev: Any = None
+    S: FloatArray | None = None
+    shortfall: float = 0.0
+    front_shortfall: float = np.inf
+
+
+@dataclass(frozen=True, slots=True)
+class SQPResult:
+    """One :meth:`RiskMPC.solve` (the SQP, or the single tracking QP).
+
+    Attributes
+    ----------
+    ok : bool
+        A QP was solved (the plan ``U`` is a feasible QP solution).
+    U : (N, 2) float or None
+        The plan's inputs (a [m/s^2], v_y [m/s]); None when no QP was solved.
+    S : (N+1, 3) float or None
+        Its states; None when no QP was solved, or for the single tracking QP.
+    J : float
+        True objective at ``U``; NaN when no QP was solved, or for the single tracking QP
+        (no risk in the cost or nobody around), whose objective nothing but the
+        diagnostics needs: ``Command.diagnostics["objective"]`` evaluates it when read.
+    ev : RiskEval or None
+        Risk evaluation at ``U`` (None without risk in the cost).
+    passes : int
+        SQP passes (QP solves of the SQP loop).
+    iterations : int
+        OSQP iterations over all QP solves.
+    status : str
+        The last OSQP status ("solved", ...), or why no QP ran.
+    shortfall : float [m]
+        :meth:`RiskMPC.shortfall` of ``U`` (0 with the floor off or without risk in the cost).
+    """
+
+    ok: bool
+    U: FloatArray | None
+    S: FloatArray | None = None
+    J: float = np.nan
+    ev: Any = None
+    passes: int = 0
+    iterations: int = 0
+    status: str = "not run"
+    shortfall: float = 0.0
+
+
 @dataclass
 class StepProblem:
-    """Everything that defines one control step's optimisation problem (for benchmarks)."""
+    """Everything that defines one control step's optimisation problem (for benchmarks).
+
+    ``U_shift`` is the shifted previous plan (the fallback's first choice); ``U_init`` the
+    SQP's start, the multi-start's pick ``start`` when it ran. ``front`` indexes the
+    neighbours ahead in the ego's path (the floor's emergency test); ``half`` and
+    ``pred_floor`` are set only where the floor is used (risk in the cost, floor > 0).
+    ``snap`` is the risk snapshot where the risk is in the cost; a controller that only
+    reports the risk (``mpc``, ``cbf``) has ``snap`` None and takes its snapshot when its
+    diagnostics are read (``risk_report``, :mod:`.diagnostics`).
+    """
 
     s0: FloatArray
     s_ref: FloatArray
@@ -90,14 +186,24 @@ class StepProblem:
     pred: FloatArray  # (N+1, M, 2)
     snap: Any
     U_init: FloatArray  # (N, 2)
-    extra: dict[str, Any] = field(default_factory=dict)
+    U_shift: FloatArray | None = None  # (N, 2)
+    start: StartPick | None = None
+    ef_response: bool = False
+    front: NDArray[np.intp] | None = None
     y_lo_k: FloatArray | None = None  # (N,) reachable road bounds (see RiskMPC.reachable)
     y_hi_k: FloatArray | None = None
     v_hi_k: FloatArray | None = None
     v_cap_k: FloatArray | None = None  # (N,) the plain speed bound, min(v_max, road's limit)
     half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
-    # (half and pred_floor are set only where the floor is used: risk in the cost, floor > 0)
+    risk_report: PendingSnapshot | None = None  # without risk in the cost: snap deferred
+
+    def start_eval(self) -> tuple[float, Any, FloatArray] | None:
+        """(J, ev, S) of ``U_init`` when the multi-start evaluated it already, else None."""
+        st = self.start
+        if st is None or st.J is None or self.U_init is not st.U:
+            return None
+        return st.J, st.ev, st.S
 
     def qp_inputs(self, **kw: Any) -> QPInputs:
         """The QP data of this step (bounds per step), plus ``kw`` (risk terms, pins...)."""
@@ -138,6 +244,7 @@ class RiskMPC:
         self.risk_in_cost = bool(risk_in_cost and risk is not None)
         self.predictor: Predictor = predictor if predictor is not None else ConstantVelocity()
         self.qp = make_qp(params)
+        self._deferred = None if risk is None or self.risk_in_cost else DeferredSnapshots(risk)
         self._precompute()
         self.last_problem: StepProblem | None = None
         self.reset()
@@ -146,6 +253,8 @@ class RiskMPC:
     def reset(self) -> None:
         """Forget histories, warm starts and counters; the QP is set up again on first use."""
         self.qp.reset()
+        if self._deferred is not None:  # the last run's reports keep their own values
+            self._deferred.flush()
         if self.risk is not None:
             self.risk.reset()
         self._U_prev: FloatArray | None = None
@@ -155,6 +264,9 @@ class RiskMPC:
         self.steps = 0
         self.aeb_steps = 0
         self.aeb_latched = False
+        self._contact_obs: Observation | None = None
+        self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
+        self._t_qp = 0.0
 
     # ------------------------------------------------------------------ helpers
     def _bounds(self, obs: Observation) -> tuple[float, float]:
@@ -264,7 +376,7 @@ class RiskMPC:
         a_ramp = np.maximum(self._brake_targets, a0 - self._da_k)  # (2, N)
         v = np.empty((2, N + 1))
         v[:, 0] = prob.s0[2]
-        np.cumsum(a_ramp, axis=1, out=v[:, 1:])
+        a_ramp.cumsum(axis=1, out=v[:, 1:])
         v[:, 1:] *= dt
         v[:, 1:] += prob.s0[2]
         np.maximum(v, 0.0, out=v)
@@ -278,7 +390,7 @@ class RiskMPC:
         nv = 1 + L
         out = np.empty((3 * nv, N, NU))
         out[:nv, :, 0] = base[:, 0]
-        out[nv:, :, 0] = np.repeat((v[:, 1:] - v[:, :-1]) * (1.0 / dt), nv, axis=0)
+        out[nv:, :, 0] = ((v[:, 1:] - v[:, :-1]) * (1.0 / dt)).repeat(nv, axis=0)
         out[::nv, :, 1] = base[:, 1]
         if L:
             dy = (c - y0)[:, None]  # (L, 1)
@@ -294,37 +406,36 @@ class RiskMPC:
         if np.isfinite(t):  # each candidate's lateral speed within its own heading bound
             vc = np.empty((out.shape[0], N + 1))
             vc[:, 0] = prob.s0[2]
-            np.cumsum(out[:, :, 0], axis=1, out=vc[:, 1:])
+            out[:, :, 0].cumsum(axis=1, out=vc[:, 1:])
             vc[:, 1:] *= dt
             vc[:, 1:] += prob.s0[2]
             b = heading_bound(vc, t)
-            np.clip(out[:, :, 1], -b, b, out=out[:, :, 1])
+            vy = out[:, :, 1]
+            np.maximum(vy, -b, out=vy)
+            np.minimum(vy, b, out=vy)
         return out
 
-    def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> tuple[FloatArray, int]:
-        """The candidate of :meth:`candidates` with the lowest true objective, and its index.
+    def pick_start(self, prob: StepProblem, lane_centres: FloatArray) -> StartPick:
+        """The candidate of :meth:`candidates` with the lowest true objective.
 
         Candidate 0 (the initial guess) is evaluated on the whole horizon in the same call as
-        the others' strided samples; when it wins, that evaluation is kept in
-        ``prob.extra["start_eval"]`` so the SQP does not evaluate its start again.
+        the others' strided samples; when it wins, that evaluation is kept in the pick
+        (``J``, ``ev``, ``S``) so the SQP does not evaluate its start again.
         """
         p = self.params
         cand = self.candidates(prob, lane_centres)
         C = cand.shape[0]
         S = self.rollout_many(prob.s0, cand)
         Jt = self.tracking_many(S, cand, prob)
-        m = prob.pred.shape[1]
         N = p.N
         # risk on every stride-th step (k = stride, 2 stride, ..), weighted by the stride;
         # candidate 0 on every step (rows 0..N-1), the others strided (rows N..)
         st = p.multi_start_stride
-        ks = np.arange(st, N + 1, st)
+        ks = self._ks
         nk = ks.size
-        ego = np.concatenate([S[0, 1:, :2], S[1:, ks, :2].reshape(-1, 2)])
-        obs = np.concatenate([
-            prob.pred[1:],
-            np.broadcast_to(prob.pred[None, ks], (C - 1, nk, m, 2)).reshape(-1, m, 2),
-        ])
+        rows = self._rank_rows(C)
+        ego = S[:, :, :2].reshape(-1, 2)[rows[0]]
+        obs = prob.pred[rows[1]]  # (N + (C-1) nk, M, 2)
         ev = self.risk.evaluate(prob.snap, ego, obs)
         per = np.asarray(ev.per_step)
         score = Jt.copy()
@@ -332,20 +443,35 @@ class RiskMPC:
         score[1:] += p.gamma * st * per[N:].reshape(C - 1, nk).sum(axis=1)
         if p.clearance_floor > 0.0:
             # the least shortfall below the floor first (1 mm bins), then the score
-            short_all = self.shortfall(S, prob)
+            short_all, front_all = self.shortfalls(S, prob)
             short = np.round(short_all, 3)
             score[short > short.min()] = np.inf
         i = int(np.argmin(score))
+        short_i, front = 0.0, np.inf
         if p.clearance_floor > 0.0:
-            prob.extra["start_shortfall"] = float(short_all[i])
-            prob.extra["start_front_shortfall"] = float(np.min(self.front_shortfall(S, prob)))
+            short_i = float(short_all[i])
+            front = float(np.min(front_all))
         if i == 0:
             from erpf_sumo.risk.model import RiskEval
 
             ev0 = RiskEval(float(per[:N].sum()), ev.grad[:N], ev.curv[:N], per[:N],
                            ev.per_obstacle)
-            prob.extra["start_eval"] = (float(Jt[0] + p.gamma * ev0.value), ev0, S[0])
-        return cand[i], i
+            return StartPick(0, cand[0], float(Jt[0] + p.gamma * ev0.value), ev0, S[0],
+                             short_i, front)
+        return StartPick(i, cand[i], shortfall=short_i, front_shortfall=front)
+
+    def _rank_rows(self, C: int) -> NDArray[np.intp]:
+        """(2, N + (C-1) nk): rows of the candidates' states (C (N+1) of them) and of the
+        prediction (N+1) the ranking evaluates: candidate 0 at k = 1..N, the others at the
+        strided k (cached per C)."""
+        rows = self._rank_cache.get(C)
+        if rows is None:
+            N1, ks = self.params.N + 1, self._ks
+            c = np.arange(1, C)[:, None]
+            ego = np.concatenate([np.arange(1, N1), (c * N1 + ks).reshape(-1)])
+            pred = np.concatenate([np.arange(1, N1), np.tile(ks, C - 1)])
+            rows = self._rank_cache[C] = np.stack([ego, pred])
+        return rows
 
     def shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m]: max(floor - the
@@ -360,10 +486,26 @@ class RiskMPC:
         clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1], prob.half)
         return np.maximum(floor - clr, 0.0)
 
+    def shortfalls(self, S: FloatArray, prob: StepProblem) -> tuple[FloatArray, FloatArray]:
+        """(:meth:`shortfall`, :meth:`front_shortfall`) of plans (..., N+1, 3), from one
+        evaluation of the clearances to each neighbour (the same values)."""
+        floor = self.params.clearance_floor
+        if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
+            z = np.zeros(S.shape[:-2])
+            return z, z.copy()
+        k = self._floor_k
+        each = plan_clearance_each(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
+                                   prob.half)
+        short = np.maximum(floor - each.min(axis=-1), 0.0)
+        front = prob.front
+        if front is None or front.size == 0:
+            return short, np.zeros(S.shape[:-2])
+        return short, np.maximum(floor - each[..., front].min(axis=-1), 0.0)
+
     def front_shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """:meth:`shortfall` against the neighbours ahead in the ego's path only
-        (``prob.extra["front"]``): the clearance that braking in lane acts on [m]."""
-        front = prob.extra.get("front")
+        (``prob.front``): the clearance that braking in lane acts on [m]."""
+        front = prob.front
         if front is None or front.size == 0 or self.params.clearance_floor <= 0.0:
             return np.zeros(S.shape[:-2])
         k = self._floor_k
@@ -371,7 +513,7 @@ class RiskMPC:
                              prob.half[front])
         return np.maximum(self.params.clearance_floor - clr, 0.0)
 
-    def _clip(self, U: FloatArray, v0: float) -> FloatArray:
+    def clip_inputs(self, U: FloatArray, v0: float) -> FloatArray:
         """``U`` within the input box, and its lateral speeds within the heading bound of
         its own speeds from ``v0`` (exactly: v depends on a only)."""
         U = np.minimum(np.maximum(U, self._u_lo), self._u_hi)
@@ -381,7 +523,9 @@ class RiskMPC:
             v[0] = v0
             v[1:] = v0 + self.params.dt * np.cumsum(U[:, 0])
             b = heading_bound(v, t)
-            U[:, 1] = np.clip(U[:, 1], -b, b)
+            vy = U[:, 1]
+            np.maximum(vy, -b, out=vy)
+            np.minimum(vy, b, out=vy)
         return U
 
     def _precompute(self) -> None:
@@ -406,6 +550,9 @@ class RiskMPC:
         self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
+        self._feas_w = np.empty(11 * N)  # feasible()'s violations
+        self._ks = np.arange(p.multi_start_stride, N + 1, p.multi_start_stride)
+        self._rank_cache: dict[int, NDArray[np.intp]] = {}
         self._lanes_key: tuple[float, ...] | None = None
         self._lanes_arr = np.zeros(0)
 
@@ -463,40 +610,62 @@ class RiskMPC:
                  ) -> bool:
         """Inputs, step changes and states within their bounds (+ ``tol``)."""
         p = self.params
-        dU = U[1:] - U[:-1]
-        d0 = -1.0 if prob.u_prev is None else float(
-            np.max(np.abs(U[0] - prob.u_prev) - self._du_max))
+        N = p.N
+        # every violation into one buffer, one reduction: (2, N, 2) input box, (N-1, 2)
+        # step changes, (2,) the first change, (5, N) road edges, speed >= 0, speed bound
+        # and heading bound
+        w = self._feas_w
+        box = w[: 4 * N].reshape(2, N, 2)
+        np.subtract(self._u_lo, U, out=box[0])
+        np.subtract(U, self._u_hi, out=box[1])
+        du = w[4 * N : 6 * N - 2].reshape(N - 1, 2)
+        np.subtract(U[1:], U[:-1], out=du)
+        np.abs(du, out=du)
+        du -= self._du_max
+        d0 = w[6 * N - 2 : 6 * N]
+        if prob.u_prev is None:
+            d0[:] = -1.0
+        else:
+            np.subtract(U[0], prob.u_prev, out=d0)
+            np.abs(d0, out=d0)
+            d0 -= self._du_max
+        st = w[6 * N :].reshape(5, N)
         y, v = S[1:, 1], S[1:, 2]
-        y_lo = prob.y_lo if prob.y_lo_k is None else prob.y_lo_k
-        y_hi = prob.y_hi if prob.y_hi_k is None else prob.y_hi_k
-        v_hi = p.v_max if prob.v_hi_k is None else prob.v_hi_k
-        worst = max(
-            float(np.max(self._u_lo - U)), float(np.max(U - self._u_hi)),
-            float(np.max(np.abs(dU) - self._du_max)), d0,
-            float(np.max(y_lo - y)), float(np.max(y - y_hi)),
-            -float(v.min()), float(np.max(v - v_hi)),
-        )
+        np.subtract(prob.y_lo if prob.y_lo_k is None else prob.y_lo_k, y, out=st[0])
+        np.subtract(y, prob.y_hi if prob.y_hi_k is None else prob.y_hi_k, out=st[1])
+        np.negative(v, out=st[2])
+        np.subtract(v, p.v_max if prob.v_hi_k is None else prob.v_hi_k, out=st[3])
         if np.isfinite(p.tan_psi):
-            worst = max(worst, float(np.max(np.abs(U[:, 1]) - heading_bound(S[:, 2], p.tan_psi))))
-        return worst <= tol
+            np.abs(U[:, 1], out=st[4])
+            st[4] -= heading_bound(S[:, 2], p.tan_psi)
+        else:
+            st[4] = -1.0
+        return float(w.max()) <= tol
 
     # ------------------------------------------------------------------ the step
     def prepare(self, obs: Observation) -> StepProblem:
         """Validate ``obs`` and build this step's problem (updates the risk history once)."""
+        tm = self.timing
+        t_in = perf_counter()
         obs.validate()
         p = self.params
         s0 = np.array([obs.x, obs.y, obs.v], dtype=float)
         y_lo, y_hi = self._bounds(obs)
         nb = obs.neighbours
+        t = perf_counter()
         pred = self.predictor.predict(nb, p.N, p.dt)
-        snap = None
+        t_pred = perf_counter() - t
+        snap = report = None
+        t = perf_counter()
         if self.risk is not None:
-            snap = self.risk.snapshot(
-                obs.t, obs.x, obs.y, obs.v, obs.ego_length, obs.ego_width,
-                nb.ids, np.asarray(nb.x, float), np.asarray(nb.y, float),
-                np.asarray(nb.vx, float), np.asarray(nb.vy, float),
-                np.asarray(nb.length, float), np.asarray(nb.width, float),
-            )
+            args = (obs.t, obs.x, obs.y, obs.v, obs.ego_length, obs.ego_width, nb.ids,
+                    *(np.array(a, dtype=float) for a in (nb.x, nb.y, nb.vx, nb.vy, nb.length,
+                                                          nb.width)))
+            if self._deferred is None:
+                snap = self.risk.snapshot(*args)
+            else:  # only reported: taken when the diagnostics are read
+                report = self._deferred.defer(args)
+        t_snap = perf_counter() - t
         y_ref, v1_cap, ef_hit = obs.y_ref, None, False
         if snap is not None and self.risk_in_cost and len(nb) > 0:
             y_ref, v1_cap, ef_hit = self.ef_response(obs, snap)
@@ -504,6 +673,7 @@ class RiskMPC:
         prob = StepProblem(
             s0=s0, s_ref=s_ref, u_prev=self._previous_input(s0),
             y_lo=y_lo, y_hi=y_hi, pred=pred, snap=snap, U_init=self._initial_guess(),
+            risk_report=report,
         )
         edges, prob.v_cap_k = self.road_bounds(obs, s0, prob.U_init)
         prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi, prob.v_cap_k,
@@ -513,21 +683,29 @@ class RiskMPC:
             prob.v_hi_k[0] = min(prob.v_hi_k[0], v1_cap)
         if p.clearance_floor > 0.0 and self.risk_in_cost and len(nb) > 0:
             # only the SQP and its multi-start use the floor (not mpc's or cbf's nominal)
+            t = perf_counter()
             prob.pred_floor = stop_at_lane_centre(pred, nb.y, nb.vy, obs.road.lane_centres)
+            t_pred += perf_counter() - t
             prob.half = 0.5 * np.column_stack([
                 obs.ego_length + np.asarray(nb.length, dtype=float),
                 obs.ego_width + np.asarray(nb.width, dtype=float)])
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)
             k = self._floor_k
             gap = np.abs(prob.pred_floor[: k + 1, :, 1] - obs.y) - prob.half[:, 1]
-            prob.extra["front"] = np.flatnonzero(
+            prob.front = np.flatnonzero(
                 (np.asarray(nb.x, dtype=float) > obs.x) & (gap.min(axis=0) < PATH_SIDE_GAP))
-        prob.extra["start"] = 0
-        prob.extra["ef_response"] = ef_hit
-        prob.extra["U_shift"] = prob.U_init
+        prob.ef_response = ef_hit
+        prob.U_shift = prob.U_init
+        t_ms = 0.0
         if p.multi_start and self.risk_in_cost and len(nb) > 0:
-            prob.U_init, prob.extra["start"] = self.pick_start(prob, obs.road.lane_centres)
-            prob.extra["start_U"] = prob.U_init
+            t = perf_counter()
+            prob.start = self.pick_start(prob, obs.road.lane_centres)
+            prob.U_init = prob.start.U
+            t_ms = perf_counter() - t
+        tm["prediction"] += t_pred
+        tm["snapshot"] += t_snap
+        tm["multi_start"] += t_ms
+        tm["setup"] += perf_counter() - t_in - t_pred - t_snap - t_ms
         return prob
 
     def _previous_input(self, s0: FloatArray) -> FloatArray | None:
@@ -550,12 +728,13 @@ class RiskMPC:
     def contact(self, obs: Observation) -> bool:
         """True once the ego's footprint has overlapped a neighbour's in an observation of
         this run (latched until :meth:`reset`)."""
-        if not self.aeb_latched and len(obs.neighbours) > 0:
+        if not self.aeb_latched and len(obs.neighbours) > 0 and obs is not self._contact_obs:
+            self._contact_obs = obs  # checked once per observation
             nb = obs.neighbours
-            ego = np.array([[obs.x, obs.y]])
-            here = np.column_stack([np.asarray(nb.x, float), np.asarray(nb.y, float)])[None]
-            self.aeb_latched = plan_collides(ego, here, obs.ego_length, obs.ego_width,
-                                             nb.length, nb.width, 0.0, 0.0)
+            hx = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
+            hy = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
+            self.aeb_latched = bool(np.any((np.abs(np.asarray(nb.x, float) - obs.x) < hx)
+                                           & (np.abs(np.asarray(nb.y, float) - obs.y) < hy)))
         return self.aeb_latched
 
     def floor_emergency(self, prob: StepProblem, U: FloatArray, obs: Observation) -> bool:
@@ -567,14 +746,14 @@ class RiskMPC:
         room beside it) is kept. Risk-in-the-cost controllers with the floor on only."""
         if not self.risk_in_cost or self.params.clearance_floor <= 0.0:
             return False
-        if prob.extra.get("start_front_shortfall", np.inf) <= SHORT_TOL:
+        if prob.start is not None and prob.start.front_shortfall <= SHORT_TOL:
             return False
         S = self.rollout(prob.s0, U)
-        if float(self.front_shortfall(S, prob)) <= SHORT_TOL:
+        short, front = self.shortfalls(S, prob)
+        if float(front) <= SHORT_TOL:
             return False
         S_brake = self.rollout(prob.s0, self.aeb(obs, prob))
-        return float(self.shortfall(S_brake, prob)) <= float(self.shortfall(S, prob)) + \
-            SHORT_TOL
+        return float(self.shortfall(S_brake, prob)) <= float(short) + SHORT_TOL
 
     def aeb(self, obs: Observation, prob: StepProblem) -> FloatArray:
         """The automatic-emergency-brake inputs (N, 2): :func:`.safety.aeb_inputs` towards
@@ -587,10 +766,9 @@ class RiskMPC:
                           y_centre=y_c)
 
     @staticmethod
-    def not_run(status: str) -> dict[str, Any]:
+    def not_run(status: str) -> SQPResult:
         """A :meth:`solve` result for a step on which no QP was solved."""
-        return dict(ok=False, U=None, passes=0, iterations=0, qp_status=status, ev=None,
-                    J=np.nan)
+        return SQPResult(ok=False, U=None, status=status)
 
     def ef_response(self, obs: Observation, snap: Any) -> tuple[float, float | None, bool]:
         """The paper's response to a critical neighbour (EF > ef_threshold) ahead in the
@@ -628,34 +806,48 @@ class RiskMPC:
             y_ref += side * min(rp.ef_shift, room)
         return y_ref, cap, True
 
-    def solve(self, prob: StepProblem) -> dict[str, Any]:
-        """Run the SQP (or the single tracking QP) on ``prob``.
+    def solve(self, prob: StepProblem) -> SQPResult:
+        """Run the SQP (or the single tracking QP) on ``prob``."""
+        t_in = perf_counter()
+        osqp_in = self.qp.osqp_s
+        try:
+            return self._solve(prob)
+        finally:
+            t_sqp = perf_counter() - t_in
+            t_qp, t_osqp = self._t_qp, self.qp.osqp_s - osqp_in
+            tm = self.timing
+            tm["osqp"] += t_osqp
+            tm["qp_build"] += t_qp - t_osqp
+            tm["line_search"] += t_sqp - t_qp
 
-        Returns
-        -------
-        dict with ``ok`` (a QP was solved), ``U`` (N, 2), ``J``, ``ev``, ``passes``,
-        ``iterations``, ``qp_status``.
-        """
+    def _qp(self, d: QPInputs) -> QPResult:
+        """``self.qp.solve(d)``, timed into the step's QP time."""
+        t = perf_counter()
+        r = self.qp.solve(d)
+        self._t_qp += perf_counter() - t
+        return r
+
+    def _solve(self, prob: StepProblem) -> SQPResult:
         p = self.params
         U = prob.U_init
+        self._t_qp = 0.0
         if not (self.risk_in_cost and prob.pred.shape[1] > 0):
-            r = self.qp.solve(prob.qp_inputs())
-            out = dict(ok=r.ok, U=r.U, passes=1, iterations=r.iterations, qp_status=r.status,
-                       ev=None, J=np.nan)
-            if r.ok:
-                out["J"] = self.objective(r.U, prob)[0]
-            return out
+            r = self._qp(prob.qp_inputs())
+            if not r.ok:
+                return SQPResult(ok=False, U=r.U, passes=1, iterations=r.iterations,
+                                 status=r.status)
+            # J (a diagnostic only, not logged) is evaluated when the diagnostics are read
+            return SQPResult(ok=True, U=r.U, passes=1, iterations=r.iterations,
+                             status=r.status)
 
-        if "start_eval" in prob.extra and prob.U_init is prob.extra.get("start_U"):
-            J, ev, S = prob.extra["start_eval"]
-        else:
-            J, ev, S = self.objective(U, prob)
+        pre = prob.start_eval()
+        J, ev, S = self.objective(U, prob) if pre is None else pre
         feas = self.feasible(U, S, prob)
         floor_on = p.clearance_floor > 0.0
         short = 0.0
         if floor_on:  # the multi-start's value for its pick, unless the start was replaced
-            picked = prob.U_init is prob.extra.get("start_U")
-            short = prob.extra["start_shortfall"] if picked else float(self.shortfall(S, prob))
+            picked = prob.start is not None and prob.U_init is prob.start.U
+            short = prob.start.shortfall if picked else float(self.shortfall(S, prob))
         short_new = short
         ok = False
         iters = 0
@@ -666,6 +858,7 @@ class RiskMPC:
         mu = 0.0
         for _ in range(p.sqp_max_passes):
             passes += 1
+            t = perf_counter()
             P_bar = S[1:, :2]
             curv = beta * np.asarray(ev.curv, dtype=float)
             grad = np.asarray(ev.grad, dtype=float)
@@ -673,7 +866,8 @@ class RiskMPC:
             CP = curv[:, :, 0] * P_bar[:, :1]
             CP += curv[:, :, 1] * P_bar[:, 1:]
             risk_q = gamma * (grad - CP)
-            r = self.qp.solve(prob.qp_inputs(risk_H=risk_H, risk_q=risk_q, prox=mu, U_prox=U))
+            self._t_qp += perf_counter() - t
+            r = self._qp(prob.qp_inputs(risk_H=risk_H, risk_q=risk_q, prox=mu, U_prox=U))
             iters += r.iterations
             status = r.status
             if not r.ok:
@@ -745,32 +939,48 @@ class RiskMPC:
             U, J, ev, S, short = U_new, J_new, ev_new, S_new, short_new
             if step <= p.sqp_step_tol or abs(dec) <= p.sqp_tol * max(1.0, abs(J)):
                 break
-        return dict(ok=ok, U=U, passes=passes, iterations=iters, qp_status=status, ev=ev, J=J)
+        return SQPResult(ok=ok, U=U, S=S, J=J, ev=ev, passes=passes, iterations=iters,
+                         status=status, shortfall=short)
 
     def step(self, obs: Observation) -> Command:
         """Plan from ``obs``; see the module docstring."""
-        t0 = time.perf_counter()
+        t0 = self.start_timing()
         prob = self.prepare(obs)
         self.last_problem = prob
-        res = self.not_run("not run (contact)") if self.contact(obs) else self.solve(prob)
-        return self._finish(obs, prob, res, t0)
+        t = perf_counter()
+        contact = self.contact(obs)
+        self.timing["floor"] += perf_counter() - t
+        res = self.not_run("not run (contact)") if contact else self.solve(prob)
+        return self.finish(obs, prob, res, t0)
 
-    def _finish(self, obs: Observation, prob: StepProblem, res: dict[str, Any], t0: float
-                ) -> Command:
+    def start_timing(self) -> float:
+        """Start a step's :attr:`timing` (all phases 0); returns its start time
+        (``time.perf_counter``), the ``t0`` of :meth:`finish`."""
+        self.timing = dict.fromkeys(TIMING_KEYS, 0.0)
+        return perf_counter()
+
+    def finish(self, obs: Observation, prob: StepProblem, res: SQPResult, t0: float
+               ) -> Command:
+        """The step's command from the solve's result ``res`` (``t0``: the step's start,
+        from ``time.perf_counter``): the plan's inputs within their bounds, unless the
+        automatic emergency brake (:meth:`aeb`) or a fallback (:meth:`fallback`, after a
+        failed solve) takes the step; updates the warm start and the counters."""
         p = self.params
+        tm = self.timing
+        t_floor = perf_counter()
         self.steps += 1
         aeb = "contact" if self.contact(obs) else ""
         if aeb:
             pass
-        elif res["ok"]:
+        elif res.ok:
             status = "solved"
-            U = self._clip(res["U"], prob.s0[2])
+            U = self.clip_inputs(res.U, prob.s0[2])
             if self.floor_emergency(prob, U, obs):
                 aeb = "floor"
         else:
             self.qp_failures += 1
             self.fallbacks += 1
-            status, U = self._fallback(obs, prob)
+            status, U = self.fallback(obs, prob)
         if aeb:
             self.fallbacks += 1
             self.aeb_steps += 1
@@ -778,25 +988,35 @@ class RiskMPC:
         plan = rollout(prob.s0, U, p.dt)
         self._U_prev = U
         self._u_applied = U[0].copy()
+        t = perf_counter()
+        tm["floor"] += t - t_floor
         diag = self._diagnostics(obs, prob, res, plan)
-        diag["qp_status"] = res["qp_status"]
+        diag["qp_status"] = res.status
         diag["aeb"] = aeb
         diag["aeb_steps"] = int(self.aeb_steps)
+        end = perf_counter()
+        tm["diagnostics"] += end - t
+        tm["total"] = end - t0
         return Command(
             accel=float(U[0, 0]),
             v_lat=float(U[0, 1]),
             plan=plan,
             status=status,
-            iterations=int(res["iterations"]),
-            solve_time_s=time.perf_counter() - t0,
+            iterations=int(res.iterations),
+            solve_time_s=end - t0,
             diagnostics=diag,
+            timing=tm,
         )
 
-    def _fallback(self, obs: Observation, prob: StepProblem) -> tuple[str, FloatArray]:
+    def fallback(self, obs: Observation, prob: StepProblem) -> tuple[str, FloatArray]:
+        """(status, inputs (N, 2)) after a failed solve: the shifted previous plan if it is
+        still collision-free under this step's prediction ("fallback-shifted"), else the
+        emergency stop (:func:`.safety.emergency_plan`, "fallback-emergency")."""
         p = self.params
         nb = obs.neighbours
         if self._U_prev is not None:
-            U = self._clip(prob.extra.get("U_shift", prob.U_init), prob.s0[2])
+            U_shift = prob.U_init if prob.U_shift is None else prob.U_shift
+            U = self.clip_inputs(U_shift, prob.s0[2])
             S = rollout(prob.s0, U, p.dt)
             if not plan_collides(S[1:, :2], prob.pred[1:], obs.ego_length, obs.ego_width,
                                  nb.length, nb.width, p.collision_margin_x,
@@ -805,28 +1025,61 @@ class RiskMPC:
         U, _ = emergency_plan(prob.s0, p.N, p.dt, p.a_min)
         return "fallback-emergency", U
 
-    def _diagnostics(self, obs: Observation, prob: StepProblem, res: dict[str, Any],
-                     plan: FloatArray) -> dict[str, Any]:
+    def _diagnostics(self, obs: Observation, prob: StepProblem, res: SQPResult,
+                     plan: FloatArray) -> Diagnostics:
         m = len(obs.neighbours)
+        lazy_J = bool(res.ok and res.U is not None and math.isnan(res.J))
         diag: dict[str, Any] = {
             "controller": self.name,
-            "sqp_passes": int(res["passes"]),
-            "objective": float(res["J"]),
+            "sqp_passes": int(res.passes),
+            "objective": float(res.J),
             "fallbacks": int(self.fallbacks),
             "qp_failures": int(self.qp_failures),
-            "start": int(prob.extra.get("start", 0)),
-            "ef_response": bool(prob.extra.get("ef_response", False)),
+            "start": 0 if prob.start is None else int(prob.start.index),
+            "ef_response": bool(prob.ef_response),
         }
         snap = prob.snap
         if snap is not None and m > 0:
-            for k, v in snap.diagnostics().items():
-                diag[k] = np.asarray(v, dtype=float).copy()
-            ev = res.get("ev")
-            if self.risk_in_cost and ev is not None and res["ok"]:
+            _snapshot_entries(diag, snap)
+            ev = res.ev
+            if self.risk_in_cost and ev is not None and res.ok:
                 diag["risk_cost"] = np.asarray(ev.per_obstacle, dtype=float).copy()
             else:
                 diag["risk_cost"] = np.full(m, np.nan)
+        elif prob.risk_report is not None and m > 0:
+            # the snapshot is taken when its entries are first read (in key order here)
+            diag.update(dict.fromkeys(SNAPSHOT_KEYS))
+            diag["risk_cost"] = np.full(m, np.nan)
+            return Diagnostics(diag, frozenset(SNAPSHOT_KEYS + ("objective",) * lazy_J),
+                               _ReportFill(self, prob, res.U if lazy_J else None,
+                                           prob.risk_report))
         else:
-            for k in DIAG_KEYS + ("dbar", "d", "risk_cost"):
+            for k in SNAPSHOT_KEYS + ("risk_cost",):
                 diag[k] = np.full(m, np.nan)
-        return diag
+        if lazy_J:
+            return Diagnostics(diag, frozenset({"objective"}), _ReportFill(self, prob, res.U))
+        return Diagnostics(diag)
+
+
+def _snapshot_entries(diag: dict[str, Any], snap: Any) -> None:
+    """The snapshot's per-neighbour arrays (:data:`SNAPSHOT_KEYS`) into ``diag``, copied."""
+    for k, v in snap.diagnostics().items():
+        diag[k] = np.asarray(v, dtype=float).copy()
+
+
+class _ReportFill:
+    """Fills a step's diagnostics that are computed when read (see :mod:`.diagnostics`):
+    the objective of the tracking QP's plan ``U`` (if not None) and the snapshot entries of
+    the deferred snapshot ``rec`` (if not None)."""
+
+    __slots__ = ("ctrl", "prob", "U", "rec")
+
+    def __init__(self, ctrl: RiskMPC, prob: StepProblem, U: FloatArray | None,
+                 rec: PendingSnapshot | None = None) -> None:
+        self.ctrl, self.prob, self.U, self.rec = ctrl, prob, U, rec
+
+    def __call__(self, diag: dict[str, Any]) -> None:
+        if self.U is not None:
+            diag["objective"] = float(self.ctrl.objective(self.U, self.prob)[0])
+        if self.rec is not None:
+            _snapshot_entries(diag, self.ctrl._deferred.take(self.rec))
