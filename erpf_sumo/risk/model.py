@@ -42,10 +42,11 @@ FloatArray = NDArray[np.float64]
 
 _TINY = 1e-12  # [m] below this a distance counts as zero (direction undefined)
 _ZMAX = 50.0  # sigmoid argument clip: sigma(50) == 1 to double precision
-# the kernel's summed rows (cost, -gx, -gy, hxx/2, hxy/2, hyy/2) -> columns of its (N, 7)
-# result (cost, gx, gy, hxx, hxy, hyx, hyy) and the factor that restores each
-_OUT_MAP = ((0, (0,), 1.0), (1, (1,), -1.0), (2, (2,), -1.0), (3, (3,), 2.0), (4, (4, 5), 2.0),
-            (5, (6,), 2.0))
+# the kernel's summed rows (cost, -gx, h/2 v_y, -gy, h/2 v_x, hxx/2, hxy/2, hyy/2) -> columns
+# of its (N, 7) result (cost, gx, gy, hxx, hxy, hyx, hyy) and the factor that restores each
+# (rows 2 and 4 are intermediates: weight 0)
+_OUT_MAP = ((0, (0,), 1.0), (1, (1,), -1.0), (3, (2,), -1.0), (5, (3,), 2.0), (6, (4, 5), 2.0),
+            (7, (6,), 2.0))
 
 
 @dataclass(frozen=True)
@@ -397,18 +398,17 @@ class RiskModel:
             add(ae, w.ae_c, ae)
             eta, e1 = ae
             mul(eta, phi, cost)
-            # -f' = alpha (-eta' phi - eta phi') = e1 phi + (alpha eta) p1
-            mul(e1, phi, f1)
-            mul(eta, p1, w4)
-            add(f1, w4, f1)
+            # -f' = alpha (-eta' phi - eta phi') = (alpha eta) p1 + e1 phi
+            pr = w.pr
+            mul(ae, w.PA, pr)
+            add(pr[0], pr[1], f1)
             # f''/2 = alpha (eta''/2 phi + eta' phi' + eta phi''/2)
-            #       = e1 (p1 - th phi/(2 d_safe)) + (alpha eta) p2
+            #       = (alpha eta) p2 + e1 (p1 - th phi/(2 d_safe))
             mul(th, phi, w4)
             mul(w4, c.e2_k, w4)
             add(w4, p1, w4)
-            mul(w4, e1, f2)
-            mul(eta, p2, w4)
-            add(f2, w4, f2)
+            mul(ae, w.PB, pr)
+            add(pr[0], pr[1], f2)
         else:
             mul(phi, c.alpha, cost)
             mul(p1, c.alpha, f1)
@@ -429,14 +429,13 @@ class RiskModel:
         mx(w.RQ, w.rq_min, w.RQm)
         div(w.GH, w.RQm, w.GH)
 
-        G, H, V0, V1 = w.G, w.H, w.V0, w.V1
-        mul(G, V0, w.B1)
-        mul(G, V1, w.B2)
-        mul(H, V0, w.T0)
-        mul(w.T0, V0, w.B3)
-        mul(w.T0, V1, w.B4)
-        mul(H, V1, w.T1)
-        mul(w.T1, V1, w.B5)
+        B, V0, V1 = w.B, w.V0, w.V1
+        mul(w.GH, w.V, w.B12)  # -g v_x, h/2 v_y
+        mul(w.G, V1, B[3])
+        mul(w.H, V0, B[4])
+        mul(B[4], V0, B[5])
+        mul(B[4], V1, B[6])
+        mul(B[2], V1, B[7])
         # sums over obstacles per row and half, then one product that adds the halves,
         # restores the signs and factors 2 (powers of two: exact) and copies hxy/2 into
         # both off-diagonal entries: (N, 7) rows cost, gx, gy, hxx, hxy, hxy, hyy
@@ -559,13 +558,13 @@ class _Work:
         self.rq_min[1] = _TINY * _TINY
         self.GH = e((2, h, n, m))
         self.G, self.H = self.GH
-        # summed rows: cost, -g v (2), h/2 v v^T (3: xx, xy, yy), per half
-        self.B = e((6, h, n, m))
-        self.B1, self.B2, self.B3, self.B4, self.B5 = self.B[1:]
-        self.Bflat = self.B.reshape(6 * h * n, m)
-        self.Sh = e(6 * h * n)
-        self.ShT = self.Sh.reshape(6 * h, n).T
-        self.Wout = np.zeros((6 * h, 7))
+        # summed rows (see _OUT_MAP), per half; rows 1-2 are one product (-g, h/2) (v_x, v_y)
+        self.B = e((8, h, n, m))
+        self.B12 = self.B[1:3]
+        self.Bflat = self.B.reshape(8 * h * n, m)
+        self.Sh = e(8 * h * n)
+        self.ShT = self.Sh.reshape(8 * h, n).T
+        self.Wout = np.zeros((8 * h, 7))
         for row, cols, sign in _OUT_MAP:
             for col in cols:
                 self.Wout[row * h : (row + 1) * h, col] = sign
@@ -575,7 +574,12 @@ class _Work:
         if h == 2:
             self.Q1, self.R1, self.G1, self.H1 = self.Q[1], self.R[1], self.G[1], self.H[1]
             self.cost1 = self.B[0, 1]
-        self.inv, self.phi, self.p1, self.p2, self.act, self.w4 = (e((n, m)) for _ in range(6))
+        self.inv, self.act = e((n, m)), e((n, m))
+        # p1, phi | p2, w4: (alpha eta, e1) times each pair in one call
+        self.P = e((4, n, m))
+        self.p1, self.phi, self.p2, self.w4 = self.P
+        self.PA, self.PB = self.P[0:2], self.P[2:4]
+        self.pr = e((2, n, m))
         self.pw = e((2, n, m))  # th, th^2
         self.th, self.th2 = self.pw
         self.ae = e((2, n, m))  # alpha eta, e1
