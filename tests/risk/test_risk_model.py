@@ -302,3 +302,25 @@ def test_static_variant_keeps_no_history(make_snapshot):
     snap = make_snapshot(model, t=0.1)
     assert len(model.history) == 0
     np.testing.assert_array_equal(snap.dbar, snap.d)
+
+
+@pytest.mark.parametrize("m", [1, 6, 12])
+@pytest.mark.parametrize(("hist", "ell"), VARIANTS)
+def test_kernel_matches_loop_at_benchmark_sizes(m, hist, ell):
+    """The benchmark's scene (N = 30, history built over 1 s) at 1, 6 and 12 obstacles: every
+    output within 1e-12 of the loop, relative to the largest entry of that output."""
+    from bench_risk import _scenario
+
+    p = RiskParams()
+    model = RiskModel(p, use_history=hist, use_ellipse=ell)
+    snap, ego, obs = _scenario(model, m)
+    res = model.evaluate(snap, ego, obs)
+    ref = evaluate_loop(p, snap, ego, obs, use_history=hist, use_ellipse=ell)
+    assert ref.value > 0.0
+    assert res.value == pytest.approx(ref.value, rel=1e-12)
+    for name in ("grad", "curv", "per_step", "per_obstacle"):
+        got, want = getattr(res, name), getattr(ref, name)
+        scale = float(np.abs(want).max())
+        assert scale > 0.0 or name == "per_obstacle", name  # step 0 may be out of reach
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * scale, err_msg=name)
+    np.testing.assert_array_equal(res.curv, np.swapaxes(res.curv, 1, 2))
