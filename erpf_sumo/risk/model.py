@@ -413,21 +413,25 @@ class RiskModel:
             mul(phi, c.alpha, cost)
             mul(p1, c.alpha, f1)
             mul(p2, c.alpha, f2)
+        # -g = -f'/d; h/2 = max(f''/2, 0)/d^2; at d == 0 the direction vector v is 0 anyway.
+        w4 = w.w4
+        mx(d, c.tiny, w4)
+        div(f1, w4, f1)
         mx(f2, c.zero, f2)
+        mx(w.Q0, c.tiny2, w4)
+        div(f2, w4, f2)
 
         # --- ellipse: c(E) = w exp(-alpha_r (E - 1)), E = sqrt(ERF^2 + delta^2) -------
         if ell:
-            # numerators of -g = -c'/E = alpha_r c/E and h/2 = c''/(2 E^2) = alpha_r^2 c/(2 E^2)
-            x1 = w.x1
+            ce, x1 = w.cost1, w.x1
             mul(w.R1, c.ar_neg, x1)
             np.exp(x1, x1)
-            mul(x1, c.ce_k, w.cost1)
-            mul(x1, c.cg_k, w.G1)
-            mul(x1, c.ch_k, w.H1)
-        # -g = (-f')/r, h/2 = (f''/2)/r^2 for both halves at once (r = d or E, floored: at
-        # d == 0 the direction vector v is 0 anyway)
-        mx(w.RQ, w.rq_min, w.RQm)
-        div(w.GH, w.RQm, w.GH)
+            mul(x1, c.ce_k, ce)
+            # -g = -c'/E = alpha_r c / E,  h/2 = c''/(2 E^2) = (-g) alpha_r / (2 E)
+            div(c.ar, w.R1, w4)
+            mul(ce, w4, w.G1)
+            mul(w4, c.half, w4)
+            mul(w.G1, w4, w.H1)
 
         B, V0, V1 = w.B, w.V0, w.V1
         mul(w.GH, w.V, w.B12)  # -g v_x, h/2 v_y
@@ -524,9 +528,8 @@ class _Consts:
             "eps": p.epsilon, "ds": p.d_safe, "ids": 1.0 / p.d_safe, "one": 1.0, "zero": 0.0,
             "th_k": -0.5 / p.d_safe,  # z/2 = dbar/(2 d_safe) - d/(2 d_safe)
             "e2_k": -0.5 / p.d_safe,
-            "alpha": p.alpha, "ar_neg": -p.alpha_r,
-            "ce_k": ce_k, "cg_k": ce_k * p.alpha_r, "ch_k": 0.5 * ce_k * p.alpha_r**2,
-            "delta2": p.erf_smooth**2,
+            "alpha": p.alpha, "ar_neg": -p.alpha_r, "ar": p.alpha_r, "half": 0.5,
+            "tiny": _TINY, "tiny2": _TINY * _TINY, "ce_k": ce_k, "delta2": p.erf_smooth**2,
         }
         for k, v in vals.items():
             setattr(self, k, np.array(v))
@@ -548,14 +551,10 @@ class _Work:
         self.V0, self.V1 = self.V
         self.T = e((2, h, n, m))
         self.T0, self.T1 = self.T
-        # (r, r^2) and (-g, h/2) stacked, so one floor and one division serve both halves;
-        # constants are full-size: a ufunc on equal contiguous shapes skips its iterator
-        self.RQ = e((2, h, n, m))
+        # (-g, h/2) stacked: one product gives -g v_x and h/2 v_y; constants are full-size,
+        # since a ufunc on equal contiguous shapes skips its iterator
+        self.RQ = e((2, h, n, m))  # (r, r^2)
         self.R, self.Q = self.RQ
-        self.RQm = e((2, h, n, m))
-        self.rq_min = np.empty((2, h, n, m))
-        self.rq_min[0] = _TINY
-        self.rq_min[1] = _TINY * _TINY
         self.GH = e((2, h, n, m))
         self.G, self.H = self.GH
         # summed rows (see _OUT_MAP), per half; rows 1-2 are one product (-g, h/2) (v_x, v_y)
