@@ -232,15 +232,23 @@ class CBFParams:
 
     Barrier per neighbour i (obstacle frame, d = p_i - p_ego):
     ``h_i = (d_x / A_i)^2 + (d_y / B_i)^2 - 1`` with
-    ``A_i = (L_ego + L_i)/2 + d0_x + tau_h * v_ego`` for a neighbour ahead (d_x >= 0), and
-    ``A_i = (L_ego + L_i)/2 + d0_x`` behind; ``B_i = (W_ego + W_i)/2 + d0_y``.
-    Condition: ``h_i(s_1) >= (1 - kappa) h_i(s_0)``, class-K function alpha(h) = kappa h.
+    ``A_i = (L_ego + L_i)/2 + d0_x + tau_h * v_ego + max(v_ego - v_i, 0)^2 / (2 b_brake)`` for a
+    neighbour ahead (d_x >= 0), and ``A_i = (L_ego + L_i)/2 + d0_x`` behind;
+    ``B_i = (W_ego + W_i)/2 + d0_y``. The last term of A_i is the distance the ego needs to shed
+    its closing speed at b_brake (the safe-distance barrier of adaptive cruise control): without
+    it a time headway alone lets the ego close on a stopped car until no braking within a_min
+    can stop it. Condition: ``h_i(s_1) >= (1 - kappa) h_i(s_0)``, class-K function
+    alpha(h) = kappa h.
     """
 
     kappa: float = 0.2
     """Linear class-K gain of the discrete-time barrier condition, in (0, 1] [-]."""
     tau_h: float = 1.2
     """Time headway in the longitudinal barrier axis (ahead only) [s]."""
+    b_brake: float = 4.0
+    """Deceleration at which the barrier's axis sheds the closing speed to a neighbour ahead
+    [m/s^2]: two thirds of |a_min| (6 m/s^2), so the braking the barrier asks for is within
+    the input bounds after the 0.6 s ramp the step-change bound da_max imposes."""
     d0_x: float = 2.0
     """Standstill longitudinal clearance in the barrier axis [m]."""
     d0_y: float = 0.8
@@ -252,14 +260,16 @@ class CBFParams:
     max_neighbours: int = 16
     """Barrier rows reserved in the fixed OSQP pattern; the nearest ones are kept [-]."""
     range_x: float = 80.0
-    """Neighbours farther than this longitudinally get no barrier row [m]."""
+    """Neighbours farther than this longitudinally get no barrier row [m], unless their
+    barrier axis A_i (which grows with the closing speed) reaches farther: a neighbour within
+    its own A_i always has a row."""
 
     def __post_init__(self) -> None:
         finite(self, "kappa")
         if not 0.0 < self.kappa <= 1.0:
             raise ValueError(f"parameter 'kappa' must be in (0, 1], got {self.kappa!r}")
         non_negative(self, "tau_h", "d0_x", "d0_y")
-        positive(self, "w_a", "w_vy", "range_x")
+        positive(self, "w_a", "w_vy", "range_x", "b_brake")
         if self.max_neighbours < 1:
             raise ValueError(
                 f"parameter 'max_neighbours' must be >= 1, got {self.max_neighbours!r}"
