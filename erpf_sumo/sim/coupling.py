@@ -20,7 +20,12 @@ loop can do the same.
 The ego's plant is the controllers' point mass, integrated in (s, d): the longitudinal
 speed v is the speed along the ego's own path, so on a curve s advances by
 v dt / (1 - kappa (d - d_ref)) (kappa the reference line's curvature, d_ref the
-reference line's d); v_lat moves d directly.
+reference line's d); v_lat moves d directly, and the heading relative to the road is
+psi = atan2(v_lat, v). One property of a car is added to the point mass: its heading turns
+by at most ``TURN_CURVATURE`` per metre driven (a kinematic bicycle at full lock). Where the
+command asks for a faster turn, which happens at low speed only (the limit is 0.2 rad per
+metre: 6 rad/s at 30 m/s, 0.1 rad/s at 0.5 m/s), the heading turns as far as the metres
+driven allow and d moves along it; such steps are counted (``turn_limited_steps``).
 """
 
 from __future__ import annotations
@@ -46,6 +51,9 @@ _CURVATURE_STEP = 1.0  # [m] half-step of the central difference of the referenc
 LANE_END_ID = "lane-end"  # the neighbour id of the end of the ego's lane (see observation)
 _WALL_LENGTH = 1.0  # [m] the lane end as a stopped vehicle: this long beyond the end
 _INTRUSION = 0.1  # [m] a footprint reaching this far into a lane is in it (for lane ends)
+# [1/m] the most a car's heading turns per metre driven: a 5 m turning radius (a wheelbase
+# of 2.7 m at 28 degrees of front-wheel lock)
+TURN_CURVATURE = 0.2
 
 
 @dataclass
@@ -153,6 +161,7 @@ class EgoCoupling:
         self._d_ref = float(frame.d_ref)
         self.sumo_drives = False
         self.x = self.y = self.v = self.psi = 0.0
+        self.turn_limited_steps = 0
         self.length = self.width = 0.0
         self._placed = (math.nan, math.nan)
 
@@ -341,16 +350,25 @@ class EgoCoupling:
         return float(np.angle(np.exp(1j * (a[1] - a[0])))) / (2.0 * h)
 
     def integrate(self, cmd: Command, dt: float) -> EgoState:
-        """The ego's state after one SUMO step of ``dt`` under ``cmd`` (not yet applied)."""
-        a, v = float(cmd.accel), self.v
+        """The ego's state after one SUMO step of ``dt`` under ``cmd`` (not yet applied).
+
+        The heading follows the command, psi = atan2(v_lat, v), as far as a car can turn over
+        the distance it drives in the step (``TURN_CURVATURE``); beyond that d moves along
+        the heading reached (see the module docstring)."""
+        a, v, v_lat = float(cmd.accel), self.v, float(cmd.v_lat)
         v_new = max(v + a * dt, 0.0)
         # exact for a constant acceleration until the speed reaches zero
         t_move = dt if a >= 0 or v + a * dt >= 0 else v / -a
         dist = v * t_move + 0.5 * a * t_move**2
         bend = 1.0 - self.curvature(self.x) * (self.y - self._d_ref)
-        psi = math.atan2(cmd.v_lat, v_new) if v_new > 0 or cmd.v_lat != 0 else 0.0
-        return EgoState(self.x + dist / max(bend, 0.1), self.y + float(cmd.v_lat) * dt,
-                        v_new, psi)
+        psi = math.atan2(v_lat, v_new) if v_new > 0 or v_lat != 0 else 0.0
+        dy = v_lat * dt
+        turn = TURN_CURVATURE * dist
+        if abs(psi - self.psi) > turn:
+            psi = self.psi + math.copysign(turn, psi - self.psi)
+            dy = dist * math.tan(0.5 * (self.psi + psi))
+            self.turn_limited_steps += 1
+        return EgoState(self.x + dist / max(bend, 0.1), self.y + dy, v_new, psi)
 
     def apply(self, state: EgoState) -> tuple[float, float]:
         """Make ``state`` the ego's and place it there in SUMO (``moveToXY``, speed).

@@ -459,7 +459,7 @@ class _Run:
         tc, ego_id, dt, ego, logs = self.tc, self.cfg.ego_id, self.dt, self.ego, self.logs
         assert ego is not None and logs is not None
         road_end = ego.frame.s_max - _END_MARGIN
-        v0, y0 = ego.v, ego.y
+        v0, y0, turns0 = ego.v, ego.y, ego.turn_limited_steps
         for _ in range(self.n_sub):
             for hook in self.hooks:
                 hook.before_step(self.ctx)
@@ -506,6 +506,8 @@ class _Run:
             period = self.n_sub * dt
             logs.accel[logs.k - 1] = (ego.v - v0) / period
             logs.v_lat[logs.k - 1] = (ego.y - y0) / period
+        elif ego.turn_limited_steps > turns0:  # the car turned slower than commanded
+            logs.v_lat[logs.k - 1] = (ego.y - y0) / (self.n_sub * dt)
 
     # ------------------------------------------------------------------ results
     def result(self, status: str) -> RunResult:
@@ -529,7 +531,8 @@ class _Run:
                 ttc_threshold=p.ttc_threshold, lane_tolerance=p.lane_tolerance,
             )
             empty["v_ref_mps"] = None if math.isnan(p.v_ref) else p.v_ref
-            empty.update(initial_overlaps=0, collisions_ego=0, collisions_other=0)
+            empty.update(initial_overlaps=0, collisions_ego=0, collisions_other=0,
+                         turn_limited_steps=0)
             return RunResult({**base, **empty}, pd.DataFrame(), pd.DataFrame(),
                              list(self.warnings))
         k, j = logs.k, logs.j
@@ -568,6 +571,7 @@ class _Run:
                    "collisions_ego": self.collisions.by_ego,
                    "collisions_other": self.collisions.by_other,
                    "initial_overlaps": len(self.initial_overlaps),
+                   "turn_limited_steps": ego.turn_limited_steps,
                    "ended_at_road_end": self.reached_road_end}
         steps, neighbours = logs.frames()
         return RunResult(summary, steps, neighbours, list(self.warnings),
