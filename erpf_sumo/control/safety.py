@@ -59,13 +59,25 @@ def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -
     plan_xy = np.asarray(plan_xy, dtype=float)
     if pred_xy.shape[1] == 0:
         return np.full(plan_xy.shape[:-2], np.inf)
+    return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=(-2, -1)))
+
+
+def plan_clearance_each(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray
+                        ) -> FloatArray:
+    """:func:`plan_clearance` to each neighbour: (..., M), the minimum over the K steps
+    only (so its minimum over M is :func:`plan_clearance`, exactly) [m]."""
+    plan_xy = np.asarray(plan_xy, dtype=float)
+    return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=-2))
+
+
+def _clearance_sq(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
+    """Squared footprint clearances (..., K, M) (sqrt after the minimum: it is monotone)."""
     g = pred_xy - plan_xy[..., :, None, :]  # (..., K, M, 2)
     np.abs(g, out=g)
     g -= half
     np.maximum(g, 0.0, out=g)
     g *= g
-    sq = g[..., 0] + g[..., 1]  # squared clearance (..., K, M); sqrt after the minimum
-    return np.sqrt(sq.min(axis=(-2, -1)))
+    return g[..., 0] + g[..., 1]
 
 
 def emergency_inputs(v0: float, N: int, dt: float, a_min: float) -> FloatArray:
@@ -128,14 +140,16 @@ def aeb_inputs(
     v[1:] = np.maximum(v0 + dt * np.cumsum(a), 0.0)
     U = np.empty((N, 2))
     U[:, 0] = np.diff(v) / dt
-    b = np.minimum(heading_bound(v, tan_psi), vy_max)
+    b = np.minimum(heading_bound(v, tan_psi), vy_max).tolist()
     vy_prev = None if u_prev is None else float(u_prev[1])
-    for j in range(N):  # feedback on y: a short loop, on the fallback path only
+    vys = []
+    for bj in b:  # feedback on y: a short loop over Python floats, on the fallback path only
         vy = (y_centre - y) / AEB_TAU_Y
         if vy_prev is not None:
             vy = min(max(vy, vy_prev - dvy_max), vy_prev + dvy_max)
-        vy = min(max(vy, -b[j]), b[j])
-        U[j, 1] = vy
+        vy = min(max(vy, -bj), bj)
+        vys.append(vy)
         y += dt * vy
         vy_prev = vy
+    U[:, 1] = vys
     return U
