@@ -726,15 +726,24 @@ class RiskMPC:
         return u
 
     def contact(self, obs: Observation) -> bool:
-        """True once the ego's footprint has overlapped a neighbour's in an observation of
-        this run (latched until :meth:`reset`)."""
-        if not self.aeb_latched and len(obs.neighbours) > 0 and obs is not self._contact_obs:
+        """True from an observation in which the ego's footprint overlaps a neighbour's
+        until the ego has braked to a standstill with no footprint overlapping it any more
+        (latched until then, or :meth:`reset`). After a contact the ego stops; a vehicle
+        that ran into it (a replayed follower that cannot react) then does not keep it
+        standing in a live lane, where the followers behind would run into it too."""
+        if obs is not self._contact_obs:
             self._contact_obs = obs  # checked once per observation
             nb = obs.neighbours
-            hx = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
-            hy = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
-            self.aeb_latched = bool(np.any((np.abs(np.asarray(nb.x, float) - obs.x) < hx)
-                                           & (np.abs(np.asarray(nb.y, float) - obs.y) < hy)))
+            overlap = False
+            if len(nb) > 0:
+                hx = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
+                hy = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
+                overlap = bool(np.any((np.abs(np.asarray(nb.x, float) - obs.x) < hx)
+                                      & (np.abs(np.asarray(nb.y, float) - obs.y) < hy)))
+            if overlap:
+                self.aeb_latched = True
+            elif self.aeb_latched and obs.v <= 0.0:
+                self.aeb_latched = False
         return self.aeb_latched
 
     def floor_emergency(self, prob: StepProblem, U: FloatArray, obs: Observation) -> bool:

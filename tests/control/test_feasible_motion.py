@@ -195,7 +195,8 @@ def test_the_aeb_brakes_in_lane_before_a_wall_it_cannot_stop_for() -> None:
     from the first instant takes v^2 / (2 |a_min|) = 75 m, more than the 55 m to the
     contact (bumper to bumper), so no plan keeps the clearance floor. The AEB takes
     over within the first steps, brakes at the step-change bound down to a_min in lane,
-    and after the contact keeps braking to a standstill, where it stays."""
+    and after the contact keeps braking to a standstill. The toy world lets the ego pass
+    through the cars: at rest it overlaps none, so the latch ends there and it plans again."""
     ctrl = make_controller("erpf")
     p = ctrl.params
     assert 30.0**2 / (2 * -p.a_min) > 60.0 - 5.0
@@ -204,13 +205,16 @@ def test_the_aeb_brakes_in_lane_before_a_wall_it_cannot_stop_for() -> None:
     st_ = [c.status for c in cmds]
     first = st_.index("fallback-aeb")
     assert first <= 5 and cmds[first].diagnostics["aeb"] == "floor"
-    assert set(st_[first:]) == {"fallback-aeb"}  # a contact latches it
-    assert r["collided"] and ctrl.aeb_latched
-    assert {c.diagnostics["aeb"] for c in cmds[first:]} == {"floor", "contact"}
+    # a contact latches it until the ego is at rest (observed speed 0) with no overlap
+    rest = int(np.flatnonzero(tr[:-1, 2] == 0.0)[0])  # the first observation at rest
+    assert set(st_[first:rest]) == {"fallback-aeb"}
+    assert "fallback-aeb" not in st_[rest:]
+    assert r["collided"] and not ctrl.aeb_latched
+    assert {c.diagnostics["aeb"] for c in cmds[first:rest]} == {"floor", "contact"}
     a = np.array([c.accel for c in cmds])
     # from the AEB's first step: down at da_max per step to a_min, then a_min to the stop
-    moving = tr[first:-1, 2] > -p.a_min * DT
-    aeb_a = a[first:][moving]
+    moving = tr[first:rest, 2] > -p.a_min * DT
+    aeb_a = a[first:rest][moving]
     expect = np.maximum(p.a_min, a[first - 1] - p.da_max * np.arange(1, aeb_a.size + 1)) \
         if first else np.full(aeb_a.size, p.a_min)
     np.testing.assert_allclose(aeb_a, np.minimum(expect, 0.0), atol=1e-12)
@@ -218,11 +222,7 @@ def test_the_aeb_brakes_in_lane_before_a_wall_it_cannot_stop_for() -> None:
     # in lane (the middle lane, 3.5 to 7 m) all along, within the heading bound
     assert np.all(tr[:, 1] - 0.9 >= 3.5) and np.all(tr[:, 1] + 0.9 <= 7.0)
     assert lateral_excess(tr) <= 1e-9
-    # stopped, and stays stopped: no creeping, no sideways motion
-    stop = int(np.flatnonzero(tr[:, 2] == 0.0)[0])
-    assert stop < 100 and np.all(tr[stop:, 2] == 0.0)
-    assert np.all(tr[stop:, :2] == tr[stop, :2])
-    assert ctrl.aeb_steps == 100 - first and ctrl.fallbacks == ctrl.aeb_steps
+    assert ctrl.aeb_steps == rest - first and ctrl.fallbacks >= ctrl.aeb_steps
     assert cmds[-1].diagnostics["aeb_steps"] == ctrl.aeb_steps
     ctrl.reset()
     assert not ctrl.aeb_latched and ctrl.aeb_steps == 0 and ctrl.fallbacks == 0
@@ -325,3 +325,19 @@ def test_aeb_inputs_closed_form() -> None:
     # v_y: wanted 0.5 m/s, allowed 0.2 min(v_k, v_{k+1}) = 0.32, 0.22, 0.10, 0, ...
     np.testing.assert_allclose(U[:4, 1], [0.32, 0.22, 0.10, 0.0], atol=1e-12)
     assert np.all(U[4:, 1] == 0.0)
+
+
+def test_the_contact_latch_holds_while_the_ego_overlaps_a_car_at_rest() -> None:
+    """At rest with a stopped car's footprint over the ego's front (2 m of overlap): every
+    step is the contact AEB, the ego does not move, and the latch holds; once the car is
+    gone (it drove off), the next step plans again."""
+    ctrl = make_controller("erpf")
+    w = ToyWorld(ego=[0.0, 5.25, 0.0], nb_xy=[[3.0, 5.25]], nb_v=np.zeros((1, 2)),
+                 road=THREE_LANES, v_ref=30.0, y_ref=5.25)
+    r = run_closed_loop(ctrl, w, 10)
+    assert {c.status for c in r["commands"]} == {"fallback-aeb"}
+    assert {c.diagnostics["aeb"] for c in r["commands"]} == {"contact"}
+    assert np.all(r["traj"][:, :3] == r["traj"][0, :3]) and ctrl.aeb_latched
+    w.nb_xy = np.array([[200.0, 5.25]])  # the car has left
+    cmd = ctrl.step(w.observe())
+    assert cmd.status != "fallback-aeb" and not ctrl.aeb_latched
