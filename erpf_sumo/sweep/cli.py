@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
+import sys
 
 from erpf_sumo.errors import UserError
 from erpf_sumo.outputs import SEED_MAX, check_out_dir
 
 DEFAULT_SEEDS = 20
 DEFAULT_OUT = "results/sweep"
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--scenarios", nargs="+", metavar="NAME",
                    help="scenario names, .sumocfg paths or a group: paper (the default), "
-                        "roads (curve, merge, lane_drop)")
+                        "roads (curve, merge, lane_drop), stress (the five emergencies)")
     p.add_argument("--controllers", nargs="+", metavar="NAME",
                    help="controller names (default: all registered controllers)")
     seeds = p.add_mutually_exclusive_group()
@@ -164,6 +170,9 @@ def handle(args: argparse.Namespace) -> int:
               + (f"{damaged} stored with unreadable files (run again), " if damaged else "")
               + f"{todo} to run -> {args.out}")
         return 0
+    # SIGTERM (a batch system's stop, `kill PID`) stops the sweep as Ctrl-C does: the pool is
+    # shut down (its workers end with their current run) instead of being left running
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         summary = run_sweep(
             specs, args.out, workers=args.workers, scheduler=args.scheduler, run_fn=run_fn,
@@ -171,11 +180,11 @@ def handle(args: argparse.Namespace) -> int:
             timeout_s=args.timeout,
         )
     except KeyboardInterrupt:
-        import sys
-
         print(f"sweep: stopped; every finished run is stored in {args.out}; run the same "
               "command again to resume", file=sys.stderr)
         raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     _warn_mixed_code(args.out, specs)
     _say_damaged(summary.damaged)
     where = summary.scheduler or f"{summary.workers} local worker(s)"

@@ -82,6 +82,8 @@ def _result(spec) -> FakeResult:
 
 def fake_run(spec) -> FakeResult:
     opts = dict(spec.overrides)
+    if "fake.pid_dir" in opts:  # which processes ran runs (for the tests of stopping)
+        (Path(opts["fake.pid_dir"]) / str(os.getpid())).touch()
     if "fake.sleep_s" in opts:
         time.sleep(float(opts["fake.sleep_s"]))
     if opts.get("fake.hang_seed") == str(spec.seed):

@@ -169,3 +169,42 @@ def test_runs_made_by_other_code_are_kept_and_reported(tmp_path, capsys) -> None
     assert "warning: 1 of the 2 stored runs of this matrix were made by other code" in cap.err
     text = build_report(tmp_path).path.read_text()
     assert "made by 2 different versions of the code" in text
+
+
+def test_a_terminated_cli_sweep_stops_its_workers(tmp_path) -> None:
+    """SIGTERM to the sweep's own process only (what `kill PID` or a batch system does):
+    it stops as on Ctrl-C (exit 130, the resume hint), and no worker process outlives it
+    by more than its current run."""
+    out, pids = tmp_path / "store", tmp_path / "pids"
+    pids.mkdir()
+    cmd = [sys.executable, "-m", "erpf_sumo.cli", "sweep", "--scenarios", *SCENARIOS,
+           "--controllers", *CONTROLLERS, "--seeds", "4", "--workers", "2", "--out", str(out),
+           "--runner", "sweep_fakes:fake_run", "--set", "fake.sleep_s=1.0",
+           "--set", f"fake.pid_dir={pids}", "--no-progress"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list((out / "runs").glob("*.parquet"))) < 2:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)  # the client alone, not its process group
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130
+    assert b"run the same command again to resume" in err
+    workers = [int(p.name) for p in pids.iterdir()]
+    assert workers and proc.pid not in workers
+
+    def alive(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+    deadline = time.monotonic() + 10  # a worker ends its current run (1 s) at most
+    while time.monotonic() < deadline and any(alive(p) for p in workers):
+        time.sleep(0.1)
+    assert not any(alive(p) for p in workers)
+    assert len(list((out / "runs").glob("*.parquet"))) < 16
