@@ -23,6 +23,15 @@ from erpf_sumo.sweep.spec import build_matrix
 from erpf_sumo.sweep.store import ResultStore, is_timing_column
 
 HERE = Path(__file__).resolve().parent
+
+
+def _fresh_signals() -> None:
+    """In the child before exec: SIGINT and SIGTERM as a shell would give them to a
+    foreground command (default action, not blocked), whatever this test process inherited
+    or was left with by the tests before it (an ignored disposition survives exec)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 SCENARIOS = ["lane_change", "overtake"]
 CONTROLLERS = ["mpc", "erpf"]
 
@@ -101,7 +110,7 @@ def test_killed_cli_sweep_resumes_without_duplicates(tmp_path, sig) -> None:
            "--runner", "sweep_fakes:fake_run", "--set", "fake.sleep_s=0.4", "--no-progress"]
     path = os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])
     env = {**os.environ, "PYTHONPATH": path}
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True,
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=_fresh_signals,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     runs_dir = out / "runs"
     deadline = time.monotonic() + 60
@@ -183,7 +192,7 @@ def test_a_terminated_cli_sweep_stops_its_workers(tmp_path) -> None:
            "--set", f"fake.pid_dir={pids}", "--no-progress"]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE),
                                                         os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True,
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=_fresh_signals,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(list((out / "runs").glob("*.parquet"))) < 2:
