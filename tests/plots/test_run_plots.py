@@ -138,7 +138,9 @@ def test_animation_progress_bar_on_stderr(tmp_path, capsys):
     run = make_run(tmp_path / "run", n=6)
     assert main(["plot", str(run), "--animation"]) == 0
     err = capsys.readouterr().err
-    assert "animation" in err and "6/6" in err and "frame" in err
+    # the bar with its total; tqdm throttles its refreshes, so the last count it prints
+    # before clearing the line (leave=False) depends on the machine's speed
+    assert "animation" in err and "0/6" in err and "frame" in err
 
 
 def test_controller_without_diagnostics(tmp_path, capsys):
