@@ -114,7 +114,8 @@ class StartPick:
     shortfall : float [m]
         :meth:`RiskMPC.shortfall` of the pick (0 with the floor off).
     front_shortfall : float [m]
-        The least :meth:`RiskMPC.front_shortfall` over all candidates (inf with the floor off).
+        The least front shortfall (second of :meth:`RiskMPC.shortfalls`) over all candidates
+        (inf with the floor off).
     """
 
     index: int
@@ -487,8 +488,10 @@ class RiskMPC:
         return np.maximum(floor - clr, 0.0)
 
     def shortfalls(self, S: FloatArray, prob: StepProblem) -> tuple[FloatArray, FloatArray]:
-        """(:meth:`shortfall`, :meth:`front_shortfall`) of plans (..., N+1, 3), from one
-        evaluation of the clearances to each neighbour (the same values)."""
+        """How far plans (..., N+1, 3) come below ``clearance_floor`` [m], against every
+        neighbour (:meth:`shortfall`, the same values) and against the neighbours ahead in
+        the ego's path only (``prob.front``: the clearance that braking in lane acts on),
+        from one evaluation of the clearances to each neighbour."""
         floor = self.params.clearance_floor
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             z = np.zeros(S.shape[:-2])
@@ -501,17 +504,6 @@ class RiskMPC:
         if front is None or front.size == 0:
             return short, np.zeros(S.shape[:-2])
         return short, np.maximum(floor - each[..., front].min(axis=-1), 0.0)
-
-    def front_shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
-        """:meth:`shortfall` against the neighbours ahead in the ego's path only
-        (``prob.front``): the clearance that braking in lane acts on [m]."""
-        front = prob.front
-        if front is None or front.size == 0 or self.params.clearance_floor <= 0.0:
-            return np.zeros(S.shape[:-2])
-        k = self._floor_k
-        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1][:, front],
-                             prob.half[front])
-        return np.maximum(self.params.clearance_floor - clr, 0.0)
 
     def clip_inputs(self, U: FloatArray, v0: float) -> FloatArray:
         """``U`` within the input box, and its lateral speeds within the heading bound of

@@ -202,5 +202,9 @@ def test_clearance_to_each_neighbour_and_the_shortfalls_agree() -> None:
     S = ctrl.rollout_many(prob.s0, ctrl.candidates(prob, np.array([1.75, 5.25])))
     short, front = ctrl.shortfalls(S, prob)
     np.testing.assert_array_equal(short, ctrl.shortfall(S, prob))
-    np.testing.assert_array_equal(front, ctrl.front_shortfall(S, prob))
+    k = ctrl._floor_k  # the front shortfall by hand: the floor against the front only
+    ref = np.maximum(ctrl.params.clearance_floor - plan_clearance(
+        S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1][:, prob.front],
+        prob.half[prob.front]), 0.0)
+    np.testing.assert_array_equal(front, ref)
     assert prob.front.tolist() == [0] and short.max() > 0.0
