@@ -584,12 +584,13 @@ class _Run:
             logs.add_position_error(err)
             self.sensed = ego.sense()
             self._record_fine()
-        if self.sumo_drives:  # log what SUMO's driver applied over the period
-            period = self.n_sub * dt
+        # log what the ego did over the period where it was not the command: SUMO's driver
+        # drove it, or the plant turned slower than commanded
+        period = self.n_sub * dt
+        if self.sumo_drives:
             logs.accel[logs.k - 1] = (ego.v - v0) / period
+        if self.sumo_drives or ego.turn_limited_steps > turns0:
             logs.v_lat[logs.k - 1] = (ego.y - y0) / period
-        elif ego.turn_limited_steps > turns0:  # the car turned slower than commanded
-            logs.v_lat[logs.k - 1] = (ego.y - y0) / (self.n_sub * dt)
 
     # ------------------------------------------------------------------ results
     def result(self, status: str) -> RunResult:
