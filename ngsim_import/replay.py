@@ -661,12 +661,13 @@ def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
         return None
     y_c = (N_MAIN - lane + 0.5) * LANE_WIDTH
     cx, cy, h, length, width, vx = _footprints_at(rec, tau, i)
+    lane_mates = np.abs(cy - y_c) < 0.5 * (EGO_WIDTH + width)  # in the ego's lane
     front = x
     if not replace:
         # walking back from the leader's rear: the first space in its lane that holds the
         # ego with START_CLEARANCE to both ends; the ego keeps `gap` to the vehicle ahead
         # of it, or sits in the middle of a shorter space
-        in_lane = (np.abs(cy - y_c) < 0.5 * (EGO_WIDTH + width)) & (cx < x)
+        in_lane = lane_mates & (cx < x)
         fronts = np.sort(cx[in_lane] + 0.5 * length[in_lane])[::-1]
         rears = dict(zip(cx[in_lane] + 0.5 * length[in_lane], cx[in_lane] - 0.5 * length[in_lane],
                          strict=True))
@@ -684,11 +685,10 @@ def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
         if float(geometry.clearance(ego, cx, cy, h, length, width).min()) < START_CLEARANCE:
             return None
         v0 = math.hypot(vx_i, vy_i)
-        lane_mates = np.abs(cy - y_c) < 0.5 * (EGO_WIDTH + width)
         dx = cx - (front - 0.5 * EGO_LENGTH)
-        gap = np.abs(dx) - 0.5 * (EGO_LENGTH + length)
+        bumper = np.abs(dx) - 0.5 * (EGO_LENGTH + length)  # bumper-to-bumper gaps
         closing = np.where(dx >= 0.0, v0 - vx, vx - v0)
-        if np.any(lane_mates & (gap - np.maximum(closing, 0.0) * START_HORIZON
+        if np.any(lane_mates & (bumper - np.maximum(closing, 0.0) * START_HORIZON
                                 < START_CLEARANCE)):
             return None
     return float(front)
