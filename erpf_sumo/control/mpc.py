@@ -43,7 +43,13 @@ from erpf_sumo.control.model import (
     weights,
 )
 from erpf_sumo.control.params import MPCParams
-from erpf_sumo.control.predict import ConstantVelocity, Predictor, stop_at_lane_centre
+from erpf_sumo.control.predict import (
+    BrakingAware,
+    ConstantVelocity,
+    Predictor,
+    followers_yield,
+    stop_at_lane_centre,
+)
 from erpf_sumo.control.qp import QPInputs, QPResult, make_qp
 from erpf_sumo.control.safety import (
     aeb_inputs,
@@ -228,7 +234,8 @@ class RiskMPC:
         True: the risk is part of the objective (rpf, erpf-basic, erpf). False: the risk is
         only evaluated on the final plan for the diagnostics (mpc with ``report_risk``).
     predictor : Predictor, optional
-        Defaults to :class:`ConstantVelocity`.
+        Defaults to :class:`.BrakingAware` at ``params.brake_threshold`` (constant velocity
+        when that is inf).
     """
 
     def __init__(
@@ -243,7 +250,10 @@ class RiskMPC:
         self.params = params
         self.risk = risk
         self.risk_in_cost = bool(risk_in_cost and risk is not None)
-        self.predictor: Predictor = predictor if predictor is not None else ConstantVelocity()
+        if predictor is None:
+            predictor = (BrakingAware(params.brake_threshold)
+                         if math.isfinite(params.brake_threshold) else ConstantVelocity())
+        self.predictor: Predictor = predictor
         self.qp = make_qp(params)
         self._deferred = None if risk is None or self.risk_in_cost else DeferredSnapshots(risk)
         self._precompute()
@@ -258,6 +268,7 @@ class RiskMPC:
             self._deferred.flush()
         if self.risk is not None:
             self.risk.reset()
+        self.predictor.reset()
         self._U_prev: FloatArray | None = None
         self._u_applied: FloatArray | None = None
         self.fallbacks = 0
@@ -266,6 +277,8 @@ class RiskMPC:
         self.aeb_steps = 0
         self.aeb_latched = False
         self._contact_obs: Observation | None = None
+        self._overlapping: set[str] = set()  # ids overlapping the ego at the last check
+        self._latched_by: set[str] = set()  # ids whose contact onset (ahead) latched
         self.timing: dict[str, float] = dict.fromkeys(TIMING_KEYS, 0.0)
         self._t_qp = 0.0
 
@@ -645,7 +658,10 @@ class RiskMPC:
         y_lo, y_hi = self._bounds(obs)
         nb = obs.neighbours
         t = perf_counter()
-        pred = self.predictor.predict(nb, p.N, p.dt)
+        pred = self.predictor.predict(nb, p.N, p.dt, obs.t)
+        if self.risk_in_cost and len(nb) > 0:
+            pred = followers_yield(pred, nb.x, nb.y, nb.vx, nb.width, obs.x, obs.y, obs.v,
+                                   obs.ego_width, p.dt)
         t_pred = perf_counter() - t
         snap = report = None
         t = perf_counter()
@@ -718,24 +734,37 @@ class RiskMPC:
         return u
 
     def contact(self, obs: Observation) -> bool:
-        """True from an observation in which the ego's footprint overlaps a neighbour's
-        until the ego has braked to a standstill with no footprint overlapping it any more
-        (latched until then, or :meth:`reset`). After a contact the ego stops; a vehicle
-        that ran into it (a replayed follower that cannot react) then does not keep it
-        standing in a live lane, where the followers behind would run into it too."""
+        """True from an observation in which the ego's footprint starts to overlap the
+        footprint of a neighbour level with or ahead of it (centre not behind the ego's)
+        until the ego has braked to a standstill with none of those footprints overlapping
+        it any more (latched until then, or :meth:`reset`). After a contact ahead or beside
+        the ego stops, and a vehicle that ran into it then does not keep it standing in a
+        live lane, where the followers behind would run into it too. A vehicle that starts
+        to overlap the ego from behind (a replayed follower that cannot react) latches
+        nothing, however far it then runs on: braking would only push the ego further into
+        it, and the plan, which never accelerates into an overlap ahead, drives on away
+        from it. Road-frame footprints, no margin."""
         if obs is not self._contact_obs:
             self._contact_obs = obs  # checked once per observation
             nb = obs.neighbours
-            overlap = False
+            now: set[str] = set()
             if len(nb) > 0:
+                nx = np.asarray(nb.x, float)
                 hx = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
                 hy = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
-                overlap = bool(np.any((np.abs(np.asarray(nb.x, float) - obs.x) < hx)
-                                      & (np.abs(np.asarray(nb.y, float) - obs.y) < hy)))
-            if overlap:
+                hit = np.flatnonzero((np.abs(nx - obs.x) < hx)
+                                     & (np.abs(np.asarray(nb.y, float) - obs.y) < hy))
+                now = {nb.ids[i] for i in hit}
+                for i in hit:
+                    vid = nb.ids[i]
+                    if vid not in self._overlapping and nx[i] >= obs.x:
+                        self._latched_by.add(vid)  # an onset ahead or level
+            self._overlapping = now
+            if now & self._latched_by:
                 self.aeb_latched = True
             elif self.aeb_latched and obs.v <= 0.0:
                 self.aeb_latched = False
+                self._latched_by = set()
         return self.aeb_latched
 
     def floor_emergency(self, prob: StepProblem, U: FloatArray, obs: Observation) -> bool:

@@ -124,6 +124,12 @@ class MPCParams:
     clearance below the floor for speed (docs/control.md, "Clearance floor"). The default
     is the 2 m clearance goal of docs/results.md, set before the tuning, not by it.
     Risk-in-the-cost controllers (rpf, erpf-basic, erpf) only [m]."""
+    brake_threshold: float = 2.0
+    """A neighbour whose speed along the road fell faster than this over the last control
+    period is predicted to keep braking at that rate until it stops; everyone else at
+    constant velocity (:class:`~erpf_sumo.control.predict.BrakingAware`). Above the 1.3
+    m/s^2 by which SUMO's Krauss drivers dawdle here; inf: constant velocity for all, the
+    paper's prediction [m/s^2]."""
     clearance_floor_horizon: float = 2.0
     """The floor is checked on the plan's first this many seconds (at least one step): the
     near future that the constant-velocity prediction gets right; the risk term looks
@@ -190,6 +196,9 @@ class MPCParams:
             "clearance_floor", "clearance_floor_horizon",
         )
         positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
+        if not self.brake_threshold > 0:  # inf allowed: constant velocity
+            raise ValueError(
+                f"parameter 'brake_threshold' must be > 0 (inf: off), got {self.brake_threshold!r}")
         positive(self, "curv_scale_min", "prox_init", "prox_max")
         if self.curv_scale_min > 1.0:
             raise ValueError(
