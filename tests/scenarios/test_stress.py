@@ -111,3 +111,20 @@ def test_sumos_own_driver_avoids_every_stress_scenario(name: str) -> None:
                                    seed=seed)).summary
         assert s["status"] == "completed", s["error"]
         assert s["collisions"] == 0 and s["sumo_collisions"] == 0, (name, seed)
+
+
+@pytest.mark.sumo
+def test_erpf_follows_the_braking_leader_because_it_predicts_the_braking() -> None:
+    """stress_brake, seed 43 (a 30-35 m randomised gap): erpf with the braking-aware
+    prediction has no contact and keeps more than 1 m; with constant velocity for every
+    neighbour (the paper's prediction) it brakes too late and gently, then hard, and hits
+    the leader."""
+    def run(**overrides: str) -> dict:
+        s = run_scenario(RunConfig(scenarios.resolve_config("stress_brake"),
+                                   controller="erpf", seed=43, overrides=overrides)).summary
+        assert s["status"] == "completed", s["error"]
+        return s
+
+    on, off = run(), run(brake_threshold="inf")
+    assert on["collisions"] == 0 and on["min_clearance_m"] > 1.0
+    assert off["collisions"] >= 1 and off["collisions_ego"] >= 1
