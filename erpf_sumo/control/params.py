@@ -124,12 +124,13 @@ class MPCParams:
     clearance below the floor for speed (docs/control.md, "Clearance floor"). The default
     is the 2 m clearance goal of docs/results.md, set before the tuning, not by it.
     Risk-in-the-cost controllers (rpf, erpf-basic, erpf) only [m]."""
-    brake_threshold: float = 2.0
+    brake_threshold: float = 4.0
     """A neighbour whose speed along the road fell faster than this over the last control
     period is predicted to keep braking at that rate until it stops; everyone else at
-    constant velocity (:class:`~erpf_sumo.control.predict.BrakingAware`). Above the 1.3
-    m/s^2 by which SUMO's Krauss drivers dawdle here; inf: constant velocity for all, the
-    paper's prediction [m/s^2]."""
+    constant velocity (:class:`~erpf_sumo.control.predict.BrakingAware`). Hard braking
+    only: above the 1.3 m/s^2 by which SUMO's Krauss drivers dawdle here and the 2-3 m/s^2
+    of a driver slowing behind traffic, which the next steps' observations follow soon
+    enough; inf: constant velocity for all, the paper's prediction [m/s^2]."""
     clearance_floor_horizon: float = 2.0
     """The floor is checked on the plan's first this many seconds (at least one step): the
     near future that the constant-velocity prediction gets right; the risk term looks

@@ -61,7 +61,7 @@ class BrakingAware(ConstantVelocity):
         Longest time between two observations of a vehicle that are differenced [s].
     """
 
-    def __init__(self, threshold: float = 2.0, max_gap: float = 0.5) -> None:
+    def __init__(self, threshold: float = 4.0, max_gap: float = 0.5) -> None:
         if not threshold > 0:
             raise ValueError(f"threshold must be > 0 [m/s^2], got {threshold!r}")
         self.threshold = float(threshold)
