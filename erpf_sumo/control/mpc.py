@@ -54,6 +54,7 @@ from erpf_sumo.control.qp import QPInputs, QPResult, make_qp
 from erpf_sumo.control.safety import (
     aeb_inputs,
     emergency_plan,
+    footprints_overlap,
     heading_bound,
     plan_clearance,
     plan_clearance_each,
@@ -750,10 +751,10 @@ class RiskMPC:
             now: set[str] = set()
             if len(nb) > 0:
                 nx = np.asarray(nb.x, float)
-                hx = 0.5 * (obs.ego_length + np.asarray(nb.length, float))
-                hy = 0.5 * (obs.ego_width + np.asarray(nb.width, float))
-                hit = np.flatnonzero((np.abs(nx - obs.x) < hx)
-                                     & (np.abs(np.asarray(nb.y, float) - obs.y) < hy))
+                here = np.column_stack([nx, np.asarray(nb.y, float)])[None]
+                hit = np.flatnonzero(footprints_overlap(
+                    np.array([[obs.x, obs.y]]), here, obs.ego_length, obs.ego_width,
+                    nb.length, nb.width)[0])
                 now = {nb.ids[i] for i in hit}
                 for i in hit:
                     vid = nb.ids[i]

@@ -22,7 +22,25 @@ def plan_collides(
     margin_x: float,
     margin_y: float,
 ) -> bool:
-    """True when an axis-aligned ego footprint overlaps any neighbour footprint at any step.
+    """True when an axis-aligned ego footprint overlaps any neighbour footprint at any step
+    (:func:`footprints_overlap`)."""
+    if pred_xy.shape[1] == 0:
+        return False
+    return bool(np.any(footprints_overlap(plan_xy, pred_xy, ego_length, ego_width, nb_length,
+                                          nb_width, margin_x, margin_y)))
+
+
+def footprints_overlap(
+    plan_xy: FloatArray,
+    pred_xy: FloatArray,
+    ego_length: float,
+    ego_width: float,
+    nb_length: FloatArray,
+    nb_width: FloatArray,
+    margin_x: float = 0.0,
+    margin_y: float = 0.0,
+) -> NDArray[np.bool_]:
+    """(K, M): whether the axis-aligned ego footprint at step k overlaps neighbour m's.
 
     Parameters
     ----------
@@ -30,12 +48,10 @@ def plan_collides(
     ego_length, ego_width : float [m]; nb_length, nb_width : (M,) [m]
     margin_x, margin_y : float [m] added to the half-sum of the footprints.
     """
-    if pred_xy.shape[1] == 0:
-        return False
     d = np.abs(pred_xy - plan_xy[:, None, :])  # (K, M, 2)
     hx = 0.5 * (ego_length + np.asarray(nb_length)) + margin_x
     hy = 0.5 * (ego_width + np.asarray(nb_width)) + margin_y
-    return bool(np.any((d[:, :, 0] < hx[None, :]) & (d[:, :, 1] < hy[None, :])))
+    return (d[:, :, 0] < hx[None, :]) & (d[:, :, 1] < hy[None, :])
 
 
 def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
