@@ -160,3 +160,32 @@ def tracking_cost_batch(
     if u_prev is not None:
         j += (U[:, 0] - u_prev) ** 2 @ Rd
     return j
+
+
+def slew_limit(u: FloatArray, u_prev: float, du_max: float) -> FloatArray:
+    """Limit the rows of ``u`` (C, N), in place, to change by at most ``du_max`` per step,
+    starting from ``u_prev``: u_k = clip(u_k, u_{k-1} - du_max, u_{k-1} + du_max), with
+    u_{-1} = u_prev. A row that starts within reach of ``u_prev`` and never changes faster
+    than ``du_max`` is left as it is; the others follow their own values as fast as the
+    bound allows. Returns ``u``.
+    """
+    C, N = u.shape
+    if C == 0 or N == 0:
+        return u
+    # from the first step after which no row changes faster than du_max, nothing is clipped
+    fast = np.abs(np.diff(u, axis=1)) > du_max
+    tail = fast.any(axis=0)
+    k_free = int(np.flatnonzero(tail)[-1]) + 1 if tail.any() else 0
+    prev = np.full(C, float(u_prev))
+    lo, hi = np.empty(C), np.empty(C)
+    for k in range(N):
+        col = u[:, k]
+        np.subtract(prev, du_max, out=lo)
+        np.add(prev, du_max, out=hi)
+        clipped = bool((col < lo).any() or (col > hi).any())
+        if not clipped and k >= k_free:
+            break
+        np.maximum(col, lo, out=col)
+        np.minimum(col, hi, out=col)
+        prev = col
+    return u

@@ -39,6 +39,7 @@ from erpf_sumo.control.model import (
     NU,
     reference,
     rollout,
+    slew_limit,
     stacked,
     weights,
 )
@@ -417,6 +418,8 @@ class RiskMPC:
             vy = (y[:, 1:] - y[:, :-1]) * (1.0 / dt)
             for j in range(3):  # the 3 longitudinal variants share the lateral ones
                 out[j * nv + 1 : (j + 1) * nv, :, 1] = vy
+        if prob.u_prev is not None:
+            slew_limit(out[:, :, 1], float(prob.u_prev[1]), p.dvy_max)
         t = p.tan_psi
         if np.isfinite(t):  # each candidate's lateral speed within its own heading bound
             vc = np.empty((out.shape[0], N + 1))
