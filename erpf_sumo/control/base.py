@@ -178,6 +178,10 @@ class Observation:
     y_ref : float [m]
         Lateral reference (target lane centre) at the end of the horizon.
     neighbours : Neighbours
+    ego_psi : float [rad]
+        The ego's heading relative to the road (left positive); 0 by default. The plant
+        turns it by at most ``TURN_CURVATURE`` per metre driven, so at low speed it lags
+        the command: the clearance floor measures the footprint turned to it.
     """
 
     t: float
@@ -190,10 +194,12 @@ class Observation:
     v_ref: float
     y_ref: float
     neighbours: Neighbours
+    ego_psi: float = 0.0
 
     def validate(self) -> None:
         """Raise ValueError naming the first non-finite or inconsistent field."""
-        for name in ("t", "x", "y", "v", "ego_length", "ego_width", "v_ref", "y_ref"):
+        for name in ("t", "x", "y", "v", "ego_length", "ego_width", "v_ref", "y_ref",
+                     "ego_psi"):
             val = getattr(self, name)
             if not math.isfinite(val):
                 raise ValueError(f"observation field {name!r} is not finite: {val!r}")

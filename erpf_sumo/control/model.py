@@ -15,6 +15,10 @@ FloatArray = NDArray[np.float64]
 
 NX = 3
 NU = 2
+#: [1/m] the most a car's heading turns per metre driven: a 5 m turning radius (a
+#: wheelbase of 2.7 m at 28 degrees of front-wheel lock). The simulator's plant turns the
+#: ego no faster (:mod:`erpf_sumo.sim.coupling`); the clearance floor assumes the same.
+TURN_CURVATURE = 0.2
 
 
 def dynamics(dt: float) -> tuple[FloatArray, FloatArray]:

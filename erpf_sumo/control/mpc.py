@@ -37,6 +37,7 @@ from erpf_sumo.control.base import Command, Observation
 from erpf_sumo.control.diagnostics import DeferredSnapshots, Diagnostics, PendingSnapshot
 from erpf_sumo.control.model import (
     NU,
+    TURN_CURVATURE,
     reference,
     rollout,
     slew_limit,
@@ -57,6 +58,7 @@ from erpf_sumo.control.safety import (
     emergency_plan,
     footprints_overlap,
     heading_bound,
+    heading_extents,
     plan_clearance,
     plan_clearance_each,
     plan_collides,
@@ -204,6 +206,8 @@ class StepProblem:
     v_hi_k: FloatArray | None = None
     v_cap_k: FloatArray | None = None  # (N,) the plain speed bound, min(v_max, road's limit)
     half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
+    ego_size: tuple[float, float] = (0.0, 0.0)  # the ego's (length, width) [m], for the floor
+    psi0: float = 0.0  # the ego's heading relative to the road now [rad]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
     risk_report: PendingSnapshot | None = None  # without risk in the cost: snap deferred
 
@@ -501,8 +505,21 @@ class RiskMPC:
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             return np.zeros(S.shape[:-2])
         k = self._floor_k
-        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1], prob.half)
+        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
+                             self._floor_half(S, prob))
         return np.maximum(floor - clr, 0.0)
+
+    def _floor_half(self, S: FloatArray, prob: StepProblem) -> FloatArray:
+        """The floor's footprint half-sums for plans ``S``: ``prob.half`` (M, 2), and with
+        ``floor_heading`` the ego's footprint turned to its heading at each step (the
+        plan's, or what the plant's current heading keeps of it): (..., k, M, 2)
+        (:func:`.safety.heading_extents`)."""
+        p = self.params
+        if not p.floor_heading:
+            return prob.half
+        ext = heading_extents(S, self._floor_k, prob.ego_size[0], prob.ego_size[1],
+                              p.tan_psi, prob.psi0, TURN_CURVATURE)
+        return prob.half + ext[..., :, None, :]
 
     def shortfalls(self, S: FloatArray, prob: StepProblem) -> tuple[FloatArray, FloatArray]:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m], against every
@@ -515,7 +532,7 @@ class RiskMPC:
             return z, z.copy()
         k = self._floor_k
         each = plan_clearance_each(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
-                                   prob.half)
+                                   self._floor_half(S, prob))
         short = np.maximum(floor - each.min(axis=-1), 0.0)
         front = prob.front
         if front is None or front.size == 0:
@@ -701,6 +718,8 @@ class RiskMPC:
             prob.half = 0.5 * np.column_stack([
                 obs.ego_length + np.asarray(nb.length, dtype=float),
                 obs.ego_width + np.asarray(nb.width, dtype=float)])
+            prob.ego_size = (float(obs.ego_length), float(obs.ego_width))
+            prob.psi0 = float(obs.ego_psi)
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)
             k = self._floor_k
             gap = np.abs(prob.pred_floor[: k + 1, :, 1] - obs.y) - prob.half[:, 1]

@@ -124,6 +124,15 @@ class MPCParams:
     clearance below the floor for speed (docs/control.md, "Clearance floor"). The default
     is the 2 m clearance goal of docs/results.md, set before the tuning, not by it.
     Risk-in-the-cost controllers (rpf, erpf-basic, erpf) only [m]."""
+    floor_heading: bool = False
+    """True: the floor measures the ego's footprint turned to its heading at each step (the
+    plan's, atan(v_y / v) within psi_max, or what is left of the plant's current heading
+    ``Observation.ego_psi`` after turning back at TURN_CURVATURE per metre, whichever is
+    larger), as its axis-aligned bounding box: at low speed a small lateral speed is a
+    large heading, and a 5 m car at 0.2 rad reaches 0.48 m further across the road than
+    its road-aligned footprint. False (the default): road-aligned footprints. On the
+    stress suite it lifts the four runs whose heading swung a corner towards a passing car
+    (``stress_wall``) and loses as much elsewhere (docs/control.md, "Clearance floor")."""
     brake_threshold: float = 4.0
     """A neighbour whose speed along the road fell faster than this over the last control
     period is predicted to keep braking at that rate until it stops; everyone else at

@@ -66,7 +66,8 @@ def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -
     ----------
     plan_xy : (..., K, 2) ego centres of one or more plans [m].
     pred_xy : (K, M, 2) neighbour centres at the same K times [m].
-    half : (M, 2) half-sums of the ego's and each neighbour's (length, width) [m].
+    half : (M, 2) half-sums of the ego's and each neighbour's (length, width) [m], or
+        (..., K, M, 2) per plan and step.
 
     Returns
     -------
@@ -76,6 +77,41 @@ def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -
     if pred_xy.shape[1] == 0:
         return np.full(plan_xy.shape[:-2], np.inf)
     return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=(-2, -1)))
+
+
+def heading_extents(S: FloatArray, k: int, length: float, width: float, tan_psi: float,
+                    psi0: float = 0.0, turn_curvature: float = 0.0) -> FloatArray:
+    """How much further than its road-aligned footprint the ego's footprint, turned to its
+    heading, reaches at steps 1..k of plans ``S`` (..., N+1, 3): (..., k, 2) extra half
+    length and half width [m], those of the footprint's axis-aligned bounding box.
+
+    The heading at step j is the larger of the plan's, atan(|y_j - y_{j-1}| / (x_j -
+    x_{j-1})) capped at atan(tan_psi) (the heading bound), and what is left of the current
+    heading ``psi0`` after turning back at ``turn_curvature`` [1/m] over the metres driven
+    since: at low speed a car cannot straighten within the step it stops moving sideways.
+    A footprint turned by psi spans (L cos psi + W sin psi) x (W cos psi + L sin psi); at
+    0.2 rad a 5 x 2 m car reaches 0.48 m further across the road, at one corner in front
+    and the opposite one behind.
+    """
+    S = np.asarray(S, dtype=float)
+    ds = S[..., 1 : k + 1, 0] - S[..., :k, 0]
+    t = np.abs(S[..., 1 : k + 1, 1] - S[..., :k, 1])
+    t /= np.maximum(ds, 1e-9)
+    np.minimum(t, tan_psi, out=t)  # tan of the plan's heading
+    if psi0 != 0.0:
+        left = abs(psi0) - turn_curvature * np.cumsum(ds, axis=-1)
+        np.clip(left, 0.0, np.arctan(tan_psi), out=left)
+        np.maximum(t, np.tan(left), out=t)
+    c = t * t
+    c += 1.0
+    np.sqrt(c, out=c)
+    np.divide(1.0, c, out=c)  # cos(atan t)
+    sn = t * c
+    c -= 1.0
+    out = np.empty(t.shape + (2,))
+    out[..., 0] = 0.5 * (length * c + width * sn)
+    out[..., 1] = 0.5 * (width * c + length * sn)
+    return out
 
 
 def plan_clearance_each(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from erpf_sumo.control.base import Command, Neighbours, Observation, Road, RoadAhead
+from erpf_sumo.control.model import TURN_CURVATURE
 from erpf_sumo.errors import UserError
 from erpf_sumo.sim import geometry
 from erpf_sumo.sim.frame import RouteFrame
@@ -51,9 +52,6 @@ _CURVATURE_STEP = 1.0  # [m] half-step of the central difference of the referenc
 LANE_END_ID = "lane-end"  # the neighbour id of the end of the ego's lane (see observation)
 _WALL_LENGTH = 1.0  # [m] the lane end as a stopped vehicle: this long beyond the end
 _INTRUSION = 0.1  # [m] a footprint reaching this far into a lane is in it (for lane ends)
-# [1/m] the most a car's heading turns per metre driven: a 5 m turning radius (a wheelbase
-# of 2.7 m at 28 degrees of front-wheel lock)
-TURN_CURVATURE = 0.2
 
 
 @dataclass
@@ -340,7 +338,7 @@ class EgoCoupling:
                             np.append(nb.length, np.full(n, _WALL_LENGTH)),
                             np.append(nb.width, w))
         return Observation(t, self.x, self.y, self.v, self.length, self.width, self.road(),
-                           v_ref, y_ref, nb)
+                           v_ref, y_ref, nb, ego_psi=self.psi)
 
     # ------------------------------------------------------------------ acting
     def curvature(self, s: float) -> float:

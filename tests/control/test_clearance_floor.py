@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from ctl_helpers import make_obs, neighbours
@@ -12,7 +14,7 @@ from oracles.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
-from erpf_sumo.control.safety import plan_clearance
+from erpf_sumo.control.safety import heading_extents, plan_clearance
 
 HALF = np.array([[5.0, 2.0]])  # two 5 m x 2 m cars: half-sums of the sizes
 
@@ -208,3 +210,44 @@ def test_clearance_to_each_neighbour_and_the_shortfalls_agree() -> None:
         prob.half[prob.front]), 0.0)
     np.testing.assert_array_equal(front, ref)
     assert prob.front.tolist() == [0] and short.max() > 0.0
+
+
+def test_heading_extents_closed_form() -> None:
+    """A 5 x 2 m car: at heading psi its axis-aligned box grows by
+    ((L (cos psi - 1) + W sin psi) / 2, (W (cos psi - 1) + L sin psi) / 2)."""
+    def grow(psi: float) -> list[float]:
+        c, s = np.cos(psi), np.sin(psi)
+        return [0.5 * (5.0 * (c - 1.0) + 2.0 * s), 0.5 * (2.0 * (c - 1.0) + 5.0 * s)]
+
+    tan_max = np.tan(0.2)
+    # 1 m/step along, 0.1 m/step across: the plan's heading atan(0.1)
+    S = np.array([[0.0, 0.0, 10.0], [1.0, 0.1, 10.0], [2.0, 0.2, 10.0]])
+    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max),
+                               [grow(np.arctan(0.1))] * 2, atol=1e-12)
+    # 0.5 m/step across is beyond the heading bound: psi_max
+    S[:, 1] = [0.0, 0.5, 1.0]
+    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max), [grow(0.2)] * 2,
+                               atol=1e-12)
+    # straight ahead at 0.1 m/step with a heading of 0.15 rad now: it turns back by
+    # 0.2 rad/m x 0.1 m per step, 0.13 then 0.11 rad
+    S = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 1.0], [0.2, 0.0, 1.0]])
+    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max, 0.15, 0.2),
+                               [grow(0.13), grow(0.11)], atol=1e-12)
+    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max), 0.0, atol=1e-15)
+
+
+def test_the_floor_sees_the_corner_a_heading_swings_out() -> None:
+    """Stopped at 0.15 rad beside a car passing 1.5 m away: road-aligned, the shortfall is
+    the floor's 2 m minus the 1.5 m side gap; turned, the footprint reaches 0.40 m
+    further across."""
+    nb = neighbours([[-3.0, 1.75]], [[6.0, 0.0]])
+    obs = replace(make_obs(x=0.0, y=5.25, v=0.0, v_ref=0.0, y_ref=5.25, nb=nb), ego_psi=0.15)
+    short = {}
+    for on in (True, False):
+        c = make_controller("erpf", floor_heading=on)
+        prob = c.prepare(obs)
+        S = c.rollout(prob.s0, np.zeros((c.params.N, 2)))
+        short[on] = float(c.shortfall(S, prob))
+    assert short[False] == pytest.approx(2.0 - (3.5 - 1.8), abs=1e-9)
+    grow_y = 0.5 * (1.8 * (np.cos(0.15) - 1.0) + 5.0 * np.sin(0.15))
+    assert short[True] == pytest.approx(short[False] + grow_y, abs=1e-9)
