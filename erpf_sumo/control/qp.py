@@ -155,16 +155,23 @@ class _Base:
                 hasattr(core, a) for a in ("update_data_vec", "update_data_mat", "solve",
                                            "info", "solution")) else None
             self._first = True
+            self._P_set = P_data.copy()
+        # A new P refactorises the KKT matrix: only when its values changed (a QP without
+        # a risk term has the same P on every step)
+        new_P = not self._first and not np.array_equal(P_data, self._P_set)
+        if new_P:
+            self._P_set = P_data.copy()
         if self._core is None:
             if not self._first:
-                self.solver.update(q=q, l=lo, u=hi, Px=P_data)
+                self.solver.update(q=q, l=lo, u=hi, Px=P_data if new_P else None)
             res = self.solver.solve(raise_error=False)
             info, x = res.info, res.x
         else:
             core = self._core
             if not self._first:
                 core.update_data_vec(q=q, l=lo, u=hi)
-                core.update_data_mat(P_x=P_data, P_i=None, A_x=None, A_i=None)
+                if new_P:
+                    core.update_data_mat(P_x=P_data, P_i=None, A_x=None, A_i=None)
             core.solve()
             info, x = core.info, core.solution.x
         self.osqp_s += time.perf_counter() - t0

@@ -142,6 +142,45 @@ def test_qp_set_up_once_and_pattern_fixed(rng) -> None:
         assert qp._P_pattern.nnz == nnz
 
 
+class _CountingCore:
+    """The OSQP extension object, counting the P updates it is given."""
+
+    def __init__(self, core) -> None:
+        self._core, self.p_updates = core, 0
+
+    def update_data_mat(self, **kw):
+        self.p_updates += 1
+        return self._core.update_data_mat(**kw)
+
+    def __getattr__(self, name):
+        return getattr(self._core, name)
+
+
+@pytest.mark.parametrize("cls", [SparseQP, CondensedQP])
+def test_p_is_refactorised_only_when_its_values_change(rng, cls) -> None:
+    """A tracking QP has the same P on every step: OSQP gets it once, and each solve still
+    equals a fresh solver's (to the solver's tolerance); a new risk curvature is set."""
+    p = MPCParams(eps_abs=1e-8, eps_rel=1e-8, max_iter=100000)
+    qp = cls(p)
+    s0 = np.array([0.0, 1.75, 28.0])
+    prev = np.array([0.1, 0.0])
+    qp.solve(QPInputs(s0, reference(p, s0, 30.0, 1.75), prev, 0.9, 6.1))
+    if qp._core is None:
+        pytest.fail("this osqp exposes no extension object to count updates on")
+    qp._core = core = _CountingCore(qp._core)
+    for v_ref, y_ref in ((32.0, 1.75), (26.0, 5.25), (30.0, 3.0)):
+        d = QPInputs(s0, reference(p, s0, v_ref, y_ref), prev, 0.9, 6.1)
+        r, fresh = qp.solve(d), cls(p).solve(d)
+        assert r.ok and fresh.ok
+        np.testing.assert_allclose(r.U, fresh.U, atol=1e-5)
+    assert core.p_updates == 0
+    Hr, qr = _random_risk(rng, p.N)
+    d = QPInputs(s0, reference(p, s0, 30.0, 1.75), prev, 0.9, 6.1, Hr, qr)
+    r, fresh = qp.solve(d), cls(p).solve(d)
+    assert core.p_updates == 1
+    np.testing.assert_allclose(r.U, fresh.U, atol=1e-5)
+
+
 @pytest.mark.parametrize("cls", [SparseQP, CondensedQP])
 def test_solution_independent_of_the_road_frame_origin(rng, cls) -> None:
     """The QP is solved relative to x0: shifting x0, x_ref and the risk expansion point by
