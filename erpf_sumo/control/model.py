@@ -170,26 +170,30 @@ def slew_limit(u: FloatArray, u_prev: float, du_max: float) -> FloatArray:
     """Limit the rows of ``u`` (C, N), in place, to change by at most ``du_max`` per step,
     starting from ``u_prev``: u_k = clip(u_k, u_{k-1} - du_max, u_{k-1} + du_max), with
     u_{-1} = u_prev. A row that starts within reach of ``u_prev`` and never changes faster
-    than ``du_max`` is left as it is; the others follow their own values as fast as the
-    bound allows. Returns ``u``.
+    than ``du_max`` is left as it is; the others follow their own values as
+    fast as the bound allows. Returns ``u``.
     """
     C, N = u.shape
     if C == 0 or N == 0:
         return u
-    # from the first step after which no row changes faster than du_max, nothing is clipped
-    fast = np.abs(np.diff(u, axis=1)) > du_max
-    tail = fast.any(axis=0)
-    k_free = int(np.flatnonzero(tail)[-1]) + 1 if tail.any() else 0
-    prev = np.full(C, float(u_prev))
-    lo, hi = np.empty(C), np.empty(C)
-    for k in range(N):
-        col = u[:, k]
-        np.subtract(prev, du_max, out=lo)
-        np.add(prev, du_max, out=hi)
-        clipped = bool((col < lo).any() or (col > hi).any())
-        if not clipped and k >= k_free:
-            break
-        np.maximum(col, lo, out=col)
-        np.minimum(col, hi, out=col)
-        prev = col
+    # fast[:, k]: u_k out of reach of the row's own u_{k-1} (the comparisons of the clip)
+    before = np.empty((C, N))
+    before[:, 0] = u_prev
+    before[:, 1:] = u[:, :-1]
+    fast = (u < before - du_max) | (u > before + du_max)
+    for r in np.flatnonzero(fast.any(axis=1)).tolist():
+        row = u[r].tolist()
+        # from the step after the last fast change on, the row's own values are in reach
+        last = int(np.flatnonzero(fast[r])[-1])
+        prev = float(u_prev)
+        for k in range(N):
+            v = row[k]
+            if v < prev - du_max:
+                v = prev - du_max
+            elif v > prev + du_max:
+                v = prev + du_max
+            elif k > last:
+                break
+            row[k] = prev = v
+        u[r, :k + 1] = row[: k + 1]
     return u

@@ -44,7 +44,7 @@ def test_slew_limit_closed_form() -> None:
        st.floats(-3.0, 3.0), st.floats(0.01, 1.0))
 def test_slew_limit_is_the_step_by_step_definition(u, u_prev, d) -> None:
     out = slew_limit(u.copy(), u_prev, d)
-    np.testing.assert_allclose(out, slew_reference(u, u_prev, d), atol=1e-12)
+    np.testing.assert_array_equal(out, slew_reference(u, u_prev, d))
     steps = np.diff(np.column_stack([np.full(u.shape[0], u_prev), out]), axis=1)
     assert np.abs(steps).max() <= d + 1e-12
 
