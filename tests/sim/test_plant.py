@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from simhelpers import ego_xml, make_net, make_scenario
 
+from erpf_sumo.control import make_controller
 from erpf_sumo.sim.coupling import TURN_CURVATURE
 from erpf_sumo.sim.runner import RunConfig, run_scenario
 
@@ -69,3 +70,20 @@ def test_the_heading_turns_by_at_most_the_turn_curvature_per_metre(tmp_path: Pat
     assert res.summary["turn_limited_steps"] in (4, 5)
     # once turned, the lateral speed is the commanded one: 0.4 m/s
     assert (y[-1] - y[-6]) / 0.5 == pytest.approx(0.4, abs=1e-3)
+
+
+def test_the_controller_sees_the_plants_heading(tmp_path: Path, monkeypatch) -> None:
+    """Observation.ego_psi is the heading the plant reached: at 2 m/s under a command of
+    0.4 m/s sideways it ramps by 0.2 rad/m x 0.2 m = 0.04 rad per step to atan(0.2)."""
+    cls = type(make_controller("sim-test"))
+    seen: list[float] = []
+    step = cls.step
+
+    def record(self, obs):
+        seen.append(obs.ego_psi)
+        return step(self, obs)
+
+    monkeypatch.setattr(cls, "step", record)
+    _run(tmp_path, "seen", 2.0, 0.0, 0.4)
+    k = np.arange(len(seen))
+    np.testing.assert_allclose(seen, np.minimum(0.04 * k, math.atan2(0.4, 2.0)), atol=1e-9)
