@@ -51,7 +51,7 @@ _GROUPS: dict[str, dict[str, type]] = {
 #: default does not change a tuned controller; flat names, applied under any explicit
 #: override. erpf's pick is the dataclass defaults but for vy_max (docs/results.md).
 TUNED_DEFAULTS: dict[str, dict[str, object]] = {
-    "mpc": {"q_y": 2.0, "multi_start_lanes": "target", "q_v": 0.05, "vy_max": 2.0},
+    "mpc": {"q_y": 2.0, "multi_start_lanes": "target", "q_v": 0.05, "vy_max": 3.0},
     "rpf": {"gamma": 40.0, "distance": "clearance", "d_safe": 2.5, "headway": 0.5,
             "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.05},
     "erpf-basic": {"gamma": 20.0, "lam": 2.0, "distance": "clearance", "d_safe": 2.5,
