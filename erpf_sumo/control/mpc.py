@@ -296,6 +296,7 @@ class RiskMPC:
     def reachable(self, s0: FloatArray, y_lo: float, y_hi: float,
                   v_cap: float | FloatArray | None = None,
                   ahead: tuple[FloatArray, FloatArray] | None = None,
+                  a_prev: float = 0.0,
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per-step bounds (N,) on y_k and v_k that the inputs can actually meet.
 
@@ -304,17 +305,23 @@ class RiskMPC:
         road edges along the horizon, (N,) each (:meth:`road_bounds`). Inside them these are
         returned unchanged. A state outside the bounds at the ego (a hand-over from the
         simulator above the speed bound, an ego placed beyond a road edge) would make the QP
-        infeasible for good; instead the bound approaches the true one at half the fastest
-        possible rate (vy_max / dvy_max and a_min / da_max ramps, the lateral one within
-        the heading bound at the speed the plan can keep: no lateral reach at standstill),
-        so the plan steers back and the QP stays feasible. An edge ahead that the ego cannot
+        infeasible for good; instead the lateral bound approaches the true one at half the
+        fastest possible rate (vy_max / dvy_max ramps, within the heading bound at the speed
+        the plan can keep: no lateral reach at standstill), so the plan steers back and the
+        QP stays feasible. The speed bound is moved up only where the true one (``v_cap``,
+        falling before a lower limit ahead) is out of reach, to 0.9 of the fastest braking
+        from the previous acceleration ``a_prev`` (its da_max ramp to a_min): a ramp
+        restarted from zero at every step would hold an ego above a falling bound to half
+        of da_max for good, however far above it drifts. An edge ahead that the ego cannot
         reach in time (a lane that ends sooner than the ego can leave it) is moved out only
         as far as needed at 0.9 of the fastest rate, so the plan leaves the lane as fast as
         it can.
         """
         p = self.params
         y0, v0 = float(s0[1]), float(s0[2])
-        v_hi_k = np.maximum(p.v_max if v_cap is None else v_cap, v0 - self._reach_v)
+        a_fast = np.maximum(p.a_min, min(a_prev, 0.0) - self._da_k[0])
+        v_hi_k = np.maximum(p.v_max if v_cap is None else v_cap,
+                            v0 + 0.9 * p.dt * np.cumsum(a_fast))
         F = self._lateral_reach(v0, v_hi_k)
         slow, fast = 0.5 * F, 0.9 * F
         lim = F < self._reach_y_free
@@ -572,7 +579,6 @@ class RiskMPC:
         j = np.arange(1, N + 1, dtype=float)
         self._vy_ramp = np.minimum(p.vy_max, j * p.dvy_max)
         self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)
-        self._reach_v = 0.5 * p.dt * np.cumsum(np.minimum(-p.a_min, j * p.da_max))
         self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
@@ -705,8 +711,9 @@ class RiskMPC:
             risk_report=report,
         )
         edges, prob.v_cap_k = self.road_bounds(obs, s0, prob.U_init)
+        a_prev = 0.0 if prob.u_prev is None else float(prob.u_prev[0])
         prob.y_lo_k, prob.y_hi_k, prob.v_hi_k = self.reachable(s0, y_lo, y_hi, prob.v_cap_k,
-                                                               edges)
+                                                               edges, a_prev)
         if v1_cap is not None:
             prob.v_hi_k = prob.v_hi_k.copy()
             prob.v_hi_k[0] = min(prob.v_hi_k[0], v1_cap)

@@ -55,9 +55,9 @@ def test_a_constant_table_changes_nothing(name) -> None:
 
 
 def _drive(name: str, road: Road, *, v0: float, y0: float, y_ref: float, v_ref: float,
-           steps: int, nb_xy=None, nb_v=None) -> np.ndarray:
+           steps: int, nb_xy=None, nb_v=None, **overrides: str) -> np.ndarray:
     """Closed loop on the point-mass plant; rows (t, x, y, v)."""
-    ctrl = make_controller(name)
+    ctrl = make_controller(name, **overrides)
     x, y, v, dt = 0.0, y0, v0, 0.1
     out = []
     for k in range(steps):
@@ -93,6 +93,24 @@ def test_the_speed_limit_ahead_is_kept(name) -> None:
     assert np.max(log[:, 3] - bound) <= 0.1
     limit = np.where(log[:, 1] >= 200.0, 13.9, 25.0)
     assert np.max(log[:, 3] - limit) <= 0.15
+
+
+@pytest.mark.parametrize("name", ["mpc", "cbf", "erpf"])
+def test_a_strong_speed_weight_does_not_hold_the_ego_above_a_falling_bound(name) -> None:
+    """The same road with q_v = 0.5 (10x the default pull to v_ref = 30 m/s): the plan
+    rides the falling bound, and a step that ends a little above it must not leave the ego
+    there. The bound is relaxed only where the true one is out of reach from the previous
+    acceleration; a relaxation that restarts from zero acceleration at every step allowed
+    just 0.5 m/s^2 of braking and ended 6.6 m/s above the 13.9 m/s limit."""
+    ahead = RoadAhead(np.array([0.0, 200.0]), np.zeros(2), np.full(2, 10.5),
+                      np.array([25.0, 13.9]))
+    road = Road(0.0, 10.5, LANES, 3.5, ahead)
+    log = _drive(name, road, v0=24.0, y0=1.75, y_ref=1.75, v_ref=30.0, steps=120, q_v="0.5")
+    bound = ahead.speed_bound(log[:, 1] - log[:, 3] * 0.1, 1.5)
+    assert np.max(log[:, 3] - bound) <= 0.1
+    limit = np.where(log[:, 1] >= 200.0, 13.9, 25.0)
+    assert np.max(log[:, 3] - limit) <= 0.15
+    assert log[-1, 3] == pytest.approx(13.9, abs=0.1)  # and drives on at the limit
     assert np.max(log[log[:, 1] >= 205.0, 3]) <= 13.9 + FEAS_TOL
     assert log[-1, 1] > 205.0  # it got there
     assert log[:, 3].max() > 24.4  # it sped up towards the first limit before slowing
