@@ -1,0 +1,101 @@
+"""The stress matrix's table of docs/sim.md from a sweep store.
+
+``python bench/stress_table.py DIR`` reads the runs of ``erpf-sumo sweep --scenarios stress
+--out DIR`` and prints one Markdown row per (scenario, controller): runs, collisions (the
+ego's own / the others', counted at their onset), runs with a collision, the smallest
+minimum clearance, runs below 2 m, runs below their start clearance, the mean speed and the
+turn-limited SUMO steps of all runs together; then, per scenario, the ``erpf`` runs that
+came closest.
+
+A run is below its start clearance when its minimum clearance is below both 2 m and, by
+more than :data:`START_TOL`, the clearance of its first logged step: a car that starts
+beside the ego in the next lane gives 1.5 m there, and no controller can be asked for more.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+CLEARANCE_M = 2.0  # [m] the clearance goal
+START_TOL = 0.01  # [m] below the start clearance by more than this
+ORDER = ("mpc", "rpf", "cbf", "erpf-basic", "erpf", "sumo")
+
+
+def start_clearance(steps: pd.DataFrame) -> pd.Series:
+    """The clearance of each run's first logged step [m], indexed by run key."""
+    first = steps.sort_values(["run_key", "t"]).groupby("run_key", sort=False).head(1)
+    return first.set_index("run_key")["min_clearance_m"]
+
+
+def rows(runs: pd.DataFrame, start: pd.Series) -> list[str]:
+    """The table's Markdown rows, scenarios sorted, controllers in :data:`ORDER` (others
+    after them, sorted); ``erpf`` in bold."""
+    runs = runs.assign(start_clr=runs["run_key"].map(start))
+    known = [c for c in ORDER if c in set(runs["controller"])]
+    others = sorted(set(runs["controller"]) - set(ORDER))
+    out = []
+    for sc in sorted(runs["scenario"].unique()):
+        for c in known + others:
+            r = runs[(runs["scenario"] == sc) & (runs["controller"] == c)]
+            if r.empty:
+                continue
+            clr = r["min_clearance_m"]
+            below = int(((clr < CLEARANCE_M) & (clr < r["start_clr"] - START_TOL)).sum())
+            name = f"**{c}**" if c == "erpf" else c
+            out.append(
+                f"| {sc} | {name} | {len(r)} | {int(r['collisions'].sum())} "
+                f"({int(r['collisions_ego'].sum())} / {int(r['collisions_other'].sum())}) | "
+                f"{int((r['collisions'] > 0).sum())} | {clr.min():.2f} | "
+                f"{int((clr < CLEARANCE_M).sum())} | {below} | "
+                f"{r['mean_speed_mps'].mean():.1f} | {int(r['turn_limited_steps'].sum())} |")
+    return out
+
+
+def closest(runs: pd.DataFrame, controller: str = "erpf", k: int = 6) -> dict[str, list]:
+    """Per scenario, the ``k`` runs of ``controller`` with the smallest minimum clearance:
+    [(seed, clearance [m]), ...]."""
+    out = {}
+    for sc, g in runs[runs["controller"] == controller].groupby("scenario"):
+        g = g.sort_values(["min_clearance_m", "seed"]).head(k)
+        out[sc] = [(int(s), round(float(c), 2)) for s, c in zip(g["seed"], g["min_clearance_m"],
+                                                                 strict=True)]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("store", type=Path, help="the sweep's --out folder")
+    args = ap.parse_args(argv)
+    from erpf_sumo.errors import UserError
+    from erpf_sumo.sweep import ResultStore
+
+    try:
+        store = ResultStore(args.store)
+        runs = store.load_runs()
+        if runs.empty:
+            raise UserError(f"{args.store}: no stored runs; run erpf-sumo sweep --scenarios "
+                            f"stress --out {args.store} first")
+        ok = runs[runs["run_status"] == "ok"]
+        failed = len(runs) - len(ok)
+        steps = store.load_log("steps", ok["run_key"])
+    except UserError as exc:
+        print(f"stress_table: {exc}", file=sys.stderr)
+        return 2
+    print(f"{len(runs)} runs, {failed} failed (left out of the table)")
+    print("| scenario | controller | runs | collisions (own / other) | runs with a collision "
+          "| min clearance [m] | runs < 2 m | runs below their start clearance "
+          "| mean speed [m/s] | turn-limited steps |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for line in rows(ok, start_clearance(steps[["run_key", "t", "min_clearance_m"]])):
+        print(line)
+    for sc, near in closest(ok).items():
+        print(f"closest erpf runs in {sc} (seed, m): {near}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
