@@ -20,9 +20,11 @@ from pathlib import Path
 
 import pandas as pd
 
-CLEARANCE_M = 2.0  # [m] the clearance goal
+from erpf_sumo.control.controllers import BUILTIN
+from erpf_sumo.control.params import CLEARANCE_GOAL
+
 START_TOL = 0.01  # [m] below the start clearance by more than this
-ORDER = ("mpc", "rpf", "cbf", "erpf-basic", "erpf", "sumo")
+ORDER = (*BUILTIN, "sumo")
 
 
 def start_clearance(steps: pd.DataFrame) -> pd.Series:
@@ -44,13 +46,13 @@ def rows(runs: pd.DataFrame, start: pd.Series) -> list[str]:
             if r.empty:
                 continue
             clr = r["min_clearance_m"]
-            below = int(((clr < CLEARANCE_M) & (clr < r["start_clr"] - START_TOL)).sum())
+            below = int(((clr < CLEARANCE_GOAL) & (clr < r["start_clr"] - START_TOL)).sum())
             name = f"**{c}**" if c == "erpf" else c
             out.append(
                 f"| {sc} | {name} | {len(r)} | {int(r['collisions'].sum())} "
                 f"({int(r['collisions_ego'].sum())} / {int(r['collisions_other'].sum())}) | "
                 f"{int((r['collisions'] > 0).sum())} | {clr.min():.2f} | "
-                f"{int((clr < CLEARANCE_M).sum())} | {below} | "
+                f"{int((clr < CLEARANCE_GOAL).sum())} | {below} | "
                 f"{r['mean_speed_mps'].mean():.1f} | {int(r['turn_limited_steps'].sum())} |")
     return out
 

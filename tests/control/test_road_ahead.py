@@ -74,46 +74,45 @@ def _drive(name: str, road: Road, *, v0: float, y0: float, y_ref: float, v_ref: 
     return np.array(out)
 
 
-@pytest.mark.parametrize("name", CONTROLLERS)
-def test_the_speed_limit_ahead_is_kept(name) -> None:
+def _two_limits(name: str, **overrides: str) -> np.ndarray:
     """v_ref 30 m/s on a road limited to 25 m/s from x = 0 and to 13.9 m/s from x = 200 m:
-    the ego never drives above the limit of the road under it, and is at 13.9 m/s where
-    that limit starts: the bound falls before it at ``limit_decel`` (1.5 m/s^2), from 40 m
-    beyond the horizon's reach, so a step that ends just past x = 120 m may be above the
-    lower limit by what that deceleration sheds over one step's travel (0.15 m/s here)."""
+    the closed loop's rows (t, x, y, v), checked to keep the limits (below)."""
     ahead = RoadAhead(np.array([0.0, 200.0]), np.zeros(2), np.full(2, 10.5),
                       np.array([25.0, 13.9]))
     road = Road(0.0, 10.5, LANES, 3.5, ahead)
-    log = _drive(name, road, v0=24.0, y0=1.75, y_ref=1.75, v_ref=30.0, steps=120)
+    log = _drive(name, road, v0=24.0, y0=1.75, y_ref=1.75, v_ref=30.0, steps=120, **overrides)
     start = log[:, 1] - log[:, 3] * 0.1  # about where each step began
     bound = ahead.speed_bound(start, 1.5)
     # within 0.1 m/s of the envelope: the step-change bound (da_max) makes the braking lag
-    # it by a few hundredths where it bends, and the recovery from above a bound is at half
-    # the fastest rate (RiskMPC.reachable)
+    # it by a few hundredths where it bends (RiskMPC.reachable relaxes the bound only where
+    # it is out of reach)
     assert np.max(log[:, 3] - bound) <= 0.1
     limit = np.where(log[:, 1] >= 200.0, 13.9, 25.0)
     assert np.max(log[:, 3] - limit) <= 0.15
+    assert np.max(log[log[:, 1] >= 205.0, 3]) <= 13.9 + FEAS_TOL
+    assert log[-1, 1] > 205.0  # it got there
+    assert log[:, 3].max() > 24.4  # it sped up towards the first limit before slowing
+    return log
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_the_speed_limit_ahead_is_kept(name) -> None:
+    """The ego never drives above the limit of the road under it, and is at 13.9 m/s where
+    that limit starts: the bound falls before it at ``limit_decel`` (1.5 m/s^2), from 40 m
+    beyond the horizon's reach, so a step that ends just past x = 120 m may be above the
+    lower limit by what that deceleration sheds over one step's travel (0.15 m/s here)."""
+    _two_limits(name)
 
 
 @pytest.mark.parametrize("name", ["mpc", "cbf", "erpf"])
 def test_a_strong_speed_weight_does_not_hold_the_ego_above_a_falling_bound(name) -> None:
-    """The same road with q_v = 0.5 (10x the default pull to v_ref = 30 m/s): the plan
-    rides the falling bound, and a step that ends a little above it must not leave the ego
-    there. The bound is relaxed only where the true one is out of reach from the previous
+    """The same road with q_v = 0.5 (10x the default pull to v_ref): the plan rides the
+    falling bound, and a step that ends a little above it must not leave the ego there. The
+    bound is relaxed only where the true one is out of reach from the previous
     acceleration; a relaxation that restarts from zero acceleration at every step allowed
     just 0.5 m/s^2 of braking and ended 6.6 m/s above the 13.9 m/s limit."""
-    ahead = RoadAhead(np.array([0.0, 200.0]), np.zeros(2), np.full(2, 10.5),
-                      np.array([25.0, 13.9]))
-    road = Road(0.0, 10.5, LANES, 3.5, ahead)
-    log = _drive(name, road, v0=24.0, y0=1.75, y_ref=1.75, v_ref=30.0, steps=120, q_v="0.5")
-    bound = ahead.speed_bound(log[:, 1] - log[:, 3] * 0.1, 1.5)
-    assert np.max(log[:, 3] - bound) <= 0.1
-    limit = np.where(log[:, 1] >= 200.0, 13.9, 25.0)
-    assert np.max(log[:, 3] - limit) <= 0.15
+    log = _two_limits(name, q_v="0.5")
     assert log[-1, 3] == pytest.approx(13.9, abs=0.1)  # and drives on at the limit
-    assert np.max(log[log[:, 1] >= 205.0, 3]) <= 13.9 + FEAS_TOL
-    assert log[-1, 1] > 205.0  # it got there
-    assert log[:, 3].max() > 24.4  # it sped up towards the first limit before slowing
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)

@@ -3,17 +3,9 @@ the untuned start and the study settings."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pandas as pd
+import paper_run as pr
 import pytest
-
-_PATH = Path(__file__).resolve().parents[2] / "bench" / "paper_run.py"
-_spec = importlib.util.spec_from_file_location("paper_run", _PATH)
-assert _spec and _spec.loader
-pr = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(pr)
 
 
 def table(rows: list[tuple[str, int, int, int, float]]) -> pd.DataFrame:

@@ -2,16 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pandas as pd
-
-_PATH = Path(__file__).resolve().parents[2] / "bench" / "stress_table.py"
-_spec = importlib.util.spec_from_file_location("stress_table", _PATH)
-assert _spec and _spec.loader
-st = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(st)
+import stress_table as st
 
 
 def _runs() -> pd.DataFrame:
