@@ -310,7 +310,8 @@ class RiskMPC:
         the plan can keep: no lateral reach at standstill), so the plan steers back and the
         QP stays feasible. The speed bound is moved up only where the true one (``v_cap``,
         falling before a lower limit ahead) is out of reach, to 0.9 of the fastest braking
-        from the previous acceleration ``a_prev`` (its da_max ramp to a_min): a ramp
+        from the previous acceleration ``a_prev`` (its da_max ramp to a_min; from 0 if
+        ``a_prev`` was positive): a ramp
         restarted from zero at every step would hold an ego above a falling bound to half
         of da_max for good, however far above it drifts. An edge ahead that the ego cannot
         reach in time (a lane that ends sooner than the ego can leave it) is moved out only
