@@ -197,3 +197,50 @@ def slew_limit(u: FloatArray, u_prev: float, du_max: float) -> FloatArray:
             row[k] = prev = v
         u[r, :k + 1] = row[: k + 1]
     return u
+
+
+def _ramp_loss(a: FloatArray, da: float, dt: float) -> FloatArray:
+    """The speed lost while an acceleration ``a`` <= 0 is raised to 0 at ``da`` per step:
+    dt sum_{j >= 1} min(a + j da, 0) = dt (n a + da n (n + 1) / 2) with n the number of
+    j >= 1 at which a + j da is still negative [m/s, <= 0]."""
+    n = np.maximum(np.ceil(-a / da) - 1.0, 0.0)
+    return dt * (n * a + 0.5 * da * n * (n + 1.0))
+
+
+def _lowest_stoppable(v: float, da: float, dt: float) -> float:
+    """The most negative acceleration from which speed ``v`` >= 0 still comes to rest (not
+    below 0) when the acceleration is then raised to 0 at ``da`` per step: the a with
+    dt sum_{j >= 0} min(a + j da, 0) = -v (piecewise linear in a; on the piece where
+    a + j da < 0 for j = 0..n it is dt ((n + 1) a + da n (n + 1) / 2))."""
+    if v <= 0.0:
+        return 0.0
+    n = 0
+    while True:
+        a = (-v / dt - 0.5 * da * n * (n + 1)) / (n + 1)
+        if a >= -(n + 1) * da:
+            return a
+        n += 1
+
+
+def brake_ramps(v0: float, a0: float, targets: FloatArray, N: int, dt: float,
+                da: float) -> FloatArray:
+    """Accelerations (R, N) that go from ``a0`` towards each of ``targets`` (R,) at ``da``
+    per step and hold it, and that come to rest without breaking the step-change bound:
+    where holding a target would take the speed below 0, the acceleration is raised to 0
+    at ``da`` per step early enough that the speed reaches 0 (or stays just above it)
+    as the acceleration reaches 0. Every row changes by at most ``da`` per step from
+    ``a0`` on and keeps v_k = v0 + dt sum a >= 0 (to rounding)."""
+    targets = np.asarray(targets, dtype=float).reshape(-1)
+    steps = da * np.arange(1, N + 1, dtype=float)
+    a = np.clip(targets[:, None], a0 - steps, a0 + steps)
+    v = v0 + dt * np.cumsum(a, axis=1)  # v_1 .. v_N
+    ok = np.all(v + _ramp_loss(np.minimum(a, 0.0), da, dt) >= 0.0, axis=1)
+    for r in np.flatnonzero(~ok).tolist():
+        target, prev, vk = float(targets[r]), float(a0), float(v0)
+        row = a[r]
+        for k in range(N):
+            ak = min(max(target, prev - da), prev + da)
+            ak = min(max(ak, _lowest_stoppable(vk, da, dt) if vk > 0.0 else 0.0), prev + da)
+            row[k] = prev = ak
+            vk = max(vk + dt * ak, 0.0)
+    return a

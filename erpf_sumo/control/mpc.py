@@ -38,6 +38,7 @@ from erpf_sumo.control.diagnostics import DeferredSnapshots, Diagnostics, Pendin
 from erpf_sumo.control.model import (
     NU,
     TURN_CURVATURE,
+    brake_ramps,
     reference,
     rollout,
     slew_limit,
@@ -400,14 +401,9 @@ class RiskMPC:
         N, dt = p.N, p.dt
         base = prob.U_init
         a0 = base[0, 0] if prob.u_prev is None else prob.u_prev[0]
-        # braking ramps: v_k = max(v0 + dt cumsum(a), 0), a = diff(v) / dt
-        a_ramp = np.maximum(self._brake_targets, a0 - self._da_k)  # (2, N)
-        v = np.empty((2, N + 1))
-        v[:, 0] = prob.s0[2]
-        a_ramp.cumsum(axis=1, out=v[:, 1:])
-        v[:, 1:] *= dt
-        v[:, 1:] += prob.s0[2]
-        np.maximum(v, 0.0, out=v)
+        # braking ramps from the applied a at the step-change bound, to rest within it
+        a_brake = brake_ramps(float(prob.s0[2]), float(a0), self._brake_targets, N, dt,
+                              p.da_max)  # (2, N)
         y0 = prob.s0[1]
         c = self._lanes_cache(lane_centres)
         keep = (np.abs(c - y0) >= 0.5) & (c >= prob.y_lo) & (c <= prob.y_hi)
@@ -418,7 +414,7 @@ class RiskMPC:
         nv = 1 + L
         out = np.empty((3 * nv, N, NU))
         out[:nv, :, 0] = base[:, 0]
-        out[nv:, :, 0] = ((v[:, 1:] - v[:, :-1]) * (1.0 / dt)).repeat(nv, axis=0)
+        out[nv:, :, 0] = a_brake.repeat(nv, axis=0)
         out[::nv, :, 1] = base[:, 1]
         if L:
             dy = (c - y0)[:, None]  # (L, 1)
@@ -576,7 +572,7 @@ class RiskMPC:
         self._u_lo = np.tile([p.a_min, -p.vy_max], (N, 1))
         self._u_hi = np.tile([p.a_max, p.vy_max], (N, 1))
         self._du_max = np.array([p.da_max, p.dvy_max])
-        self._brake_targets = np.array([[0.5 * p.a_min], [p.a_min]])
+        self._brake_targets = np.array([0.5 * p.a_min, p.a_min])
         j = np.arange(1, N + 1, dtype=float)
         self._vy_ramp = np.minimum(p.vy_max, j * p.dvy_max)
         self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)

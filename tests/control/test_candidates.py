@@ -1,5 +1,6 @@
-"""The multi-start's candidates keep the lateral step-change bound from the previous input,
-so the floor's ranking compares plans the SQP can start from."""
+"""The multi-start's candidates keep the step-change bounds from the previous input and
+come to rest without breaking them, so the floor's ranking compares plans the SQP can start
+from."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from hypothesis.extra.numpy import arrays
 
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.base import Road
-from erpf_sumo.control.model import slew_limit
+from erpf_sumo.control.model import brake_ramps, slew_limit
 
 THREE = Road(0.0, 10.5, np.array([1.75, 5.25, 8.75]), 3.5)
 
@@ -69,3 +70,49 @@ def test_every_candidate_starts_within_the_step_change_of_the_applied_input() ->
     assert np.abs(steps).max() <= d + 1e-12
     # the candidates that change lane start at the bound, not at 0
     assert vy[:, 0].max() == pytest.approx(vy_prev + d, abs=1e-12)
+
+
+def speeds(v0: float, a: np.ndarray, dt: float) -> np.ndarray:
+    return v0 + dt * np.cumsum(a, axis=-1)
+
+
+def test_brake_ramps_closed_form() -> None:
+    """dt 0.1 s, da 1 m/s^2 per step. From -5 m/s^2 towards -3: up at the bound (not a jump
+    of 2). From 0 towards -6 at 20 m/s: down to -6 in six steps and no stop within 3 s."""
+    up, down = brake_ramps(20.0, -5.0, np.array([-3.0]), 30, 0.1, 1.0)[0], \
+        brake_ramps(20.0, 0.0, np.array([-6.0]), 30, 0.1, 1.0)[0]
+    np.testing.assert_allclose(up[:4], [-4.0, -3.0, -3.0, -3.0], atol=1e-12)
+    np.testing.assert_allclose(down[:7], [-1, -2, -3, -4, -5, -6, -6], atol=1e-12)
+    np.testing.assert_allclose(down[6:], -6.0, atol=1e-12)
+
+
+def test_brake_ramps_come_to_rest_within_the_step_change_bound() -> None:
+    """At 5 m/s from a = 0 towards -6: holding -6 would stop in 0.83 s and then jump to 0.
+    The ramp instead raises a to 0 at 1 m/s^2 per step and ends at rest with a = 0; the
+    speed lost on the way up from -6 is 0.1 (5 + 4 + 3 + 2 + 1) = 1.5 m/s."""
+    a = brake_ramps(5.0, 0.0, np.array([-6.0]), 30, 0.1, 1.0)[0]
+    v = speeds(5.0, a, 0.1)
+    assert np.abs(np.diff(np.concatenate([[0.0], a]))).max() <= 1.0 + 1e-12
+    assert v.min() >= -1e-9
+    assert v[-1] == pytest.approx(0.0, abs=1e-9)
+    assert a[-1] == pytest.approx(0.0, abs=1e-12)
+    # -6 is held while the ramp up still fits: at 1.7 m/s (after eight steps) the next a
+    # solves 0.1 (6 a + 15) = -1.7, a = -16/3, and rises by 1 per step from there
+    np.testing.assert_allclose(a[:14], [-1, -2, -3, -4, -5, -6, -6, -6, -16 / 3, -13 / 3,
+                                        -10 / 3, -7 / 3, -4 / 3, -1 / 3], atol=1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.0, 40.0), st.floats(-6.0, 3.0), st.floats(-8.0, 0.0),
+       st.floats(0.2, 3.0))
+def test_brake_ramps_keep_their_bounds(v0, a0, target, da) -> None:
+    a = brake_ramps(v0, a0, np.array([target]), 30, 0.1, da)[0]
+    steps = np.diff(np.concatenate([[a0], a]))
+    v = speeds(v0, a, 0.1)
+    # a start too fast to stop from (a0 far below 0 at a low speed) cannot keep v >= 0
+    stoppable = v0 + 0.1 * (a0 + float(np.sum(np.minimum(a0 + da * np.arange(1, 40), 0.0)))) \
+        >= 0.0
+    assert np.abs(steps).max() <= da + 1e-9
+    assert a.min() >= min(a0, target) - 1e-12
+    if stoppable:
+        assert v.min() >= -1e-9
