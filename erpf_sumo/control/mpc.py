@@ -311,19 +311,30 @@ class RiskMPC:
         the plan can keep: no lateral reach at standstill), so the plan steers back and the
         QP stays feasible. The speed bound is moved up only where the true one (``v_cap``,
         falling before a lower limit ahead) is out of reach, to 0.9 of the fastest braking
-        from the previous acceleration ``a_prev`` (its da_max ramp to a_min; from 0 if
-        ``a_prev`` was positive): a ramp
-        restarted from zero at every step would hold an ego above a falling bound to half
-        of da_max for good, however far above it drifts. An edge ahead that the ego cannot
+        from the previous acceleration ``a_prev`` (its da_max ramp to a_min; from a
+        positive ``a_prev``, 0.1 of the way from that ramp to the one that stops at a = 0,
+        plus the QP's bound_backoff margins, since that braking gains speed at first): a
+        ramp restarted from zero at every step would hold an ego above a falling bound to
+        half of da_max for good, however far above it drifts. An edge ahead that the ego cannot
         reach in time (a lane that ends sooner than the ego can leave it) is moved out only
         as far as needed at 0.9 of the fastest rate, so the plan leaves the lane as fast as
         it can.
         """
         p = self.params
         y0, v0 = float(s0[1]), float(s0[2])
-        a_fast = np.maximum(p.a_min, min(a_prev, 0.0) - self._da_k[0])
-        v_hi_k = np.maximum(p.v_max if v_cap is None else v_cap,
-                            v0 + 0.9 * p.dt * np.cumsum(a_fast))
+        da_k = self._da_k[0]
+        a_fast = np.maximum(p.a_min, a_prev - da_k)
+        if a_prev > 0.0:
+            # from a positive acceleration the fastest braking still gains speed at first:
+            # 0.1 of the way from it to the ramp down to a = 0, and the QP's backed-off
+            # step-change and speed bounds to spare
+            v_fast = v0 + p.dt * np.cumsum(a_fast)
+            v_top = v0 + p.dt * np.cumsum(np.maximum(a_prev - da_k, 0.0))
+            relaxed = (v_fast + 0.1 * (v_top - v_fast)
+                       + p.bound_backoff * (2.0 + p.dt * np.cumsum(self._k1)))
+        else:
+            relaxed = v0 + 0.9 * p.dt * np.cumsum(a_fast)
+        v_hi_k = np.maximum(p.v_max if v_cap is None else v_cap, relaxed)
         F = self._lateral_reach(v0, v_hi_k)
         slow, fast = 0.5 * F, 0.9 * F
         lim = F < self._reach_y_free
@@ -576,7 +587,8 @@ class RiskMPC:
         j = np.arange(1, N + 1, dtype=float)
         self._vy_ramp = np.minimum(p.vy_max, j * p.dvy_max)
         self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)
-        self._da_k = p.da_max * np.arange(1, N + 1, dtype=float)[None, :]
+        self._k1 = np.arange(1, N + 1, dtype=float)
+        self._da_k = p.da_max * self._k1[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
         self._feas_w = np.empty(11 * N)  # feasible()'s violations

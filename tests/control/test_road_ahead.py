@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from ctl_helpers import make_obs, neighbours
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.base import Road, RoadAhead
@@ -151,3 +153,27 @@ def test_speed_bound_equals_the_minimum_over_every_knot_ahead() -> None:
         brute = np.minimum(v[ahead.rows(flat)], np.sqrt(v[None, :] ** 2 + 2 * decel * room)
                            .min(axis=1)).reshape(q.shape)
         np.testing.assert_allclose(ahead.speed_bound(q, decel), brute, rtol=0, atol=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.5, 35.0), st.floats(-6.0, 3.0), st.floats(0.0, 1.0))
+def test_the_relaxed_speed_bound_is_within_reach_of_the_qp(v0, a_prev, frac) -> None:
+    """A speed bound far below the ego (``frac`` of its speed, falling to it at once) is
+    relaxed to one the QP can meet: the fastest braking its backed-off bounds allow (a
+    ramp from ``a_prev`` at da_max - bound_backoff per step, to a_min + bound_backoff)
+    stays at least bound_backoff below the relaxed bound at every step, also from a
+    positive acceleration (where braking gains speed first); and the relaxation never
+    lifts it above the speed of the ramp from ``a_prev`` down to a = 0 (bound_backoff
+    margins aside): an ego is not let speed up past a falling bound."""
+    ctrl = make_controller("mpc")
+    p = ctrl.params
+    s0 = np.array([0.0, 1.75, v0])
+    cap = np.full(p.N, frac * v0)
+    v_hi = ctrl.reachable(s0, 0.0, 10.5, cap, None, a_prev)[2]
+    bo = p.bound_backoff
+    a = np.maximum(p.a_min + bo, a_prev - (p.da_max - bo) * np.arange(1, p.N + 1))
+    v_fast = v0 + p.dt * np.cumsum(a)
+    assert np.all(v_fast <= v_hi - bo + 1e-12)
+    assert np.all(v_hi >= cap)
+    v_top = v0 + p.dt * np.cumsum(np.maximum(a_prev - p.da_max * np.arange(1, p.N + 1), 0.0))
+    assert np.all(v_hi <= np.maximum(cap, v_top + 0.05))
