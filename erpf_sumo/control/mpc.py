@@ -60,6 +60,7 @@ from erpf_sumo.control.safety import (
     footprints_overlap,
     heading_bound,
     heading_extents,
+    neighbour_extents,
     plan_clearance,
     plan_clearance_each,
     plan_collides,
@@ -207,6 +208,7 @@ class StepProblem:
     v_hi_k: FloatArray | None = None
     v_cap_k: FloatArray | None = None  # (N,) the plain speed bound, min(v_max, road's limit)
     half: FloatArray | None = None  # (M, 2) half-sums of ego and neighbour length, width [m]
+    half_k: FloatArray | None = None  # (k, M, 2) the same, neighbours turned (floor_nb_heading)
     ego_size: tuple[float, float] = (0.0, 0.0)  # the ego's (length, width) [m], for the floor
     psi0: float = 0.0  # the ego's heading relative to the road now [rad]
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
@@ -530,11 +532,12 @@ class RiskMPC:
         plan's, or what the plant's current heading keeps of it): (..., k, M, 2)
         (:func:`.safety.heading_extents`)."""
         p = self.params
+        half = prob.half if prob.half_k is None else prob.half_k
         if not p.floor_heading:
-            return prob.half
+            return half
         ext = heading_extents(S, self._floor_k, prob.ego_size[0], prob.ego_size[1],
                               p.tan_psi, prob.psi0, TURN_CURVATURE)
-        return prob.half + ext[..., :, None, :]
+        return half + ext[..., :, None, :]
 
     def shortfalls(self, S: FloatArray, prob: StepProblem) -> tuple[FloatArray, FloatArray]:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m], against every
@@ -734,6 +737,9 @@ class RiskMPC:
             prob.half = 0.5 * np.column_stack([
                 obs.ego_length + np.asarray(nb.length, dtype=float),
                 obs.ego_width + np.asarray(nb.width, dtype=float)])
+            if p.floor_nb_heading:
+                prob.half_k = prob.half + neighbour_extents(prob.pred_floor, self._floor_k,
+                                                            nb.length, nb.width)
             prob.ego_size = (float(obs.ego_length), float(obs.ego_width))
             prob.psi0 = float(obs.ego_psi)
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)

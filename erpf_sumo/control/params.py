@@ -133,6 +133,12 @@ class MPCParams:
     its road-aligned footprint. False (the default): road-aligned footprints. On the
     stress suite it lifts the four runs whose heading swung a corner towards a passing car
     (``stress_wall``) and loses as much elsewhere (docs/control.md, "Clearance floor")."""
+    floor_nb_heading: bool = True
+    """True: the floor measures each neighbour's footprint turned to the heading of its
+    predicted motion (atan(dy / dx) step by step; aligned from where the prediction stops
+    it at its lane centre), as its axis-aligned bounding box: a car changing lane at
+    0.14 rad reaches 0.35 m further across the road than its road-aligned footprint, and
+    the runner's clearance measures it turned. False: road-aligned."""
     brake_threshold: float = 4.0
     """A neighbour whose speed along the road fell faster than this over the last control
     period is predicted to keep braking at that rate until it stops; everyone else at

@@ -102,16 +102,41 @@ def heading_extents(S: FloatArray, k: int, length: float, width: float, tan_psi:
         left = abs(psi0) - turn_curvature * np.cumsum(ds, axis=-1)
         np.clip(left, 0.0, np.arctan(tan_psi), out=left)
         np.maximum(t, np.tan(left), out=t)
+    return turned_extents(t, length, width)
+
+
+def turned_extents(t: FloatArray, length: FloatArray | float, width: FloatArray | float
+                   ) -> FloatArray:
+    """How much further than its road-aligned footprint a ``length`` x ``width`` footprint
+    turned to a heading of tan ``t`` >= 0 reaches: (..., 2) extra half length and half width
+    [m] of its axis-aligned bounding box, 0.5 (L (cos psi - 1) + W sin psi) and
+    0.5 (W (cos psi - 1) + L sin psi)."""
     c = t * t
     c += 1.0
     np.sqrt(c, out=c)
     np.divide(1.0, c, out=c)  # cos(atan t)
     sn = t * c
     c -= 1.0
-    out = np.empty(t.shape + (2,))
+    out = np.empty(np.shape(t) + (2,))
     out[..., 0] = 0.5 * (length * c + width * sn)
     out[..., 1] = 0.5 * (width * c + length * sn)
     return out
+
+
+def neighbour_extents(pred_xy: FloatArray, k: int, length: FloatArray, width: FloatArray
+                      ) -> FloatArray:
+    """How much further than their road-aligned footprints the neighbours' footprints,
+    turned to the heading of their predicted motion, reach at steps 1..k of ``pred_xy``
+    (N+1, M, 2): (k, M, 2) (:func:`turned_extents`). The heading at step j is
+    atan(|y_j - y_{j-1}| / (x_j - x_{j-1})) of the prediction, so a car predicted to stop
+    at its lane centre is aligned from there on; a car not moving forward counts as
+    aligned."""
+    P = np.asarray(pred_xy, dtype=float)
+    dx = P[1 : k + 1, :, 0] - P[:k, :, 0]
+    t = np.abs(P[1 : k + 1, :, 1] - P[:k, :, 1])
+    fwd = dx > 1e-6
+    t = np.divide(t, dx, out=np.zeros_like(t), where=fwd)
+    return turned_extents(t, np.asarray(length, dtype=float), np.asarray(width, dtype=float))
 
 
 def plan_clearance_each(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray

@@ -14,7 +14,7 @@ from oracles.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
-from erpf_sumo.control.safety import heading_extents, plan_clearance
+from erpf_sumo.control.safety import heading_extents, neighbour_extents, plan_clearance
 
 HALF = np.array([[5.0, 2.0]])  # two 5 m x 2 m cars: half-sums of the sizes
 
@@ -250,4 +250,43 @@ def test_the_floor_sees_the_corner_a_heading_swings_out() -> None:
         short[on] = float(c.shortfall(S, prob))
     assert short[False] == pytest.approx(2.0 - (3.5 - 1.8), abs=1e-9)
     grow_y = 0.5 * (1.8 * (np.cos(0.15) - 1.0) + 5.0 * np.sin(0.15))
+    assert short[True] == pytest.approx(short[False] + grow_y, abs=1e-9)
+
+
+def test_neighbour_extents_closed_form() -> None:
+    """A 4.6 x 1.8 m car predicted 1 m/step along and 0.1 m/step across for two steps, then
+    stopped at its lane centre: turned by atan(0.1) on those steps, aligned after; a car
+    that does not move forward counts as aligned."""
+    def grow(psi: float) -> list[float]:
+        c, s = np.cos(psi), np.sin(psi)
+        return [0.5 * (4.6 * (c - 1.0) + 1.8 * s), 0.5 * (1.8 * (c - 1.0) + 4.6 * s)]
+
+    pred = np.zeros((5, 2, 2))
+    pred[:, 0, 0] = [0.0, 1.0, 2.0, 3.0, 4.0]
+    pred[:, 0, 1] = [5.0, 5.1, 5.2, 5.2, 5.2]
+    pred[:, 1, 1] = [1.0, 1.2, 1.4, 1.6, 1.8]  # sideways on the spot
+    ext = neighbour_extents(pred, 4, np.array([4.6, 4.6]), np.array([1.8, 1.8]))
+    assert ext.shape == (4, 2, 2)
+    np.testing.assert_allclose(ext[:, 0], [grow(np.arctan(0.1))] * 2 + [[0.0, 0.0]] * 2,
+                               atol=1e-12)
+    np.testing.assert_allclose(ext[:, 1], 0.0, atol=1e-15)
+
+
+def test_the_floor_sees_a_neighbour_turned_to_its_lane_change() -> None:
+    """Stopped beside a car passing at 10 m/s that drifts towards its lane centre at
+    0.3 m/s (heading atan(0.03)), 1.7 m from the ego's side after one step: with the
+    neighbours turned (the default) the shortfall grows by exactly its turned box's extra
+    half width, 0.5 (W (cos psi - 1) + L sin psi)."""
+    nb = neighbours([[0.0, 8.72]], [[10.0, 0.3]])
+    obs = make_obs(x=0.0, y=5.25, v=0.0, v_ref=0.0, y_ref=5.25, nb=nb)
+    short = {}
+    for on in (True, False):
+        c = make_controller("erpf", floor_nb_heading=on)
+        prob = c.prepare(obs)
+        S = c.rollout(prob.s0, np.zeros((c.params.N, 2)))
+        short[on] = float(c.shortfall(S, prob))
+    psi = np.arctan(0.03)
+    L, W = float(nb.length[0]), float(nb.width[0])
+    grow_y = 0.5 * (W * (np.cos(psi) - 1.0) + L * np.sin(psi))
+    assert short[False] == pytest.approx(2.0 - (8.75 - 5.25 - prob.half[0, 1]), abs=1e-9)
     assert short[True] == pytest.approx(short[False] + grow_y, abs=1e-9)
