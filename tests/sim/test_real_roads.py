@@ -21,7 +21,7 @@ VTYPES = """
     <vType id="hdv_t" vClass="passenger" length="5.0" width="2.0" minGap="2.5" maxSpeed="60"
            accel="2.6" decel="4.5" emergencyDecel="9" sigma="0.5" tau="1.0" speedDev="0"
            carFollowModel="Krauss" laneChangeModel="SL2015" lcSublane="1.0"/>
-    <vType id="bus_t" vClass="bus" length="12.0" width="2.5" minGap="2.5" maxSpeed="30"
+    <vType id="bus_t" vClass="bus" length="12.0" width="2.3" minGap="2.5" maxSpeed="30"
            accel="1.2" decel="4" emergencyDecel="7" sigma="0.3" speedDev="0"
            laneChangeModel="SL2015"/>
 """
@@ -136,7 +136,9 @@ def test_far_from_the_origin_heading_north_west(tmp_path: Path) -> None:
 def test_the_speed_limit_is_the_reference_and_the_bound(tmp_path: Path, controller: str) -> None:
     """e) Two lanes at 13.9 m/s with a slow bus: without a v_ref the ego's reference is the
     limit, it never drives faster than the limit (to the QP's tolerance), and it passes the
-    bus."""
+    bus. The bus is 2.3 m wide: beside it on the 7 m road the ego has 2.2 m; a 2.5 m bus
+    leaves 2.0 m less the road margin, below erpf's 2 m clearance floor, and erpf then
+    rides alongside it at the bus's speed."""
     cfg = scenario(tmp_path, "limit", "roads_limit", "road", [
         veh("ego", "ego_t", 60, 0, 12),
         veh("bus", "bus_t", 110, 0, 8, 0.6),
