@@ -738,8 +738,9 @@ class RiskMPC:
                 obs.ego_length + np.asarray(nb.length, dtype=float),
                 obs.ego_width + np.asarray(nb.width, dtype=float)])
             if p.floor_nb_heading:
-                prob.half_k = prob.half + neighbour_extents(prob.pred_floor, self._floor_k,
-                                                            nb.length, nb.width)
+                ext = neighbour_extents(prob.pred_floor, self._floor_k, nb.length, nb.width)
+                if ext is not None:
+                    prob.half_k = prob.half + ext
             prob.ego_size = (float(obs.ego_length), float(obs.ego_width))
             prob.psi0 = float(obs.ego_psi)
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)

@@ -124,16 +124,19 @@ def turned_extents(t: FloatArray, length: FloatArray | float, width: FloatArray 
 
 
 def neighbour_extents(pred_xy: FloatArray, k: int, length: FloatArray, width: FloatArray
-                      ) -> FloatArray:
+                      ) -> FloatArray | None:
     """How much further than their road-aligned footprints the neighbours' footprints,
     turned to the heading of their predicted motion, reach at steps 1..k of ``pred_xy``
     (N+1, M, 2): (k, M, 2) (:func:`turned_extents`). The heading at step j is
     atan(|y_j - y_{j-1}| / (x_j - x_{j-1})) of the prediction, so a car predicted to stop
     at its lane centre is aligned from there on; a car not moving forward counts as
-    aligned."""
+    aligned. None when no neighbour moves across the road in the prediction (all
+    aligned)."""
     P = np.asarray(pred_xy, dtype=float)
     dx = P[1 : k + 1, :, 0] - P[:k, :, 0]
     t = np.abs(P[1 : k + 1, :, 1] - P[:k, :, 1])
+    if not t.any():
+        return None
     fwd = dx > 1e-6
     t = np.divide(t, dx, out=np.zeros_like(t), where=fwd)
     return turned_extents(t, np.asarray(length, dtype=float), np.asarray(width, dtype=float))

@@ -270,6 +270,8 @@ def test_neighbour_extents_closed_form() -> None:
     np.testing.assert_allclose(ext[:, 0], [grow(np.arctan(0.1))] * 2 + [[0.0, 0.0]] * 2,
                                atol=1e-12)
     np.testing.assert_allclose(ext[:, 1], 0.0, atol=1e-15)
+    pred[:, :, 1] = 5.0  # nobody moves across the road: no extents at all
+    assert neighbour_extents(pred, 4, np.array([4.6, 4.6]), np.array([1.8, 1.8])) is None
 
 
 def test_the_floor_sees_a_neighbour_turned_to_its_lane_change() -> None:
