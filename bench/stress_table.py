@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
                             f"stress --out {args.store} first")
         ok = runs[runs["run_status"] == "ok"]
         failed = len(runs) - len(ok)
-        steps = store.load_log("steps", ok["run_key"])
+        steps = store.load_log("steps", ok["run_key"], columns=["run_key", "t", "min_clearance_m"])
     except UserError as exc:
         print(f"stress_table: {exc}", file=sys.stderr)
         return 2
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
           "| min clearance [m] | runs < 2 m | runs below their start clearance "
           "| mean speed [m/s] | turn-limited steps |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for line in rows(ok, start_clearance(steps[["run_key", "t", "min_clearance_m"]])):
+    for line in rows(ok, start_clearance(steps)):
         print(line)
     for sc, near in closest(ok).items():
         print(f"closest erpf runs in {sc} (seed, m): {near}")

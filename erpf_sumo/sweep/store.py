@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import io
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -266,8 +266,15 @@ class ResultStore:
             table = pa.concat_tables([_conform(pq.read_table(p), target) for p in files])
         return table.to_pandas()
 
-    def load_log(self, kind: str, keys: Iterable[str] | None = None) -> pd.DataFrame:
-        """Concatenated ``steps`` or ``neighbours`` logs (of ``keys``, default all runs)."""
+    def load_log(self, kind: str, keys: Iterable[str] | None = None,
+                 columns: Sequence[str] | None = None) -> pd.DataFrame:
+        """Concatenated ``steps`` or ``neighbours`` logs (of ``keys``, default all runs).
+
+        ``columns``: read only these (in this order), e.g. ``["run_key", "t",
+        "min_clearance_m"]`` of a large sweep; a column some logs lack comes back as
+        nulls for their rows, and one that no log has is an error that lists those there
+        are.
+        """
         import pandas as pd
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -280,16 +287,29 @@ class ResultStore:
         else:
             files = [d / f"{k}.parquet" for k in keys]
             files = [p for p in files if p.exists()]
+        want = None if columns is None else list(dict.fromkeys(columns))
         if not files:
-            return pd.DataFrame()
+            return pd.DataFrame(columns=want)
         tables = []
         for p in files:
             try:
-                tables.append(pq.read_table(p))
+                cols = None
+                if want is not None:
+                    names = set(pq.read_schema(p).names)
+                    cols = [c for c in want if c in names]
+                tables.append(pq.read_table(p, columns=cols))
             except Exception as exc:
                 raise UserError(f"{p}: {_unreadable(exc)}; re-run the sweep to redo that "
                                 "run") from None
         target = _unify([t.schema for t in tables])
+        if want is not None:
+            missing = [c for c in want if c not in target.names]
+            if missing:
+                known = sorted(set().union(*(pq.read_schema(p).names for p in files)))
+                raise UserError(f"{kind} logs in {self.root} have no column "
+                                f"{', '.join(map(repr, missing))}; they have: "
+                                f"{', '.join(known)}")
+            target = pa.schema([target.field(c) for c in want])
         return pa.concat_tables([_conform(t, target) for t in tables]).to_pandas()
 
 

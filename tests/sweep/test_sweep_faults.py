@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 from sweep_fakes import expected_summary, fake_run
 
+from erpf_sumo.errors import UserError
 from erpf_sumo.sweep.engine import run_sweep
 from erpf_sumo.sweep.spec import build_matrix
 from erpf_sumo.sweep.store import ResultStore, is_timing_column
@@ -151,6 +152,13 @@ def test_store_reads_back_what_the_sweep_wrote(tmp_path) -> None:
     assert len(nb) == 8 * 80 and set(nb["id"]) == {"hdv1", "hdv2"}
     steps = store.load_log("steps", [specs[0].key])
     assert len(steps) == 40 and (steps["run_key"] == specs[0].key).all()
+    # a column selection reads those columns only, in the order asked, with the same values
+    some = store.load_log("steps", [specs[0].key], columns=["t", "run_key"])
+    assert list(some.columns) == ["t", "run_key"]
+    pd.testing.assert_frame_equal(some, steps[["t", "run_key"]])
+    with pytest.raises(UserError, match=r"no column 'speed'; they have: .*run_key"):
+        store.load_log("steps", columns=["t", "speed"])
+    assert list(store.load_log("steps", ["no-such-run"], columns=["t"]).columns) == ["t"]
 
 
 def test_runs_made_by_other_code_are_kept_and_reported(tmp_path, capsys) -> None:
