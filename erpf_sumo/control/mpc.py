@@ -325,6 +325,12 @@ class RiskMPC:
         p = self.params
         y0, v0 = float(s0[1]), float(s0[2])
         da_k = self._da_k[0]
+        cap = p.v_max if v_cap is None else v_cap
+        if a_prev <= 0.0 and v0 <= np.min(cap):
+            # the usual case, at or below the bound and not accelerating: the relaxation
+            # below (at most v0) never lifts it
+            v_hi_k = np.full(p.N, cap) if np.ndim(cap) == 0 else np.array(cap, dtype=float)
+            return self._lateral_bounds(y0, v0, y_lo, y_hi, v_hi_k, ahead)
         a_fast = np.maximum(p.a_min, a_prev - da_k)
         if a_prev > 0.0:
             # from a positive acceleration the fastest braking still gains speed at first:
@@ -336,14 +342,24 @@ class RiskMPC:
                        + p.bound_backoff * (2.0 + p.dt * np.cumsum(self._k1)))
         else:
             relaxed = v0 + 0.9 * p.dt * np.cumsum(a_fast)
-        v_hi_k = np.maximum(p.v_max if v_cap is None else v_cap, relaxed)
+        v_hi_k = np.maximum(cap, relaxed)
+        return self._lateral_bounds(y0, v0, y_lo, y_hi, v_hi_k, ahead)
+
+    def _lateral_bounds(self, y0: float, v0: float, y_lo: float, y_hi: float,
+                        v_hi_k: FloatArray, ahead: tuple[FloatArray, FloatArray] | None
+                        ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`reachable`'s lateral bounds for the speed bound ``v_hi_k``."""
+        p = self.params
         F = self._lateral_reach(v0, v_hi_k)
-        slow, fast = 0.5 * F, 0.9 * F
-        lim = F < self._reach_y_free
-        if lim.any():  # heading-limited (slow) steps: room for the QP's bound_backoff too
-            bo2 = 2.0 * p.bound_backoff
-            slow[lim] = np.minimum(slow[lim], F[lim] - bo2)
-            fast[lim] = np.minimum(fast[lim], F[lim] - bo2)
+        if F is self._reach_y_free:  # nowhere heading-limited
+            slow, fast = self._reach_free_slow, self._reach_free_fast
+        else:
+            slow, fast = 0.5 * F, 0.9 * F
+            lim = F < self._reach_y_free
+            if lim.any():  # heading-limited (slow) steps: room for the QP's bound_backoff
+                bo2 = 2.0 * p.bound_backoff
+                slow[lim] = np.minimum(slow[lim], F[lim] - bo2)
+                fast[lim] = np.minimum(fast[lim], F[lim] - bo2)
         y_lo_k = np.minimum(y_lo, y0 + slow)
         y_hi_k = np.maximum(y_hi, y0 - slow)
         if ahead is not None:
@@ -360,6 +376,13 @@ class RiskMPC:
         if not np.isfinite(t):
             return self._reach_y_free
         a_prev = 0.0 if self._u_applied is None else float(self._u_applied[0])
+        # the lowest speed the plan keeps (the braking ramped out at da_max, closed form,
+        # a hair low) and the bound: fast enough everywhere, the heading never binds
+        da, N = p.da_max, p.N
+        n = min(N, max(math.ceil(-a_prev / da) - 1, 0))
+        v_low = v0 + p.dt * (n * a_prev + 0.5 * da * n * (n + 1)) - 1e-9 * (1.0 + abs(v0))
+        if t * min(v0, v_low, float(v_hi_k.min())) >= p.vy_max:
+            return self._reach_y_free
         a = np.minimum(a_prev + self._da_k[0], 0.0)
         v = np.empty(p.N + 1)
         v[0] = v0
@@ -590,6 +613,8 @@ class RiskMPC:
         j = np.arange(1, N + 1, dtype=float)
         self._vy_ramp = np.minimum(p.vy_max, j * p.dvy_max)
         self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)
+        self._reach_free_slow = 0.5 * self._reach_y_free
+        self._reach_free_fast = 0.9 * self._reach_y_free
         self._k1 = np.arange(1, N + 1, dtype=float)
         self._da_k = p.da_max * self._k1[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
