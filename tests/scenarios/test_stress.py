@@ -131,6 +131,20 @@ def test_erpf_follows_the_braking_leader_because_it_predicts_the_braking() -> No
 
 
 @pytest.mark.sumo
+def test_erpf_passes_the_braking_leader_at_its_start_clearance() -> None:
+    """stress_brake, seed 24: erpf goes round the leader braking at 8 m/s^2 into the next
+    lane, behind a car passing it there 1.5 m away. Its braking candidates keep the
+    step-change bound, so the SQP never takes an unfiltered full step from one: it keeps
+    about the 1.5 m it starts with (a ramp that jumped up to a_min / 2 from a harder
+    braking sent it 0.4 m towards that car, to 1.01 m)."""
+    s = run_scenario(RunConfig(scenarios.resolve_config("stress_brake"), controller="erpf",
+                               seed=24)).summary
+    assert s["status"] == "completed", s["error"]
+    assert s["collisions"] == 0
+    assert s["min_clearance_m"] > 1.45
+
+
+@pytest.mark.sumo
 def test_erpf_stopping_at_the_wall_keeps_its_corner_off_the_car_passing_it() -> None:
     """stress_wall, seed 31: erpf brakes for the wall while moving back to its lane centre
     and stops turned 0.2 rad, 1.5 m road-aligned from a car in the next lane. With
