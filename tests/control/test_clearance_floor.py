@@ -236,18 +236,24 @@ def test_heading_extents_closed_form() -> None:
     np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max), 0.0, atol=1e-15)
 
 
+def standing_shortfalls(obs, flag: str) -> dict[bool, float]:
+    """erpf's shortfall of the standing plan (zero inputs) from ``obs``, with the bool
+    parameter ``flag`` on and off."""
+    short = {}
+    for on in (True, False):
+        c = make_controller("erpf", **{flag: on})
+        prob = c.prepare(obs)
+        short[on] = float(c.shortfall(c.rollout(prob.s0, np.zeros((c.params.N, 2))), prob))
+    return short
+
+
 def test_the_floor_sees_the_corner_a_heading_swings_out() -> None:
     """Stopped at 0.15 rad beside a car passing 1.5 m away: road-aligned, the shortfall is
     the floor's 2 m minus the 1.5 m side gap; turned, the footprint reaches 0.40 m
     further across."""
     nb = neighbours([[-3.0, 1.75]], [[6.0, 0.0]])
     obs = replace(make_obs(x=0.0, y=5.25, v=0.0, v_ref=0.0, y_ref=5.25, nb=nb), ego_psi=0.15)
-    short = {}
-    for on in (True, False):
-        c = make_controller("erpf", floor_heading=on)
-        prob = c.prepare(obs)
-        S = c.rollout(prob.s0, np.zeros((c.params.N, 2)))
-        short[on] = float(c.shortfall(S, prob))
+    short = standing_shortfalls(obs, "floor_heading")
     assert short[False] == pytest.approx(2.0 - (3.5 - 1.8), abs=1e-9)
     grow_y = 0.5 * (1.8 * (np.cos(0.15) - 1.0) + 5.0 * np.sin(0.15))
     assert short[True] == pytest.approx(short[False] + grow_y, abs=1e-9)
@@ -281,14 +287,10 @@ def test_the_floor_sees_a_neighbour_turned_to_its_lane_change() -> None:
     half width, 0.5 (W (cos psi - 1) + L sin psi)."""
     nb = neighbours([[0.0, 8.72]], [[10.0, 0.3]])
     obs = make_obs(x=0.0, y=5.25, v=0.0, v_ref=0.0, y_ref=5.25, nb=nb)
-    short = {}
-    for on in (True, False):
-        c = make_controller("erpf", floor_nb_heading=on)
-        prob = c.prepare(obs)
-        S = c.rollout(prob.s0, np.zeros((c.params.N, 2)))
-        short[on] = float(c.shortfall(S, prob))
+    short = standing_shortfalls(obs, "floor_nb_heading")
     psi = np.arctan(0.03)
     L, W = float(nb.length[0]), float(nb.width[0])
     grow_y = 0.5 * (W * (np.cos(psi) - 1.0) + L * np.sin(psi))
-    assert short[False] == pytest.approx(2.0 - (8.75 - 5.25 - prob.half[0, 1]), abs=1e-9)
+    half_y = 0.5 * (obs.ego_width + W)
+    assert short[False] == pytest.approx(2.0 - (8.75 - 5.25 - half_y), abs=1e-9)
     assert short[True] == pytest.approx(short[False] + grow_y, abs=1e-9)
