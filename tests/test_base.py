@@ -57,6 +57,14 @@ def test_neighbour_shape_mismatch_is_reported() -> None:
         _obs(neighbours=nb).validate()
 
 
+def test_huge_finite_fields_are_valid() -> None:
+    """Finite values whose sum overflows are still valid (the one-call check falls back to
+    the field-by-field one, which finds nothing)."""
+    _obs(x=1e308, y=1e308, t=1e308).validate()
+    with pytest.raises(ValueError, match=r"'v' is not finite"):
+        _obs(x=1e308, y=1e308, v=math.inf).validate()
+
+
 def test_empty_neighbours_valid() -> None:
     _obs(neighbours=Neighbours.empty()).validate()
     assert len(Neighbours.empty()) == 0

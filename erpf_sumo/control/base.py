@@ -198,13 +198,23 @@ class Observation:
 
     def validate(self) -> None:
         """Raise ValueError naming the first non-finite or inconsistent field."""
+        nb = self.neighbours
+        m = len(nb.ids)
+        try:  # the usual case in two checks; the field-by-field search only on a failure
+            ok = math.isfinite(math.fsum((self.t, self.x, self.y, self.v, self.ego_length,
+                                          self.ego_width, self.v_ref, self.y_ref,
+                                          self.ego_psi)))
+            arrs = np.array((nb.x, nb.y, nb.vx, nb.vy, nb.length, nb.width), dtype=float)
+            ok = ok and arrs.shape == (6, m) and bool(np.isfinite(arrs).all())
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if ok:
+            return
         for name in ("t", "x", "y", "v", "ego_length", "ego_width", "v_ref", "y_ref",
                      "ego_psi"):
             val = getattr(self, name)
             if not math.isfinite(val):
                 raise ValueError(f"observation field {name!r} is not finite: {val!r}")
-        nb = self.neighbours
-        m = len(nb.ids)
         for name in ("x", "y", "vx", "vy", "length", "width"):
             arr = np.asarray(getattr(nb, name))
             if arr.shape != (m,):
