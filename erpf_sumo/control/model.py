@@ -199,7 +199,7 @@ def slew_limit(u: FloatArray, u_prev: float, du_max: float) -> FloatArray:
     return u
 
 
-def _ramp_loss(a: FloatArray, da: float, dt: float) -> FloatArray:
+def ramp_loss(a: FloatArray | float, da: float, dt: float) -> FloatArray:
     """The speed lost while an acceleration ``a`` <= 0 is raised to 0 at ``da`` per step:
     dt sum_{j >= 1} min(a + j da, 0) = dt (n a + da n (n + 1) / 2) with n the number of
     j >= 1 at which a + j da is still negative [m/s, <= 0]."""
@@ -234,13 +234,13 @@ def brake_ramps(v0: float, a0: float, targets: FloatArray, N: int, dt: float,
     steps = da * np.arange(1, N + 1, dtype=float)
     a = np.clip(targets[:, None], a0 - steps, a0 + steps)
     v = v0 + dt * np.cumsum(a, axis=1)  # v_1 .. v_N
-    ok = np.all(v + _ramp_loss(np.minimum(a, 0.0), da, dt) >= 0.0, axis=1)
+    ok = np.all(v + ramp_loss(np.minimum(a, 0.0), da, dt) >= 0.0, axis=1)
     for r in np.flatnonzero(~ok).tolist():
         target, prev, vk = float(targets[r]), float(a0), float(v0)
         row = a[r]
         for k in range(N):
             ak = min(max(target, prev - da), prev + da)
-            ak = min(max(ak, _lowest_stoppable(vk, da, dt) if vk > 0.0 else 0.0), prev + da)
+            ak = min(max(ak, _lowest_stoppable(vk, da, dt)), prev + da)
             row[k] = prev = ak
             vk = max(vk + dt * ak, 0.0)
     return a

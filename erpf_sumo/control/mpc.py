@@ -39,6 +39,7 @@ from erpf_sumo.control.model import (
     NU,
     TURN_CURVATURE,
     brake_ramps,
+    ramp_loss,
     reference,
     rollout,
     slew_limit,
@@ -338,8 +339,7 @@ class RiskMPC:
             # step-change and speed bounds to spare
             v_fast = v0 + p.dt * np.cumsum(a_fast)
             v_top = v0 + p.dt * np.cumsum(np.maximum(a_prev - da_k, 0.0))
-            relaxed = (v_fast + 0.1 * (v_top - v_fast)
-                       + p.bound_backoff * (2.0 + p.dt * np.cumsum(self._k1)))
+            relaxed = v_fast + 0.1 * (v_top - v_fast) + self._backoff_room
         else:
             relaxed = v0 + 0.9 * p.dt * np.cumsum(a_fast)
         v_hi_k = np.maximum(cap, relaxed)
@@ -376,11 +376,11 @@ class RiskMPC:
         if not np.isfinite(t):
             return self._reach_y_free
         a_prev = 0.0 if self._u_applied is None else float(self._u_applied[0])
-        # the lowest speed the plan keeps (the braking ramped out at da_max, closed form,
-        # a hair low) and the bound: fast enough everywhere, the heading never binds
-        da, N = p.da_max, p.N
-        n = min(N, max(math.ceil(-a_prev / da) - 1, 0))
-        v_low = v0 + p.dt * (n * a_prev + 0.5 * da * n * (n + 1)) - 1e-9 * (1.0 + abs(v0))
+        # the lowest speed the plan keeps (the braking ramped out at da_max, a hair low:
+        # uncapped by the horizon and less a rounding margin) and the bound: fast enough
+        # everywhere, the heading never binds
+        v_low = (v0 + float(ramp_loss(min(a_prev, 0.0), p.da_max, p.dt))
+                 - 1e-9 * (1.0 + abs(v0)))
         if t * min(v0, v_low, float(v_hi_k.min())) >= p.vy_max:
             return self._reach_y_free
         a = np.minimum(a_prev + self._da_k[0], 0.0)
@@ -615,8 +615,9 @@ class RiskMPC:
         self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)
         self._reach_free_slow = 0.5 * self._reach_y_free
         self._reach_free_fast = 0.9 * self._reach_y_free
-        self._k1 = np.arange(1, N + 1, dtype=float)
-        self._da_k = p.da_max * self._k1[None, :]
+        # the QP's backed-off speed and step-change bounds, spared by a relaxed speed bound
+        self._backoff_room = p.bound_backoff * (2.0 + p.dt * np.cumsum(j))
+        self._da_k = p.da_max * j[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
         self._feas_w = np.empty(11 * N)  # feasible()'s violations

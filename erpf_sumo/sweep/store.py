@@ -291,24 +291,26 @@ class ResultStore:
         if not files:
             return pd.DataFrame(columns=want)
         tables = []
+        known: set[str] = set()  # every column the logs have (a selection's error lists them)
         for p in files:
             try:
-                cols = None
-                if want is not None:
-                    names = set(pq.read_schema(p).names)
-                    cols = [c for c in want if c in names]
-                tables.append(pq.read_table(p, columns=cols))
+                if want is None:
+                    tables.append(pq.read_table(p))
+                    continue
+                with pq.ParquetFile(p) as pf:  # one footer read for names and data
+                    names = pf.schema_arrow.names
+                    known.update(names)
+                    tables.append(pf.read(columns=[c for c in want if c in names]))
             except Exception as exc:
                 raise UserError(f"{p}: {_unreadable(exc)}; re-run the sweep to redo that "
                                 "run") from None
         target = _unify([t.schema for t in tables])
         if want is not None:
-            missing = [c for c in want if c not in target.names]
+            missing = [c for c in want if c not in known]
             if missing:
-                known = sorted(set().union(*(pq.read_schema(p).names for p in files)))
                 raise UserError(f"{kind} logs in {self.root} have no column "
                                 f"{', '.join(map(repr, missing))}; they have: "
-                                f"{', '.join(known)}")
+                                f"{', '.join(sorted(known))}")
             target = pa.schema([target.field(c) for c in want])
         return pa.concat_tables([_conform(t, target) for t in tables]).to_pandas()
 
