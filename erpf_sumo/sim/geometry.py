@@ -38,26 +38,6 @@ def corners(
     return out
 
 
-def _axes(psi: FloatArray) -> FloatArray:
-    """(M, 2, 2) unit axes (heading, left normal) of M rectangles."""
-    c, s = np.cos(psi), np.sin(psi)
-    out = np.empty((psi.shape[0], 2, 2))
-    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, s, -s, c
-    return out
-
-
-def _sat(ce: FloatArray, psi_e: float, co: FloatArray, psi_o: FloatArray) -> BoolArray:
-    """Strict overlap of the ego corners ce (4, 2) with M rectangles' corners co (M, 4, 2)."""
-    m = co.shape[0]
-    ax = np.concatenate(
-        [np.broadcast_to(_axes(np.array([psi_e])), (m, 2, 2)), _axes(psi_o)], axis=1
-    )  # (M, 4 axes, 2)
-    pe = np.einsum("mad,kd->mak", ax, ce)  # (M, 4 axes, 4 corners)
-    po = np.einsum("mad,mkd->mak", ax, co)
-    separated = (pe.max(-1) <= po.min(-1)) | (po.max(-1) <= pe.min(-1))  # (M, 4)
-    return ~separated.any(axis=1)
-
-
 def overlaps(
     ego: tuple[float, float, float, float, float],
     x: ArrayLike, y: ArrayLike, psi: ArrayLike, length: ArrayLike, width: ArrayLike,
@@ -77,14 +57,6 @@ def overlaps(
     return clearance_and_overlap(ego, x, y, psi, length, width)[1]
 
 
-def _point_segment_dist(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
-    """Distance of points p (..., 2) to segments a-b (..., 2), broadcasting."""
-    ab = b - a
-    t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-12), 0.0, 1.0)
-    d = p - (a + t[..., None] * ab)
-    return np.sqrt(np.sum(d * d, -1))
-
-
 def clearance(
     ego: tuple[float, float, float, float, float],
     x: ArrayLike, y: ArrayLike, psi: ArrayLike, length: ArrayLike, width: ArrayLike,
@@ -92,8 +64,8 @@ def clearance(
     """Footprint-to-footprint distance [m] from the ego to each of M footprints; 0 if they
     overlap.
 
-    For two disjoint convex polygons the minimum distance is attained between a vertex of
-    one and an edge of the other, so 2 x 4 x 4 point-segment distances per pair suffice.
+    For two disjoint convex polygons the minimum distance is attained at a vertex of one
+    of them, so the 8 corner-to-rectangle distances of a pair suffice.
 
     Returns
     -------
@@ -106,7 +78,14 @@ def clearance_and_overlap(
     ego: tuple[float, float, float, float, float],
     x: ArrayLike, y: ArrayLike, psi: ArrayLike, length: ArrayLike, width: ArrayLike,
 ) -> tuple[FloatArray, BoolArray]:
-    """:func:`clearance` and :func:`overlaps` at once (corners computed once).
+    """:func:`clearance` and :func:`overlaps` at once, from the same corner coordinates.
+
+    Every corner of the others is expressed in the ego's body frame and every ego corner in
+    each other's body frame. There the separating-axis test is an interval test on each
+    coordinate (the four axes of the pair are the two frames' axes), and a corner's
+    distance to the other rectangle is hypot(max(|u| - L/2, 0), max(|w| - W/2, 0)); the
+    smallest of the eight is the distance of two disjoint rectangles (it is attained at a
+    corner of one of them).
 
     Returns
     -------
@@ -116,18 +95,49 @@ def clearance_and_overlap(
     x = np.atleast_1d(np.asarray(x, dtype=float))
     if x.shape[0] == 0:
         return np.zeros(0), np.zeros(0, dtype=bool)
-    psi_o = np.atleast_1d(np.asarray(psi, dtype=float))
-    ce = corners(*ego)[0]  # (4, 2)
-    co = corners(x, y, psi_o, length, width)  # (M, 4, 2)
-    over = _sat(ce, float(ego[2]), co, psi_o)
-    ea, eb = ce, np.roll(ce, -1, axis=0)  # ego edges (4, 2)
-    oa, ob = co, np.roll(co, -1, axis=1)  # other edges (M, 4, 2)
-    # ego corners (k) to other edges (j): (M, 4k, 4j)
-    d1 = _point_segment_dist(ce[None, :, None, :], oa[:, None, :, :], ob[:, None, :, :])
-    # other corners (k) to ego edges (j): (M, 4k, 4j)
-    d2 = _point_segment_dist(co[:, :, None, :], ea[None, None, :, :], eb[None, None, :, :])
-    d = np.minimum(d1.min(axis=(1, 2)), d2.min(axis=(1, 2)))
-    return np.where(over, 0.0, d), over
+    y = np.atleast_1d(np.asarray(y, dtype=float))
+    psi = np.atleast_1d(np.asarray(psi, dtype=float))
+    hl = 0.5 * np.atleast_1d(np.asarray(length, dtype=float))
+    hw = 0.5 * np.atleast_1d(np.asarray(width, dtype=float))
+    ex, ey, epsi, el, ew = (float(v) for v in ego)
+    hle, hwe = 0.5 * el, 0.5 * ew
+    ce, se = np.cos(epsi), np.sin(epsi)
+    co, so = np.cos(psi), np.sin(psi)
+    dx, dy = x - ex, y - ey
+    cr = (ce * co + se * so)[:, None]  # cos and sin of the relative heading psi - epsi
+    sr = (ce * so - se * co)[:, None]
+    # the others' corners in the ego's frame (M, 4)
+    ax, ay = hl[:, None] * _SIGNS[:, 0], hw[:, None] * _SIGNS[:, 1]
+    u = (ce * dx + se * dy)[:, None] + cr * ax - sr * ay
+    w = (ce * dy - se * dx)[:, None] + sr * ax + cr * ay
+    # the ego's corners in each other's frame (M, 4)
+    bx, by = hle * _SIGNS[:, 0], hwe * _SIGNS[:, 1]
+    u2 = -(co * dx + so * dy)[:, None] + cr * bx + sr * by
+    w2 = (so * dx - co * dy)[:, None] - sr * bx + cr * by
+    apart = ((u.min(1) >= hle) | (u.max(1) <= -hle) | (w.min(1) >= hwe) | (w.max(1) <= -hwe)
+             | (u2.min(1) >= hl) | (u2.max(1) <= -hl) | (w2.min(1) >= hw)
+             | (w2.max(1) <= -hw))
+    d = np.minimum(_corner_dist_sq(u, w, hle, hwe),
+                   _corner_dist_sq(u2, w2, hl[:, None], hw[:, None]))
+    np.sqrt(d, out=d)
+    d[~apart] = 0.0
+    return d, ~apart
+
+
+def _corner_dist_sq(u: FloatArray, w: FloatArray, hl: FloatArray | float,
+                    hw: FloatArray | float) -> FloatArray:
+    """Smallest squared distance (M,) of corners (M, 4) at body-frame (u, w) to a centred
+    rectangle of half sizes (hl, hw) (0 inside it)."""
+    gx = np.abs(u)
+    gx -= hl
+    np.maximum(gx, 0.0, out=gx)
+    gy = np.abs(w)
+    gy -= hw
+    np.maximum(gy, 0.0, out=gy)
+    gx *= gx
+    gy *= gy
+    gx += gy
+    return gx.min(axis=1)
 
 
 def longitudinal_ttc(

@@ -49,6 +49,16 @@ def test_rotated_square_corner_towards_edge() -> None:
                                [(1.8 - math.sqrt(2.0)) / math.sqrt(2.0)])
 
 
+def test_crossing_rectangles_overlap_with_no_corner_inside() -> None:
+    # A 1 x 8 bar across the 4 x 2 ego: no corner of either lies in the other, yet they
+    # overlap; moved 2.6 m along x (its near edge 0.1 m beyond the ego's front) they do not.
+    args = ([0.0], [0.0], [math.pi / 2], [8.0], [1.0])
+    assert geometry.overlaps(EGO, *args).tolist() == [True]
+    assert geometry.clearance(EGO, *args).tolist() == [0.0]
+    np.testing.assert_allclose(geometry.clearance(EGO, [2.6], [0.0], [math.pi / 2], [8.0],
+                                                  [1.0]), [0.1], atol=1e-12)
+
+
 def _brute(ego: tuple, other: tuple, n: int = 400) -> float:
     """Min distance between densely sampled boundaries (upper bound, error ~ perimeter/n)."""
 
