@@ -329,22 +329,28 @@ class RouteFrame:
         """Raw (arc length, lateral offset) of points q = x + iy (N,), trying only the four
         segments around each point's nearest vertex among vertices lo..hi (``ok`` False where
         none of them holds the point)."""
-        dv = q[:, None] - self._pc[lo:hi + 1]
-        kv = np.argmin(dv.real * dv.real + dv.imag * dv.imag, axis=1) + lo
-        cand = np.clip(kv[:, None] + _NEAR, lo, hi - 1)  # (N, 4) segment indices
+        dv = np.abs(q[:, None] - self._pc[lo:hi + 1])
+        kv = dv.argmin(axis=1)
+        kv += lo
+        cand = kv[:, None] + _NEAR  # (N, 4) segment indices
+        np.maximum(cand, lo, out=cand)
+        np.minimum(cand, hi - 1, out=cand)
         seg = self._seg[cand]  # (N, 4, 6)
         geo = self._geo[cand]  # (N, 4, 2): P0, conj(e)
         w = (q[:, None] - geo[..., 0]) * geo[..., 1]
         a, d = w.real, w.imag
-        length, dme, m0e = seg[..., 0], seg[..., 1], seg[..., 2]
-        den = length + d * dme
-        t = (a - d * m0e) / np.maximum(den, 1e-12)
+        length = seg[..., 0]
+        den = d * seg[..., 1]
+        den += length
+        t = d * seg[..., 2]
+        np.subtract(a, t, out=t)
+        t /= np.maximum(den, 1e-12)
         cost = np.abs(d)
         cost[(den <= 0.0) | (t < seg[..., 3]) | (t > seg[..., 4])] = np.inf
-        j = np.argmin(cost, axis=1)
-        rows = np.arange(len(q))
-        return (seg[rows, j, 5] + t[rows, j] * length[rows, j], d[rows, j],
-                cost[rows, j] < np.inf)
+        j = cost.argmin(axis=1)
+        j += np.arange(0, 4 * len(q), 4)  # flat index of each row's pick
+        t, d, length, cost = t.ravel()[j], d.ravel()[j], length.ravel()[j], cost.ravel()[j]
+        return seg[..., 5].ravel()[j] + t * length, d, cost < np.inf
 
     def _project(self, q: NDArray[np.complex128], lo: int, hi: int
                  ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
