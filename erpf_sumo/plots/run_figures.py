@@ -550,16 +550,22 @@ def speed_figure(logs: RunLogs) -> Any:
     _mark_collisions(ax, logs)
     ax.set_ylabel("speed [m/s]")
     ax.legend(loc="best", fontsize=8)
-    if "accel" in st:
-        axa.plot(st["t"], st["accel"], color=EGO_COLOUR, label="commanded acceleration")
-        axa.axhline(0.0, color="0.6", lw=0.8)
-        axa.legend(loc="best", fontsize=8)
-    else:
-        _no_data(axa, "no accel column in steps.parquet")
-    axa.set_ylabel("acceleration [m/s²]")
-    axa.set_xlabel("t [s]")
+    _command_axis(axa, st, "accel", "commanded acceleration", "acceleration [m/s²]")
     fig.suptitle(f"{logs.label} | speed", fontsize=9)
     return fig
+
+
+def _command_axis(ax: Any, st: Any, column: str, label: str, ylabel: str) -> None:
+    """A commanded input over time around its zero line (or a note that it is not logged),
+    as the lower axis of a figure whose x is t."""
+    if column in st:
+        ax.plot(st["t"], st[column], color=EGO_COLOUR, label=label)
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.legend(loc="best", fontsize=8)
+    else:
+        _no_data(ax, f"no {column} column in steps.parquet")
+    ax.set_ylabel(ylabel)
+    ax.set_xlabel("t [s]")
 
 
 def lateral_figure(logs: RunLogs) -> Any:
@@ -583,14 +589,7 @@ def lateral_figure(logs: RunLogs) -> Any:
     if logs.lanes is not None and handles and handles[0].get_label().startswith("lane"):
         handles = handles[1:] + handles[:1]
     ax.legend(handles=handles, loc="best", fontsize=8)
-    if "v_lat" in st:
-        axv.plot(t, st["v_lat"], color=EGO_COLOUR, label="commanded lateral speed")
-        axv.axhline(0.0, color="0.6", lw=0.8)
-        axv.legend(loc="best", fontsize=8)
-    else:
-        _no_data(axv, "no v_lat column in steps.parquet")
-    axv.set_ylabel("lateral speed [m/s]")
-    axv.set_xlabel("t [s]")
+    _command_axis(axv, st, "v_lat", "commanded lateral speed", "lateral speed [m/s]")
     fig.suptitle(f"{logs.label} | lateral position{logs.lanes_note}", fontsize=9)
     return fig
 
