@@ -471,7 +471,7 @@ class RiskMPC:
             out[:, :, 0].cumsum(axis=1, out=vc[:, 1:])
             vc[:, 1:] *= dt
             vc[:, 1:] += prob.s0[2]
-            b = heading_bound(vc, t)
+            b = heading_bound(vc, t, **self._straighten)
             vy = out[:, :, 1]
             np.maximum(vy, -b, out=vy)
             np.minimum(vy, b, out=vy)
@@ -582,14 +582,15 @@ class RiskMPC:
 
     def clip_inputs(self, U: FloatArray, v0: float) -> FloatArray:
         """``U`` within the input box, and its lateral speeds within the heading bound of
-        its own speeds from ``v0`` (exactly: v depends on a only)."""
+        its own speeds from ``v0`` (exactly: v depends on a only), straightening before a
+        stop with ``straighten_to_stop`` (the QP's own rows hold psi_max only)."""
         U = np.minimum(np.maximum(U, self._u_lo), self._u_hi)
         t = self.params.tan_psi
         if np.isfinite(t):
             v = np.empty(U.shape[0] + 1)
             v[0] = v0
             v[1:] = v0 + self.params.dt * np.cumsum(U[:, 0])
-            b = heading_bound(v, t)
+            b = heading_bound(v, t, **self._straighten)
             vy = U[:, 1]
             np.maximum(vy, -b, out=vy)
             np.minimum(vy, b, out=vy)
@@ -610,6 +611,10 @@ class RiskMPC:
         self._u_hi = np.tile([p.a_max, p.vy_max], (N, 1))
         self._du_max = np.array([p.da_max, p.dvy_max])
         self._brake_targets = np.array([0.5 * p.a_min, p.a_min])
+        # the heading bound's straightening before a stop (safety.heading_bound)
+        self._straighten: dict[str, float] = (
+            {"dt": p.dt, "turn_curvature": TURN_CURVATURE, "brake": -p.a_min}
+            if p.straighten_to_stop else {})
         j = np.arange(1, N + 1, dtype=float)
         self._vy_ramp = np.minimum(p.vy_max, j * p.dvy_max)
         self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)
@@ -865,7 +870,8 @@ class RiskMPC:
         y_c = float(c[np.argmin(np.abs(c - obs.y))]) if c.size else float(obs.y)
         return aeb_inputs(prob.s0, prob.u_prev, p.N, p.dt, a_min=p.a_min, da_max=p.da_max,
                           vy_max=p.vy_max, dvy_max=p.dvy_max, tan_psi=p.tan_psi,
-                          y_centre=y_c)
+                          y_centre=y_c,
+                          turn_curvature=self._straighten.get("turn_curvature", 0.0))
 
     @staticmethod
     def not_run(status: str) -> SQPResult:

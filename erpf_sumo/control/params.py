@@ -89,6 +89,15 @@ class MPCParams:
     9.9 m/s), so it shapes only the slow end, where it allows 1 m/s at 4.9 m/s. Values
     >= pi/2 turn the bound off (the paper's point mass, sideways motion at any speed)
     [rad]."""
+    straighten_to_stop: bool = True
+    """True: near a stop the heading bound also keeps the heading the car can still turn
+    back from before it stops (at TURN_CURVATURE, 0.2 rad per metre, the plant's limit):
+    psi_k <= TURN_CURVATURE x the distance the plan drives after step k (braking at a_min
+    beyond the horizon), within psi_max / TURN_CURVATURE = 1 m of a stop only. Without it a
+    plan may move sideways at psi_max until it stops, and the car stops turned, its
+    corners 0.5 m further across the road than its road-aligned footprint
+    (:func:`.safety.heading_bound`; docs/control.md, "Heading bound"). False: psi_max
+    only."""
     bound_backoff: float = 5e-3
     """The QP uses the road-edge, v_max and step-change bounds tightened by this much, so
     that OSQP's inexact solutions (eps 1e-4) still meet the true bounds [m, m/s, ...]."""

@@ -182,14 +182,52 @@ def emergency_plan(
     return U, rollout(s0, U, dt)
 
 
-def heading_bound(v: FloatArray, tan_psi: float) -> FloatArray:
+def heading_bound(v: FloatArray, tan_psi: float, dt: float = 0.0, turn_curvature: float = 0.0,
+                  brake: float = np.inf) -> FloatArray:
     """The largest |v_y,k| (..., N) that the heading bound allows along speeds ``v``
     (..., N+1): tan(psi_max) max(min(v_k, v_{k+1}), 0), so that atan2(v_y,k, v) <= psi_max
-    at every speed between the step's start and end; inf with the bound off [m/s]."""
+    at every speed between the step's start and end; inf with the bound off [m/s].
+
+    With ``turn_curvature`` kappa > 0 [1/m] (and the step ``dt`` [s]) the heading must also
+    come back to the road's before the plan stops, as a car turning back at kappa per metre
+    can: psi_k <= kappa D_k, D_k the distance driven after step k, dt (v_j + v_{j+1}) / 2
+    over the remaining steps plus v_N^2 / (2 ``brake``) beyond the horizon (braking at
+    ``brake`` [m/s^2] from its last speed). It binds only within psi_max / kappa of a stop
+    (1 m at 0.2 rad and 0.2 / m) and leaves the bound unchanged elsewhere (:func:`
+    straighten_tan`)."""
     v = np.asarray(v, dtype=float)
     if not np.isfinite(tan_psi):
         return np.full(v[..., 1:].shape, np.inf)
-    return tan_psi * np.maximum(np.minimum(v[..., :-1], v[..., 1:]), 0.0)
+    vmin = np.maximum(np.minimum(v[..., :-1], v[..., 1:]), 0.0)
+    b = tan_psi * vmin
+    if turn_curvature > 0.0:
+        t = straighten_tan(v, tan_psi, dt, turn_curvature, brake)
+        if t is not None:
+            np.minimum(b, t * vmin, out=b)
+    return b
+
+
+def straighten_tan(v: FloatArray, tan_psi: float, dt: float, turn_curvature: float,
+                   brake: float) -> FloatArray | None:
+    """tan of the largest heading after each step (..., N) of speeds ``v`` (..., N+1) from
+    which a car turning back at ``turn_curvature`` is aligned when it stops, where that is
+    below psi_max, and tan(psi_max) elsewhere; None where it is nowhere below (the usual
+    case: a plan that does not come close to a stop). See :func:`heading_bound`."""
+    vp = np.maximum(v, 0.0)
+    tail = vp[..., -1] ** 2 / (2.0 * brake)
+    psi_max = float(np.arctan(tan_psi))
+    if np.all(turn_curvature * tail >= psi_max):
+        return None
+    seg = 0.5 * dt * (vp[..., :-1] + vp[..., 1:])  # (..., N) metres driven in each step
+    after = np.empty(seg.shape)
+    after[..., -1] = 0.0
+    np.cumsum(seg[..., :0:-1], axis=-1, out=after[..., -2::-1])  # sum over j > k
+    after += tail[..., None]
+    after *= turn_curvature
+    bind = after < psi_max
+    if not bind.any():
+        return None
+    return np.where(bind, np.tan(np.minimum(after, psi_max)), tan_psi)
 
 
 #: Time constant of the automatic emergency brake's return to the lane centre [s].
@@ -199,6 +237,7 @@ AEB_TAU_Y = 1.0
 def aeb_inputs(
     s0: FloatArray, u_prev: FloatArray | None, N: int, dt: float, *, a_min: float,
     da_max: float, vy_max: float, dvy_max: float, tan_psi: float, y_centre: float,
+    turn_curvature: float = 0.0,
 ) -> FloatArray:
     """The automatic emergency brake: inputs (N, 2) that brake in lane to a standstill.
 
@@ -208,8 +247,8 @@ def aeb_inputs(
     deceleration that ends exactly there, and the plan then stays at rest. Lateral: v_y
     returns to ``y_centre`` (v_y = (y_centre - y) / AEB_TAU_Y), within ``vy_max``, within
     ``dvy_max`` per step of the previous v_y where the heading bound allows it, and always
-    within the heading bound (:func:`heading_bound`), so at rest there is no sideways
-    motion.
+    within the heading bound (:func:`heading_bound`, straightening before the stop with
+    ``turn_curvature`` > 0), so at rest there is no sideways motion.
     """
     v0, y = float(s0[2]), float(s0[1])
     k = np.arange(1, N + 1, dtype=float)
@@ -220,7 +259,7 @@ def aeb_inputs(
     v[1:] = np.maximum(v0 + dt * np.cumsum(a), 0.0)
     U = np.empty((N, 2))
     U[:, 0] = np.diff(v) / dt
-    b = np.minimum(heading_bound(v, tan_psi), vy_max).tolist()
+    b = np.minimum(heading_bound(v, tan_psi, dt, turn_curvature, -a_min), vy_max).tolist()
     vy_prev = None if u_prev is None else float(u_prev[1])
     vys = []
     for bj in b:  # feedback on y: a short loop over Python floats, on the fallback path only

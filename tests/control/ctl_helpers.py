@@ -33,6 +33,7 @@ def neighbours(xy, vxy) -> Neighbours:
 UNBOUNDED = dict(
     v_max=BIG, a_min=-BIG, a_max=BIG, vy_max=BIG, da_max=BIG, dvy_max=BIG,
     eps_abs=1e-9, eps_rel=1e-9, max_iter=100000, report_risk=False,
+    straighten_to_stop=False,  # with a_min = -BIG every plan could stop at its horizon
 )
 BIG_ROAD = Road(-BIG, BIG, np.array([1.75, 5.25]), 3.5)
 

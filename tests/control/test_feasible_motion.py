@@ -44,6 +44,59 @@ def test_the_heading_bound_closed_form() -> None:
     assert 1.0 / TAN == pytest.approx(4.93, abs=0.01)
 
 
+def test_the_heading_bound_straightens_before_a_stop_closed_form() -> None:
+    """Speeds 3, 2, 1, 0, 0 m/s at dt = 1 s: the plan drives 2.5, 1.5, 0.5, 0 m in its
+    steps, so after steps 0..3 it still drives 2.0, 0.5, 0, 0 m. Turning back at 0.2 rad
+    per metre, the heading after each step may be at most 0.4 (above psi_max: 0.2 holds),
+    0.1, 0 and 0 rad: |v_y| <= tan(0.2) 2, tan(0.1) 1, 0, 0 (min(v_k, v_k+1) = 2, 1, 0,
+    0). No braking room beyond the horizon is left at rest (v_N = 0)."""
+    v = np.array([3.0, 2.0, 1.0, 0.0, 0.0])
+    np.testing.assert_allclose(
+        heading_bound(v, TAN, dt=1.0, turn_curvature=0.2, brake=6.0),
+        [TAN * 2.0, math.tan(0.1), 0.0, 0.0], rtol=1e-12, atol=1e-15)
+    # ending at 3 m/s, braking at 6 m/s^2 still drives 0.75 m beyond the horizon:
+    # the last step's heading at most 0.15 rad, the others keep psi_max
+    v = np.array([6.0, 5.0, 4.0, 3.0])
+    np.testing.assert_allclose(
+        heading_bound(v, TAN, dt=1.0, turn_curvature=0.2, brake=6.0),
+        [TAN * 5.0, TAN * 4.0, math.tan(0.15) * 3.0], rtol=1e-12)
+    # more than psi_max / kappa = 1 m from any stop the bound is psi_max's, bit for bit
+    v = np.linspace(12.0, 4.0, 31)
+    assert np.array_equal(heading_bound(v, TAN, dt=0.1, turn_curvature=0.2, brake=6.0),
+                          heading_bound(v, TAN))
+
+
+def _planner(name: str, **kw):
+    """The controller's RiskMPC (cbf's own: it clips every command, ``RiskMPC.finish``)."""
+    ctrl = make_controller(name, **kw)
+    return getattr(ctrl, "mpc", ctrl)
+
+
+@settings(max_examples=60, deadline=None)
+@given(v0=st.floats(0.0, 6.0), a=st.floats(-6.0, -0.5), vy=st.floats(-3.0, 3.0),
+       name=st.sampled_from(NAMES))
+def test_clipped_plans_can_straighten_before_they_stop(v0, a, vy, name) -> None:
+    """A plan braking at ``a`` to rest with a lateral speed ``vy`` wanted throughout,
+    clipped as every command is (``clip_inputs``): at every step the heading
+    atan(|v_y,k| / min(v_k, v_k+1)) is at most 0.2 rad per metre times the distance the
+    plan still drives after it (the trapezoids of its own speeds, then v_N^2 / (2 |a_min|)),
+    so a car turning back at that curvature is aligned with the road when it stops."""
+    mpc = _planner(name)
+    p = mpc.params
+    U = np.column_stack([np.full(p.N, a), np.full(p.N, vy)])
+    Uc = mpc.clip_inputs(U, v0)
+    v = v0 + p.dt * np.concatenate([[0.0], np.cumsum(Uc[:, 0])])
+    vp = np.maximum(v, 0.0)
+    driven = 0.5 * p.dt * (vp[:-1] + vp[1:])
+    after = np.array([driven[k + 1:].sum() for k in range(p.N)]) + vp[-1] ** 2 / (-2 * p.a_min)
+    vmin = np.maximum(np.minimum(v[:-1], v[1:]), 0.0)
+    allowed = np.tan(np.minimum(0.2 * after, p.psi_max)) * vmin
+    assert np.all(np.abs(Uc[:, 1]) <= allowed + 1e-12)
+    off = _planner(name, straighten_to_stop=False).clip_inputs(U, v0)
+    if abs(vy) > 0.1 and v0 > 1.0 and a < -2.0:  # a plan that stops within the horizon
+        assert np.abs(off[:, 1]).sum() > np.abs(Uc[:, 1]).sum() + 1e-3
+
+
 @pytest.mark.parametrize("bad", [0.0, -0.1, math.nan, math.inf])
 def test_bad_psi_max_is_named(bad) -> None:
     with pytest.raises(ValueError, match="psi_max"):

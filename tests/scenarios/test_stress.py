@@ -145,18 +145,21 @@ def test_erpf_passes_the_braking_leader_at_its_start_clearance() -> None:
 
 
 @pytest.mark.sumo
-def test_erpf_stopping_at_the_wall_keeps_its_corner_off_the_car_passing_it() -> None:
-    """stress_wall, seed 31: erpf brakes for the wall while moving back to its lane centre
-    and stops turned 0.2 rad, 1.5 m road-aligned from a car in the next lane. With
-    road-aligned footprints (the default) the corner its heading swings out comes to about
-    1.02 m of that car; with the floor measured on footprints turned to the heading the
-    plant keeps at low speed (``floor_heading``), to about 1.35 m."""
-    def run(**overrides: str) -> dict:
-        s = run_scenario(RunConfig(scenarios.resolve_config("stress_wall"),
-                                   controller="erpf", seed=31, overrides=overrides)).summary
-        assert s["status"] == "completed", s["error"]
-        return s
+def test_erpf_stopping_at_the_wall_stops_straight_off_the_car_beside_it() -> None:
+    """stress_wall, seed 31: erpf brakes for the wall from 6 m/s while moving 1.2 m across
+    its lane at the heading bound, 0.2 rad. Straightening before the stop (the default) it
+    turns back over its last metre and stands aligned with the road, about 1.41 m from the
+    car stopped in the next lane. Without it, it stops turned 0.2 rad, and the corner its
+    heading swings out comes to about 1.02 m of that car."""
+    def run(**overrides: str):
+        r = run_scenario(RunConfig(scenarios.resolve_config("stress_wall"),
+                                   controller="erpf", seed=31, overrides=overrides))
+        assert r.summary["status"] == "completed", r.summary["error"]
+        assert r.summary["collisions"] == 0
+        rest = r.steps[r.steps["v"] <= 1e-6]
+        assert len(rest) >= 3  # it comes to rest
+        return r.summary["min_clearance_m"], float(rest["psi"].abs().max())
 
-    on, off = run(floor_heading="true"), run()
-    assert on["collisions"] == 0 and on["min_clearance_m"] > 1.2
-    assert off["collisions"] == 0 and 0.9 < off["min_clearance_m"] < on["min_clearance_m"] - 0.2
+    (clr_on, psi_on), (clr_off, psi_off) = run(), run(straighten_to_stop="false")
+    assert psi_on < 0.01 and clr_on > 1.35
+    assert psi_off > 0.15 and 0.9 < clr_off < clr_on - 0.2
