@@ -4,6 +4,8 @@ emergency brake)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -213,11 +215,12 @@ def straighten_tan(v: FloatArray, tan_psi: float, dt: float, turn_curvature: flo
     which a car turning back at ``turn_curvature`` is aligned when it stops, where that is
     below psi_max, and tan(psi_max) elsewhere; None where it is nowhere below (the usual
     case: a plan that does not come close to a stop). See :func:`heading_bound`."""
+    psi_max = math.atan(tan_psi)
+    # a plan ending at least this fast still drives psi_max / kappa after its horizon
+    if np.all(v[..., -1] >= math.sqrt(2.0 * brake * psi_max / turn_curvature)):
+        return None
     vp = np.maximum(v, 0.0)
     tail = vp[..., -1] ** 2 / (2.0 * brake)
-    psi_max = float(np.arctan(tan_psi))
-    if np.all(turn_curvature * tail >= psi_max):
-        return None
     seg = 0.5 * dt * (vp[..., :-1] + vp[..., 1:])  # (..., N) metres driven in each step
     after = np.empty(seg.shape)
     after[..., -1] = 0.0
