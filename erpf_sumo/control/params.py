@@ -96,7 +96,7 @@ class MPCParams:
     beyond the horizon), within psi_max / TURN_CURVATURE = 1 m of a stop only. Without it a
     plan may move sideways at psi_max until it stops, and the car stops turned, its
     corners 0.5 m further across the road than its road-aligned footprint
-    (:func:`.safety.heading_bound`; docs/control.md, "Heading bound"). False: psi_max
+    (:func:`.safety.heading_bound`; docs/control.md, "Feasible motion"). False: psi_max
     only."""
     bound_backoff: float = 5e-3
     """The QP uses the road-edge, v_max and step-change bounds tightened by this much, so
