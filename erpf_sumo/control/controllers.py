@@ -54,7 +54,7 @@ TUNED_DEFAULTS: dict[str, dict[str, object]] = {
     "mpc": {"q_y": 2.0, "multi_start_lanes": "target", "q_v": 0.05, "vy_max": 3.0},
     "rpf": {"gamma": 40.0, "distance": "clearance", "d_safe": 2.5, "headway": 0.5,
             "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.05},
-    "erpf-basic": {"gamma": 20.0, "lam": 2.0, "distance": "clearance", "d_safe": 2.5,
+    "erpf-basic": {"gamma": 20.0, "lam": 1.0, "distance": "clearance", "d_safe": 2.5,
                    "headway": 0.5, "multi_start_lanes": "target", "vy_max": 3.0, "q_v": 0.05},
     "erpf": {"gamma": 20.0, "distance": "footprint", "d_safe": 5.0, "headway": 0.0,
              "multi_start_lanes": "all", "vy_max": 3.0, "q_v": 0.05, "ef_brake": 0.0,
