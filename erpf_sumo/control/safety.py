@@ -202,7 +202,7 @@ def heading_bound(v: FloatArray, tan_psi: float, dt: float = 0.0, turn_curvature
         return np.full(v[..., 1:].shape, np.inf)
     vmin = np.maximum(np.minimum(v[..., :-1], v[..., 1:]), 0.0)
     b = tan_psi * vmin
-    if turn_curvature > 0.0:
+    if turn_curvature > 0.0 and vmin.any():  # at rest throughout the bound is 0 already
         t = straighten_tan(v, tan_psi, dt, turn_curvature, brake)
         if t is not None:
             np.minimum(b, t * vmin, out=b)
