@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from time import perf_counter
 from typing import Any, Protocol
 
@@ -471,7 +472,7 @@ class RiskMPC:
             out[:, :, 0].cumsum(axis=1, out=vc[:, 1:])
             vc[:, 1:] *= dt
             vc[:, 1:] += prob.s0[2]
-            b = heading_bound(vc, t, **self._straighten)
+            b = self._heading_bound(vc)
             vy = out[:, :, 1]
             np.maximum(vy, -b, out=vy)
             np.minimum(vy, b, out=vy)
@@ -590,7 +591,7 @@ class RiskMPC:
             v = np.empty(U.shape[0] + 1)
             v[0] = v0
             v[1:] = v0 + self.params.dt * np.cumsum(U[:, 0])
-            b = heading_bound(v, t, **self._straighten)
+            b = self._heading_bound(v)
             vy = U[:, 1]
             np.maximum(vy, -b, out=vy)
             np.minimum(vy, b, out=vy)
@@ -611,10 +612,11 @@ class RiskMPC:
         self._u_hi = np.tile([p.a_max, p.vy_max], (N, 1))
         self._du_max = np.array([p.da_max, p.dvy_max])
         self._brake_targets = np.array([0.5 * p.a_min, p.a_min])
-        # the heading bound's straightening before a stop (safety.heading_bound)
-        self._straighten: dict[str, float] = (
-            {"dt": p.dt, "turn_curvature": TURN_CURVATURE, "brake": -p.a_min}
-            if p.straighten_to_stop else {})
+        # the heading bound of returned plans and candidates, straightening before a stop
+        # (safety.heading_bound; the QP's rows, feasible and reachable hold psi_max only)
+        self._turn_back = TURN_CURVATURE if p.straighten_to_stop else 0.0
+        self._heading_bound = partial(heading_bound, tan_psi=p.tan_psi, dt=p.dt,
+                                      turn_curvature=self._turn_back, brake=-p.a_min)
         j = np.arange(1, N + 1, dtype=float)
         self._vy_ramp = np.minimum(p.vy_max, j * p.dvy_max)
         self._reach_y_free = p.dt * np.cumsum(self._vy_ramp)
@@ -871,7 +873,7 @@ class RiskMPC:
         return aeb_inputs(prob.s0, prob.u_prev, p.N, p.dt, a_min=p.a_min, da_max=p.da_max,
                           vy_max=p.vy_max, dvy_max=p.dvy_max, tan_psi=p.tan_psi,
                           y_centre=y_c,
-                          turn_curvature=self._straighten.get("turn_curvature", 0.0))
+                          turn_curvature=self._turn_back)
 
     @staticmethod
     def not_run(status: str) -> SQPResult:

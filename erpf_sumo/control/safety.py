@@ -195,8 +195,8 @@ def heading_bound(v: FloatArray, tan_psi: float, dt: float = 0.0, turn_curvature
     can: psi_k <= kappa D_k, D_k the distance driven after step k, dt (v_j + v_{j+1}) / 2
     over the remaining steps plus v_N^2 / (2 ``brake``) beyond the horizon (braking at
     ``brake`` [m/s^2] from its last speed). It binds only within psi_max / kappa of a stop
-    (1 m at 0.2 rad and 0.2 / m) and leaves the bound unchanged elsewhere (:func:`
-    straighten_tan`)."""
+    (1 m at 0.2 rad and 0.2 / m) and leaves the bound unchanged elsewhere
+    (:func:`straighten_tan`)."""
     v = np.asarray(v, dtype=float)
     if not np.isfinite(tan_psi):
         return np.full(v[..., 1:].shape, np.inf)
