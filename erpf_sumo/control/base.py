@@ -94,8 +94,8 @@ class RoadAhead:
 
     def rows(self, x: ArrayLike) -> NDArray[np.intp]:
         """Row index for each road-frame ``x`` (any shape)."""
-        i = np.searchsorted(self.x, np.asarray(x, dtype=float), side="right") - 1
-        return np.clip(i, 0, len(self.x) - 1)
+        i = np.asarray(self.x).searchsorted(np.asarray(x, dtype=float), side="right") - 1
+        return np.maximum(i, 0)  # searchsorted gives at most len(x): i <= len(x) - 1
 
     def at(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(y_min, y_max, v_max) at each ``x``."""

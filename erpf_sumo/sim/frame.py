@@ -70,8 +70,9 @@ angle is in degrees, clockwise from north (+y).
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -97,6 +98,37 @@ _FULL_SEARCH = 16  # up to this many segments every point tries all of them at o
 def _wrap(a: FloatArray) -> FloatArray:
     """Angles [rad] to [-pi, pi)."""
     return np.mod(a + np.pi, 2.0 * np.pi) - np.pi
+
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap1(a: float) -> float:
+    """:func:`_wrap` of one angle [rad]; the same floating-point operations (Python's float
+    ``%`` is numpy's ``mod``: fmod, then one addition where the signs differ)."""
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+def _interp1(x: float, xp: Sequence[float], fp: Sequence[float]) -> float:
+    """``np.interp(x, xp, fp)`` of one x, with numpy's arithmetic and its special cases
+    (xp increasing, at least two knots): the ends beyond the knots, a knot hit exactly,
+    and the second form where the first gives NaN."""
+    if x != x:
+        return x
+    j = bisect_right(xp, x) - 1
+    if j < 0:
+        return fp[0]
+    if j >= len(xp) - 1:
+        return fp[-1]
+    if xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    out = slope * (x - xp[j]) + fp[j]
+    if out != out:
+        out = slope * (x - xp[j + 1]) + fp[j + 1]
+        if out != out and fp[j] == fp[j + 1]:
+            out = fp[j]
+    return out
 
 
 @dataclass(frozen=True)
@@ -136,6 +168,10 @@ class LaneTable:
     y_max: FloatArray
     end_s: FloatArray
     lane_ids: NDArray[np.object_]
+    _knots: list[float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_knots", np.asarray(self.s, dtype=float).tolist())
 
     @property
     def n_slots(self) -> int:
@@ -144,8 +180,14 @@ class LaneTable:
 
     def at(self, s: ArrayLike) -> IntArray:
         """Row index of each s (any shape); s before the first knot gives row 0."""
-        idx = np.searchsorted(self.s, np.asarray(s, dtype=float), side="right") - 1
+        if isinstance(s, float):
+            return np.int64(self.row(s))
+        idx = self.s.searchsorted(np.asarray(s, dtype=float), side="right") - 1
         return np.minimum(np.maximum(idx, 0), len(self.s) - 1)
+
+    def row(self, s: float) -> int:
+        """:meth:`at` of one s [m], as a Python int (a bisection over the knots)."""
+        return min(max(bisect_right(self._knots, s) - 1, 0), len(self._knots) - 1)
 
 
 class RouteFrame:
@@ -218,6 +260,14 @@ class RouteFrame:
         self._seg = np.stack([self._L, self._dme, self._m0e, self._t_lo, self._t_hi,
                               self._sk[:-1]], axis=1)
         self._geo = np.stack([self._p0c, self._ec], axis=1)
+        # the same numbers as Python floats, for the mappings of one point
+        self._sk_list: list[float] = self._sk.tolist()
+        self._vh_list: list[float] = vert_heading.tolist()
+        self._seg_rows: list[tuple[float, ...]] = list(zip(
+            length.tolist(), self._p0x.tolist(), self._p0y.tolist(), self._ex.tolist(),
+            self._ey.tolist(), self._m0[:, 0].tolist(), self._m0[:, 1].tolist(),
+            self._m1[:, 0].tolist(), self._m1[:, 1].tolist(), strict=True))
+        self._lane_rows: tuple[list[list[float]], list[list[float]]] | None = None
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -415,11 +465,49 @@ class RouteFrame:
 
     def _segment(self, s: ArrayLike) -> tuple[IntArray, FloatArray, FloatArray]:
         sr = np.asarray(s, dtype=float) + self._x_origin
-        k = np.clip(np.searchsorted(self._sk, sr, side="right") - 1, 0, len(self._L) - 1)
+        k = np.minimum(np.maximum(self._sk.searchsorted(sr, side="right") - 1, 0),
+                       len(self._L) - 1)
         return k, sr, (sr - self._sk[k]) / self._L[k]
+
+    def _segment1(self, s: float) -> tuple[int, float]:
+        """:meth:`_segment` of one s [m]: the segment index k and t along it."""
+        sr = s + self._x_origin
+        sk = self._sk_list
+        k = min(max(bisect_right(sk, sr) - 1, 0), len(sk) - 2)
+        return k, (sr - sk[k]) / self._seg_rows[k][0]
+
+    def xy1(self, s: float, d: float) -> tuple[float, float]:
+        """:meth:`to_xy` of one point (Python floats, s and d [m] -> x, y [m]), with the
+        same floating-point operations."""
+        k, t = self._segment1(s)
+        length, p0x, p0y, ex, ey, m0x, m0y, m1x, m1y = self._seg_rows[k]
+        dr = d - self._d_offset
+        along = t * length
+        mx = (1.0 - t) * m0x + t * m1x
+        my = (1.0 - t) * m0y + t * m1y
+        return p0x + along * ex + dr * mx, p0y + along * ey + dr * my
+
+    def tangent1(self, s: float) -> float:
+        """:meth:`tangent_angle` of one s [m] [rad], with the same floating-point
+        operations."""
+        return _wrap1(_interp1(s + self._x_origin, self._sk_list, self._vh_list))
+
+    def pose_to_sumo1(self, s: float, d: float, psi: float, length: float
+                      ) -> tuple[float, float, float]:
+        """:meth:`pose_to_sumo` of one pose (Python floats; front-bumper x, y [m], SUMO
+        angle [deg]), with the same floating-point operations. Cosine and sine are
+        numpy's, as in the array form."""
+        cx, cy = self.xy1(s, d)
+        h = self.tangent1(s) + psi
+        half = 0.5 * length
+        return (cx + half * float(np.cos(h)), cy + half * float(np.sin(h)),
+                (90.0 - math.degrees(h)) % 360.0)
 
     def to_xy(self, s: ArrayLike, d: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Frame (s, d) [m] -> SUMO x-y [m], any broadcastable shapes."""
+        if isinstance(s, float) and isinstance(d, float):
+            x, y = self.xy1(s, d)
+            return np.float64(x), np.float64(y)
         sb, db = np.broadcast_arrays(np.asarray(s, dtype=float), np.asarray(d, dtype=float))
         k, _, t = self._segment(sb)
         dr = db - self._d_offset
@@ -431,11 +519,15 @@ class RouteFrame:
 
     def tangent_angle(self, s: ArrayLike) -> FloatArray:
         """Heading of the reference at s [rad, CCW from +x (east), in [-pi, pi)]."""
+        if isinstance(s, float):
+            return np.float64(self.tangent1(s))
         sr = np.asarray(s, dtype=float) + self._x_origin
         return _wrap(np.interp(sr, self._sk, self._vert_heading))
 
     def xy_heading(self, s: ArrayLike, psi: ArrayLike) -> FloatArray:
         """True x-y heading [rad, CCW from +x] of a frame heading ``psi`` [rad] at s."""
+        if isinstance(s, float) and isinstance(psi, float):
+            return np.float64(_wrap1(self.tangent1(s) + psi))
         return _wrap(self.tangent_angle(s) + np.asarray(psi, dtype=float))
 
     def vec_to_frame(self, vx: ArrayLike, vy: ArrayLike, s: ArrayLike
@@ -465,6 +557,10 @@ class RouteFrame:
                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Inverse of :meth:`sumo_to_pose`: (front-bumper x, y [m], SUMO angle [deg, 0-360))
         for ``vehicle.moveToXY``."""
+        if isinstance(s, float) and isinstance(d, float) and isinstance(psi, float) \
+                and isinstance(length, float):
+            fx, fy, angle = self.pose_to_sumo1(s, d, psi, length)
+            return np.float64(fx), np.float64(fy), np.float64(angle)
         cx, cy = self.to_xy(s, d)
         h = self.tangent_angle(s) + np.asarray(psi, dtype=float)
         half = 0.5 * np.asarray(length, dtype=float)
@@ -482,6 +578,8 @@ class RouteFrame:
         """Slot index containing (s, d), -1 off the road; any broadcastable shapes.
 
         s beyond the ends of the frame takes the first or last row of the table."""
+        if isinstance(s, float) and isinstance(d, float):
+            return np.array(self.lane_index1(s, d), dtype=np.int64)
         tab = self.lanes()
         sb, db = np.broadcast_arrays(np.asarray(s, dtype=float), np.asarray(d, dtype=float))
         r = tab.at(sb)
@@ -490,6 +588,21 @@ class RouteFrame:
         off = np.where(inside, off, np.inf)
         idx = np.argmin(off, axis=-1)
         return np.where(inside.any(axis=-1), idx, -1).astype(np.int64)
+
+    def lane_index1(self, s: float, d: float) -> int:
+        """:meth:`lane_index` of one point (s, d [m]), as a Python int: the nearest slot
+        centre among the slots whose half width holds d, the first of equals."""
+        tab = self.lanes()
+        if self._lane_rows is None:
+            self._lane_rows = (tab.centre.tolist(), (0.5 * tab.width).tolist())
+        r = tab.row(s)
+        best, best_off = -1, math.inf
+        for i, (c, half) in enumerate(zip(self._lane_rows[0][r], self._lane_rows[1][r],
+                                          strict=True)):
+            off = abs(d - c)
+            if off <= half and off < best_off:  # NaN (absent) compares False
+                best, best_off = i, off
+        return best
 
 
 # -------------------------------------------------------------------- net reading

@@ -1,0 +1,116 @@
+"""The one-point and few-vehicle forms of the road frame, the footprint geometry and the
+coupling's per-step road queries give the same numbers as the array forms, bit for bit.
+
+The fast forms do the array forms' floating-point operations in the same order (cosines and
+sines through numpy in both), so the comparisons are exact: ``assert_array_equal``, which
+also holds NaN where the array form gives NaN.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from erpf_sumo.control.base import RoadAhead
+from erpf_sumo.scenarios import nets_dir
+from erpf_sumo.sim.frame import RouteFrame, _interp1, _wrap, _wrap1
+
+ROUTES = {
+    "roads_curve250": (("in", "arc", "out"), 1, 0.0),
+    "roads_chain": (("e0", "e1", "e2"), 0, 0.0),
+    "roads_merge": (("up", "acc", "down"), 0, 25.0),
+    "roads_lanedrop": (("e0", "e1"), 0, 0.0),
+    "road3": (("hw",), 0, 100.0),
+}
+
+
+@pytest.fixture(scope="module")
+def frames() -> dict[str, RouteFrame]:
+    return {name: RouteFrame.from_net(nets_dir() / f"{name}.net.xml", route, start_lane=lane,
+                                      x_origin=x0)
+            for name, (route, lane, x0) in ROUTES.items()}
+
+
+def _stations(f: RouteFrame, rng: np.random.Generator, n: int = 300) -> list[float]:
+    """s [m] over the frame and 60 m beyond both ends, its vertices and lane-table knots
+    exactly, and the ends themselves."""
+    span = f.s_max - f.s_min
+    s = rng.uniform(f.s_min - 60.0, f.s_max + 60.0, n)
+    knots = np.asarray(f._sk) - f.x_origin
+    table = f.lanes().s
+    picks = np.concatenate([knots[rng.integers(0, len(knots), 20)],
+                            table[rng.integers(0, len(table), 20)]])
+    return [*s.tolist(), *picks.tolist(), f.s_min, f.s_max, f.s_min - 1e-9,
+            f.s_max + 1e-9, f.s_min + 0.5 * span]
+
+
+def _offsets(f: RouteFrame, rng: np.random.Generator, n: int) -> list[float]:
+    """d [m] across the road and up to 8 m off it on either side."""
+    tab = f.lanes()
+    lo, hi = float(np.nanmin(tab.y_min)), float(np.nanmax(tab.y_max))
+    return rng.uniform(lo - 8.0, hi + 8.0, n).tolist()
+
+
+@pytest.mark.parametrize("name", list(ROUTES))
+def test_one_point_mappings_equal_the_array_forms(frames: dict[str, RouteFrame],
+                                                  name: str) -> None:
+    f = frames[name]
+    rng = np.random.default_rng(7)
+    s = _stations(f, rng)
+    d = _offsets(f, rng, len(s))
+    psi = rng.uniform(-0.6, 0.6, len(s)).tolist()
+    length = rng.uniform(3.0, 18.0, len(s)).tolist()
+    sa, da, pa, la = (np.array(v) for v in (s, d, psi, length))
+
+    xy = np.array([f.xy1(a, b) for a, b in zip(s, d, strict=True)])
+    np.testing.assert_array_equal(xy, np.stack(f.to_xy(sa, da), axis=1))
+    np.testing.assert_array_equal([f.tangent1(a) for a in s], f.tangent_angle(sa))
+    pose = np.array([f.pose_to_sumo1(*v) for v in zip(s, d, psi, length, strict=True)])
+    np.testing.assert_array_equal(pose, np.stack(f.pose_to_sumo(sa, da, pa, la), axis=1))
+    np.testing.assert_array_equal([f.lane_index1(a, b) for a, b in zip(s, d, strict=True)],
+                                  f.lane_index(sa, da))
+    tab = f.lanes()
+    np.testing.assert_array_equal([tab.row(a) for a in s], tab.at(sa))
+
+    # the public methods take the fast form for floats and keep the array form's types
+    for a, b, p, ln in list(zip(s, d, psi, length, strict=True))[::25]:
+        x1, y1 = f.to_xy(a, b)
+        assert type(x1) is np.float64 and (x1, y1) == f.xy1(a, b)
+        assert type(f.tangent_angle(a)) is np.float64
+        assert f.tangent_angle(a) == f.tangent_angle(np.array(a))
+        assert f.xy_heading(a, p) == f.xy_heading(np.array(a), np.array(p))
+        assert f.pose_to_sumo(a, b, p, ln) == tuple(
+            f.pose_to_sumo(np.array(a), np.array(b), np.array(p), np.array(ln)))
+        idx = f.lane_index(a, b)
+        assert isinstance(idx, np.ndarray) and idx.shape == () and idx.dtype == np.int64
+        assert idx == f.lane_index(np.array([a]), np.array([b]))[0]
+        assert type(tab.at(a)) is np.int64 and tab.at(a) == tab.at(np.array([a]))[0]
+
+
+def test_interp_and_wrap_of_one_value_equal_numpy() -> None:
+    rng = np.random.default_rng(3)
+    xp = np.cumsum(rng.uniform(0.01, 20.0, 40))
+    fp = rng.normal(0.0, 2.0, 40)
+    fp[10] = fp[11]  # a flat piece
+    x = np.concatenate([rng.uniform(xp[0] - 30.0, xp[-1] + 30.0, 2000), xp,
+                        [xp[0] - 1e-12, xp[-1] + 1e-12, np.nan, -np.inf, np.inf]])
+    xl, fl = xp.tolist(), fp.tolist()
+    np.testing.assert_array_equal([_interp1(v, xl, fl) for v in x.tolist()],
+                                  np.interp(x, xp, fp))
+    big = np.array([0.0, 1e308, 2e308])  # an infinite slope: numpy's second form
+    np.testing.assert_array_equal([_interp1(v, [0.0, 1.0, 2.0], big.tolist())
+                                   for v in (0.5, 1.5, 1.0)],
+                                  np.interp([0.5, 1.5, 1.0], [0.0, 1.0, 2.0], big))
+    a = np.concatenate([rng.uniform(-40.0, 40.0, 5000), [math.pi, -math.pi, 0.0, -0.0]])
+    np.testing.assert_array_equal([_wrap1(v) for v in a.tolist()], _wrap(a))
+
+
+def test_road_ahead_rows_clamp_like_clip() -> None:
+    ahead = RoadAhead(np.array([0.0, 10.0, 25.0, 90.0]), np.zeros(4), np.full(4, 7.0),
+                      np.full(4, 30.0))
+    x = np.array([-5.0, 0.0, 9.99, 10.0, 50.0, 90.0, 1e9, np.nan])
+    want = np.clip(np.searchsorted(ahead.x, x, side="right") - 1, 0, 3)
+    np.testing.assert_array_equal(ahead.rows(x), want)
+    assert ahead.rows(-1.0) == 0 and ahead.rows(95.0) == 3
