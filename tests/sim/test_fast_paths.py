@@ -15,6 +15,7 @@ import pytest
 
 from erpf_sumo.control.base import RoadAhead
 from erpf_sumo.scenarios import nets_dir
+from erpf_sumo.sim import geometry
 from erpf_sumo.sim.frame import RouteFrame, _interp1, _wrap, _wrap1
 
 ROUTES = {
@@ -105,6 +106,63 @@ def test_interp_and_wrap_of_one_value_equal_numpy() -> None:
                                   np.interp([0.5, 1.5, 1.0], [0.0, 1.0, 2.0], big))
     a = np.concatenate([rng.uniform(-40.0, 40.0, 5000), [math.pi, -math.pi, 0.0, -0.0]])
     np.testing.assert_array_equal([_wrap1(v) for v in a.tolist()], _wrap(a))
+
+
+def _footprints(rng: np.random.Generator, m: int, near: bool) -> tuple[np.ndarray, ...]:
+    spread = 6.0 if near else 60.0
+    return (rng.uniform(-spread, spread, m), rng.uniform(-spread / 3, spread / 3, m),
+            rng.uniform(-math.pi, math.pi, m), rng.uniform(2.0, 16.0, m),
+            rng.uniform(1.5, 3.0, m))
+
+
+def _array_forms(monkeypatch: pytest.MonkeyPatch, *args: object) -> tuple[np.ndarray, ...]:
+    with monkeypatch.context() as mp:
+        mp.setattr(geometry, "SMALL", 0)
+        clear, over = geometry.clearance_and_overlap(*args[:6])
+        ttc = geometry.longitudinal_ttc(*args[6:])
+    return clear, over, ttc
+
+
+@pytest.mark.parametrize("near", [True, False])
+def test_few_footprints_equal_the_array_form(monkeypatch: pytest.MonkeyPatch,
+                                             near: bool) -> None:
+    rng = np.random.default_rng(11 + near)
+    for trial in range(400):
+        m = int(rng.integers(1, geometry.SMALL + 1))
+        x, y, psi, length, width = _footprints(rng, m, near)
+        if trial % 4 == 0:  # aligned with the ego, edges touching or overlapping exactly
+            psi[:] = 0.0
+            x[0], y[0], length[0], width[0] = 5.0, 2.0, 5.0, 2.0
+        vx = rng.uniform(0.0, 35.0, m)
+        ego = (float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)),
+               0.0 if trial % 4 == 0 else float(rng.uniform(-0.3, 0.3)), 5.0, 2.0)
+        ttc_args = (ego[0], ego[1], float(rng.uniform(0.0, 35.0)), ego[3], ego[4],
+                    x, y, vx, length, width)
+        want = _array_forms(monkeypatch, ego, x, y, psi, length, width, *ttc_args)
+        clear, over = geometry.clearance_and_overlap(ego, x, y, psi, length, width)
+        ttc = geometry.longitudinal_ttc(*ttc_args)
+        for got, exp in zip((clear, over, ttc), want, strict=True):
+            assert got.dtype == exp.dtype and got.shape == exp.shape
+            np.testing.assert_array_equal(got, exp)
+            np.testing.assert_array_equal(np.signbit(got), np.signbit(exp))
+
+
+def test_non_finite_or_many_footprints_take_the_array_form(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(5)
+    ego = (0.0, 0.0, 0.1, 5.0, 2.0)
+    for m in (geometry.SMALL + 1, 3):
+        x, y, psi, length, width = _footprints(rng, m, True)
+        if m == 3:
+            x[1], y[2] = np.nan, np.inf
+        vx = np.full(m, 10.0)
+        args = (ego[0], ego[1], 20.0, ego[3], ego[4], x, y, vx, length, width)
+        want = _array_forms(monkeypatch, ego, x, y, psi, length, width, *args)
+        with np.errstate(invalid="ignore"):
+            got = (*geometry.clearance_and_overlap(ego, x, y, psi, length, width),
+                   geometry.longitudinal_ttc(*args))
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_array_equal(g, w)
 
 
 def test_road_ahead_rows_clamp_like_clip() -> None:
