@@ -58,7 +58,7 @@ class CollisionCounter:
     def update(self, sensed: Sensed, tc: Any, ego: Any | None = None) -> tuple[int, int]:
         """New onsets (ours, SUMO's) since the last call; ``ego`` (the
         :class:`~erpf_sumo.sim.coupling.EgoCoupling`) for the classification."""
-        now = {i for i, o in zip(sensed.ids, sensed.overlap, strict=True) if o}
+        now = {i for i, o in zip(sensed.ids, sensed.overlap.tolist(), strict=True) if o}
         new = now - self._overlapping
         own = len(new)
         self._overlapping = now
@@ -72,9 +72,9 @@ class CollisionCounter:
             self.by_ego += own  # no state to tell: counted against the ego
         if ego is not None:
             self._ego_before = (float(ego.x), float(ego.y), float(ego.psi))
-            self._before = {v: (float(sensed.x[k]), float(sensed.y[k]), float(sensed.psi[k]),
-                                float(sensed.length[k]), float(sensed.width[k]))
-                            for k, v in enumerate(sensed.ids)}
+            self._before = dict(zip(sensed.ids, zip(
+                sensed.x.tolist(), sensed.y.tolist(), sensed.psi.tolist(),
+                sensed.length.tolist(), sensed.width.tolist(), strict=True), strict=True))
         ego_id = self.ego_id
         sumo_now = {c.victim if c.collider == ego_id else c.collider
                     for c in tc.simulation.getCollisions() if ego_id in (c.collider, c.victim)}

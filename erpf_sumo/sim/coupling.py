@@ -31,7 +31,7 @@ driven allow and d moves along it; such steps are counted (``turn_limited_steps`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +42,7 @@ from erpf_sumo.control.base import Command, Neighbours, Observation, Road, RoadA
 from erpf_sumo.control.model import TURN_CURVATURE
 from erpf_sumo.errors import UserError
 from erpf_sumo.sim import geometry
-from erpf_sumo.sim.frame import RouteFrame
+from erpf_sumo.sim.frame import RouteFrame, _wrap1
 from erpf_sumo.sim.reference import LaneState
 
 FloatArray = NDArray[np.float64]
@@ -88,15 +88,23 @@ class Sensed:
     clearance: FloatArray
     overlap: NDArray[np.bool_]
     ttc: FloatArray
+    _min_clearance: float | None = field(default=None, init=False, repr=False, compare=False)
+    _min_ttc: float | None = field(default=None, init=False, repr=False, compare=False)
 
     def neighbours(self) -> Neighbours:
         return Neighbours(self.ids, self.x, self.y, self.vx, self.vy, self.length, self.width)
 
     def min_clearance(self) -> float:
-        return float(self.clearance.min()) if len(self.ids) else math.inf
+        """[m] the smallest clearance (inf: nobody sensed); computed once."""
+        if self._min_clearance is None:
+            self._min_clearance = float(self.clearance.min()) if len(self.ids) else math.inf
+        return self._min_clearance
 
     def min_ttc(self) -> float:
-        return float(self.ttc.min()) if len(self.ids) else math.inf
+        """[s] the smallest TTC (inf: nobody sensed); computed once."""
+        if self._min_ttc is None:
+            self._min_ttc = float(self.ttc.min()) if len(self.ids) else math.inf
+        return self._min_ttc
 
 
 @dataclass(frozen=True)
@@ -162,6 +170,7 @@ class EgoCoupling:
         self.turn_limited_steps = 0
         self.length = self.width = 0.0
         self._placed = (math.nan, math.nan)
+        self._rows: list[tuple[tuple[float, float, float], ...]] | None = None
 
     # ------------------------------------------------------------------ set-up
     @classmethod
@@ -245,7 +254,7 @@ class EgoCoupling:
 
     def road(self) -> Road:
         """The road at the ego, with how it changes ahead."""
-        k = int(self.table.at(self.x))
+        k = self.table.row(float(self.x))
         tab = self.table
         here = np.isfinite(tab.centre[k])
         centres = np.where(here, tab.centre[k], self._nominal)
@@ -255,19 +264,20 @@ class EgoCoupling:
 
     def lane_state(self) -> LaneState:
         """Which lanes are at the ego and how far each continues along the route."""
-        k = int(self.table.at(self.x))
+        k = self.table.row(float(self.x))
         end = self.table.end_s[k]
         present = np.isfinite(self.table.centre[k])  # end_s is finite or +inf there
         return LaneState(present, np.where(present, end - self.x, 0.0))
 
     def lane_index(self) -> int:
         """Slot the ego's centre is in (-1: off the road)."""
-        return int(self.frame.lane_index(self.x, self.y))
+        return self.frame.lane_index1(float(self.x), float(self.y))
 
     # ------------------------------------------------------------------ sensing
     def _centre_xy(self) -> tuple[float, float, float]:
-        cx, cy = self.frame.to_xy(self.x, self.y)
-        return float(cx), float(cy), float(self.frame.xy_heading(self.x, self.psi))
+        x, frame = float(self.x), self.frame
+        cx, cy = frame.xy1(x, float(self.y))
+        return cx, cy, _wrap1(frame.tangent1(x) + float(self.psi))
 
     def sense(self) -> Sensed:
         """The vehicles in the sensing radius now (one subscription read)."""
@@ -275,28 +285,37 @@ class EgoCoupling:
         res = tc.vehicle.getContextSubscriptionResults(self.ego_id) or {}
         ids = tuple(sorted(v for v in res if v != self.ego_id))
         m = len(ids)
-        if m:
-            rows = [res[v] for v in ids]
-            pos = np.array([r[c.VAR_POSITION] for r in rows], dtype=float).reshape(m, 2)
-            ang = np.array([r[c.VAR_ANGLE] for r in rows], dtype=float)
-            spd = np.array([r[c.VAR_SPEED] for r in rows], dtype=float)
-            length = np.array([r[c.VAR_LENGTH] for r in rows], dtype=float)
-            width = np.array([r[c.VAR_WIDTH] for r in rows], dtype=float)
-        else:
-            pos = np.zeros((0, 2))
-            ang = spd = length = width = np.zeros(0)
-        h = np.radians(90.0 - ang)  # x-y heading
-        cx = pos[:, 0] - 0.5 * length * np.cos(h)
-        cy = pos[:, 1] - 0.5 * length * np.sin(h)
-        s, d = self.frame.to_frame(cx, cy, s_hint=self.x) if m else (np.zeros(0), np.zeros(0))
-        psi = np.angle(np.exp(1j * (h - self.frame.tangent_angle(s)))) if m else np.zeros(0)
-        vx, vy = spd * np.cos(psi), spd * np.sin(psi)
+        if not m:
+            return Sensed(ids, *(np.zeros(0) for _ in range(8)), np.zeros(0, dtype=bool),
+                          np.zeros(0))
+        pos, ang, spd, len_, wid = (c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH,
+                                    c.VAR_WIDTH)
+        # one (6, M) array: front x, front y, angle, speed, length, width
+        cols = np.array([(*r[pos], r[ang], r[spd], r[len_], r[wid])
+                         for r in (res[v] for v in ids)], dtype=float).T.copy()
+        px, py, ang_deg, spd_v, length, width = cols
+        h = np.radians(90.0 - ang_deg)  # x-y heading
+        cx = px - 0.5 * length * np.cos(h)
+        cy = py - 0.5 * length * np.sin(h)
+        s, d = self.frame.to_frame(cx, cy, s_hint=self.x)
+        z = np.exp(1j * (h - self.frame.tangent_angle(s)))
+        psi = np.arctan2(z.imag, z.real)  # np.angle(z)
+        vx, vy = spd_v * np.cos(psi), spd_v * np.sin(psi)
         ex, ey, eh = self._centre_xy()
         clear, over = geometry.clearance_and_overlap((ex, ey, eh, self.length, self.width),
                                                      cx, cy, h, length, width)
         ttc = geometry.longitudinal_ttc(self.x, self.y, self.v, self.length, self.width,
                                         s, d, vx, length, width)
         return Sensed(ids, s, d, psi, vx, vy, length, width, clear, over, ttc)
+
+    def _slot_rows(self) -> list[tuple[tuple[float, float, float], ...]]:
+        """Per lane-table row, each slot's (end s, centre d, width) [m] as Python floats."""
+        if self._rows is None:
+            tab = self.table
+            self._rows = [tuple(zip(e, c, w, strict=True)) for e, c, w in
+                          zip(tab.end_s.tolist(), tab.centre.tolist(), tab.width.tolist(),
+                              strict=True)]
+        return self._rows
 
     def lane_ends(self, horizon: float) -> list[tuple[float, float, float]]:
         """Ends ahead, within ``horizon`` [m] of the ego's front, of the lanes its footprint
@@ -307,17 +326,17 @@ class EgoCoupling:
         stop at the end of a lane they could not leave. The controllers see each such end
         as a stopped vehicle (:meth:`observation`), so that they slow down for it when no
         gap opens beside."""
-        tab = self.table
-        k = int(tab.at(self.x))
         front = self.front_s()
-        end, centre, width = tab.end_s[k], tab.centre[k], tab.width[k]
-        with np.errstate(invalid="ignore"):
-            reach = np.minimum(self.y + 0.5 * self.width, centre + 0.5 * width) - \
-                np.maximum(self.y - 0.5 * self.width, centre - 0.5 * width)
-            near = np.isfinite(end) & (end - front >= 0.0) & (end - front <= horizon) & \
-                (reach > _INTRUSION)
-        return [(float(end[i]), float(centre[i]), float(width[i]))
-                for i in np.flatnonzero(near)]
+        y, half = float(self.y), 0.5 * self.width
+        out = []
+        for end, centre, width in self._slot_rows()[self.table.row(float(self.x))]:
+            # an absent slot has NaN end, centre and width
+            if not (math.isfinite(end) and centre == centre and width == width):
+                continue
+            reach = min(y + half, centre + 0.5 * width) - max(y - half, centre - 0.5 * width)
+            if end - front >= 0.0 and end - front <= horizon and reach > _INTRUSION:
+                out.append((end, centre, width))
+        return out
 
     def observation(self, t: float, sensed: Sensed, v_ref: float, y_ref: float,
                     lane_end_horizon: float = 0.0) -> Observation:
@@ -344,8 +363,9 @@ class EgoCoupling:
     def curvature(self, s: float) -> float:
         """[1/m] signed curvature of the reference line at s (left bends positive)."""
         h = _CURVATURE_STEP
-        a = self.frame.tangent_angle(np.array([s - h, s + h]))
-        return float(np.angle(np.exp(1j * (a[1] - a[0])))) / (2.0 * h)
+        s = float(s)
+        turn = np.float64(self.frame.tangent1(s + h) - self.frame.tangent1(s - h))
+        return float(np.angle(np.exp(1j * turn))) / (2.0 * h)
 
     def integrate(self, cmd: Command, dt: float) -> EgoState:
         """The ego's state after one SUMO step of ``dt`` under ``cmd`` (not yet applied).
@@ -375,7 +395,8 @@ class EgoCoupling:
         """
         tc, ego = self.tc, self.ego_id
         self.x, self.y, self.v, self.psi = state.x, state.y, state.v, state.psi
-        fx, fy, angle = self.frame.pose_to_sumo(self.x, self.y, self.psi, self.length)
+        fx, fy, angle = self.frame.pose_to_sumo1(float(self.x), float(self.y),
+                                                 float(self.psi), float(self.length))
         tc.vehicle.moveToXY(ego, "", -1, float(fx), float(fy), float(angle), KEEP_ROUTE)
         # moveToXY alone makes SUMO's speed the distance moved / dt (the mean over the
         # step); setSpeed makes it our end-of-step speed, which HDVs react to.

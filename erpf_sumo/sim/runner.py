@@ -61,6 +61,7 @@ __all__ = ["RunConfig", "RunResult", "SimContext", "SimulationError", "StepHook"
 
 _END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of its route
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
+_SCALARS = (bool, int, float, str)  # diagnostics np.isscalar is True for, checked first
 _OFF_ROAD_TOL = 5e-3  # [m] footprint beyond a road edge by more than this is off the road
 
 
@@ -528,7 +529,7 @@ class _Run:
             n_obs = len(obs.neighbours)  # the sensed vehicles first, then a lane end
             for key, val in cmd.diagnostics.items():
                 if not isinstance(val, np.ndarray):  # arrays are the common case
-                    if np.isscalar(val):
+                    if isinstance(val, _SCALARS) or np.isscalar(val):
                         continue
                     val = np.asarray(val)
                 if val.shape == (n_obs,):

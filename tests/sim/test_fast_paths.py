@@ -9,6 +9,7 @@ also holds NaN where the array form gives NaN.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ import pytest
 from erpf_sumo.control.base import RoadAhead
 from erpf_sumo.scenarios import nets_dir
 from erpf_sumo.sim import geometry
+from erpf_sumo.sim.coupling import EgoCoupling
 from erpf_sumo.sim.frame import RouteFrame, _interp1, _wrap, _wrap1
 
 ROUTES = {
@@ -172,3 +174,52 @@ def test_road_ahead_rows_clamp_like_clip() -> None:
     want = np.clip(np.searchsorted(ahead.x, x, side="right") - 1, 0, 3)
     np.testing.assert_array_equal(ahead.rows(x), want)
     assert ahead.rows(-1.0) == 0 and ahead.rows(95.0) == 3
+
+
+def _coupling(f: RouteFrame) -> EgoCoupling:
+    consts = SimpleNamespace(VAR_POSITION=0, VAR_ANGLE=1, VAR_SPEED=2, VAR_LENGTH=3,
+                             VAR_WIDTH=4)
+    ego = EgoCoupling(SimpleNamespace(constants=consts), "ego", f)
+    ego.length, ego.width = 5.0, 2.0
+    return ego
+
+
+def _lane_ends_by_arrays(ego: EgoCoupling, horizon: float) -> list[tuple[float, ...]]:
+    tab = ego.table
+    k = int(tab.at(np.array(ego.x)))
+    front = ego.front_s()
+    end, centre, width = tab.end_s[k], tab.centre[k], tab.width[k]
+    with np.errstate(invalid="ignore"):
+        reach = np.minimum(ego.y + 0.5 * ego.width, centre + 0.5 * width) - \
+            np.maximum(ego.y - 0.5 * ego.width, centre - 0.5 * width)
+        near = np.isfinite(end) & (end - front >= 0.0) & (end - front <= horizon) & \
+            (reach > 0.1)
+    return [(float(end[i]), float(centre[i]), float(width[i])) for i in np.flatnonzero(near)]
+
+
+@pytest.mark.parametrize("name", ["roads_merge", "roads_lanedrop", "roads_curve250"])
+def test_coupling_road_queries_equal_the_array_forms(frames: dict[str, RouteFrame],
+                                                     name: str) -> None:
+    f = frames[name]
+    ego = _coupling(f)
+    rng = np.random.default_rng(2)
+    s = _stations(f, rng, 200)
+    d = _offsets(f, rng, len(s))
+    ends = 0
+    for x, y in zip(s, d, strict=True):
+        ego.x, ego.y, ego.psi = x, y, float(rng.uniform(-0.3, 0.3))
+        for horizon in (30.0, 120.0):
+            got = ego.lane_ends(horizon)
+            assert got == _lane_ends_by_arrays(ego, horizon)
+            ends += len(got)
+        assert ego.lane_index() == int(f.lane_index(np.array(x), np.array(y)))
+        cx, cy, h = ego._centre_xy()
+        assert (cx, cy) == tuple(float(v) for v in f.to_xy(np.array(x), np.array(y)))
+        assert h == float(f.xy_heading(np.array(x), np.array(ego.psi)))
+        a = f.tangent_angle(np.array([x - 1.0, x + 1.0]))
+        assert ego.curvature(x) == float(np.angle(np.exp(1j * (a[1] - a[0])))) / 2.0
+        k = int(ego.table.at(np.array(x)))
+        road = ego.road()
+        assert road.y_min == float(ego.table.y_min[k]) and road.y_max == ego.table.y_max[k]
+    if name != "roads_curve250":
+        assert ends > 0  # the lane end was in reach at some stations
