@@ -171,6 +171,8 @@ class EgoCoupling:
         self.length = self.width = 0.0
         self._placed = (math.nan, math.nan)
         self._rows: list[tuple[tuple[float, float, float], ...]] | None = None
+        # per lane-table row: the road's edges, lane centres and lane width (road())
+        self._road_rows: dict[int, tuple[float, float, FloatArray, float]] = {}
 
     # ------------------------------------------------------------------ set-up
     @classmethod
@@ -253,14 +255,19 @@ class EgoCoupling:
         return float(self.speed_limit[int(self.table.at(s))])
 
     def road(self) -> Road:
-        """The road at the ego, with how it changes ahead."""
+        """The road at the ego, with how it changes ahead (its lane centres a fresh array)."""
         k = self.table.row(float(self.x))
-        tab = self.table
-        here = np.isfinite(tab.centre[k])
-        centres = np.where(here, tab.centre[k], self._nominal)
-        width = float(np.mean(tab.width[k][here])) if here.any() else float(
-            np.nanmean(self._widths))
-        return Road(float(tab.y_min[k]), float(tab.y_max[k]), centres, width, self._ahead)
+        at_row = self._road_rows.get(k)
+        if at_row is None:
+            tab = self.table
+            here = np.isfinite(tab.centre[k])
+            centres = np.where(here, tab.centre[k], self._nominal)
+            width = float(np.mean(tab.width[k][here])) if here.any() else float(
+                np.nanmean(self._widths))
+            at_row = self._road_rows[k] = (float(tab.y_min[k]), float(tab.y_max[k]), centres,
+                                           width)
+        y_min, y_max, centres, width = at_row
+        return Road(y_min, y_max, centres.copy(), width, self._ahead)
 
     def lane_state(self) -> LaneState:
         """Which lanes are at the ego and how far each continues along the route."""

@@ -70,7 +70,7 @@ angle is in degrees, clockwise from north (+y).
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -413,11 +413,16 @@ class RouteFrame:
         t = (a - d * self._m0e[lo:hi]) / np.maximum(den, 1e-12)
         cost = np.abs(d)
         cost[(den <= 0.0) | (t < self._t_lo[lo:hi]) | (t > self._t_hi[lo:hi])] = np.inf
-        k = np.argmin(cost, axis=1)
-        rows = np.arange(len(q))
-        ok = cost[rows, k] < np.inf
-        s = self._sk[lo:hi][k] + t[rows, k] * self._L[lo:hi][k]
-        dd = d[rows, k]
+        if hi - lo == 1:  # one segment: every point's pick
+            ok = cost[:, 0] < np.inf
+            s = self._sk[lo] + t[:, 0] * self._L[lo]
+            dd = d[:, 0].copy()
+        else:
+            k = cost.argmin(axis=1)
+            rows = np.arange(len(q))
+            ok = cost[rows, k] < np.inf
+            s = self._sk[lo:hi][k] + t[rows, k] * self._L[lo:hi][k]
+            dd = d[rows, k]
         if not ok.all():
             # Beyond a bend's centre of curvature no segment's strip holds the point: take
             # the nearest point of the polyline instead.
@@ -429,6 +434,15 @@ class RouteFrame:
             s[bad] = self._sk[lo:hi][kb] + tc[rb, kb] * self._L[lo:hi][kb]
             dd[bad] = d[bad][rb, kb]
         return s, dd, ok
+
+    def _hint_window(self, s_hint: ArrayLike) -> tuple[int, int]:
+        """Segments lo..hi-1 within 150 m of the hinted s (:meth:`to_frame`)."""
+        h = np.asarray(s_hint, dtype=float)
+        h_lo = float(h.min()) + self._x_origin - _HINT_WINDOW
+        h_hi = float(h.max()) + self._x_origin + _HINT_WINDOW
+        lo = max(int(self._sk.searchsorted(h_lo, side="right")) - 1, 0)
+        hi = min(max(int(self._sk.searchsorted(h_hi, side="left")), lo + 1), len(self._L))
+        return lo, hi
 
     def to_frame(self, x: ArrayLike, y: ArrayLike, s_hint: ArrayLike | None = None
                  ) -> tuple[FloatArray, FloatArray]:
@@ -446,12 +460,14 @@ class RouteFrame:
         q = (x + 1j * y).ravel()
         m = len(self._L)
         lo, hi = 0, m
-        if s_hint is not None and self._sk[-1] > 2.0 * _HINT_WINDOW:
-            h = np.asarray(s_hint, dtype=float)
-            h_lo = float(h.min()) + self._x_origin - _HINT_WINDOW
-            h_hi = float(h.max()) + self._x_origin + _HINT_WINDOW
-            lo = max(int(np.searchsorted(self._sk, h_lo, side="right")) - 1, 0)
-            hi = min(max(int(np.searchsorted(self._sk, h_hi, side="left")), lo + 1), m)
+        if s_hint is not None and self._sk_list[-1] > 2.0 * _HINT_WINDOW:
+            if isinstance(s_hint, float) and math.isfinite(s_hint):
+                sk = self._sk_list  # bisection: searchsorted of one finite value
+                lo = max(bisect_right(sk, s_hint + self._x_origin - _HINT_WINDOW) - 1, 0)
+                hi = min(max(bisect_left(sk, s_hint + self._x_origin + _HINT_WINDOW), lo + 1),
+                         m)
+            else:
+                lo, hi = self._hint_window(s_hint)
         if hi - lo <= _FULL_SEARCH:
             s, d, ok = self._project(q, lo, hi)
         else:

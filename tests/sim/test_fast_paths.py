@@ -167,6 +167,48 @@ def test_non_finite_or_many_footprints_take_the_array_form(
             np.testing.assert_array_equal(g, w)
 
 
+@pytest.mark.parametrize("name", ["roads_curve250", "road3"])
+def test_projection_with_one_hint_equals_the_hint_array(frames: dict[str, RouteFrame],
+                                                        name: str) -> None:
+    f = frames[name]
+    rng = np.random.default_rng(4)
+    for s0 in _stations(f, rng, 40):
+        n = int(rng.integers(1, 6))
+        xy = f.to_xy(np.full(n, s0) + rng.uniform(-80.0, 80.0, n), np.array(_offsets(f, rng, n)))
+        got = f.to_frame(*xy, s_hint=s0)
+        want = f.to_frame(*xy, s_hint=np.array([s0]))
+        np.testing.assert_array_equal(got, want)
+
+
+def _project_by_arrays(f: RouteFrame, q: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, ...]:
+    """The projection onto segments lo..hi-1 with the pick of every row by argmin."""
+    w = (q[:, None] - f._p0c[lo:hi]) * f._ec[lo:hi]
+    a, d = w.real, w.imag
+    den = f._L[lo:hi] + d * f._dme[lo:hi]
+    t = (a - d * f._m0e[lo:hi]) / np.maximum(den, 1e-12)
+    cost = np.abs(d)
+    cost[(den <= 0.0) | (t < f._t_lo[lo:hi]) | (t > f._t_hi[lo:hi])] = np.inf
+    k = np.argmin(cost, axis=1)
+    rows = np.arange(len(q))
+    return (f._sk[lo:hi][k] + t[rows, k] * f._L[lo:hi][k], d[rows, k],
+            cost[rows, k] < np.inf)
+
+
+def test_projection_onto_one_segment_equals_the_argmin_form(
+        frames: dict[str, RouteFrame]) -> None:
+    rng = np.random.default_rng(8)
+    for f in frames.values():
+        for k in rng.integers(0, len(f._L), 10).tolist():
+            x, y = f.to_xy(rng.uniform(f.s_min - 30.0, f.s_max + 30.0, 6),
+                           np.array(_offsets(f, rng, 6)))
+            q = x + 1j * y
+            got, want = f._project(q, k, k + 1), _project_by_arrays(f, q, k, k + 1)
+            ok = want[2]
+            np.testing.assert_array_equal(got[2], ok)
+            for g, w in zip(got[:2], want[:2], strict=True):
+                np.testing.assert_array_equal(g[ok], w[ok])  # elsewhere the nearest point
+
+
 def test_road_ahead_rows_clamp_like_clip() -> None:
     ahead = RoadAhead(np.array([0.0, 10.0, 25.0, 90.0]), np.zeros(4), np.full(4, 7.0),
                       np.full(4, 30.0))
@@ -219,7 +261,12 @@ def test_coupling_road_queries_equal_the_array_forms(frames: dict[str, RouteFram
         a = f.tangent_angle(np.array([x - 1.0, x + 1.0]))
         assert ego.curvature(x) == float(np.angle(np.exp(1j * (a[1] - a[0])))) / 2.0
         k = int(ego.table.at(np.array(x)))
-        road = ego.road()
-        assert road.y_min == float(ego.table.y_min[k]) and road.y_max == ego.table.y_max[k]
+        road, tab = ego.road(), ego.table
+        assert road.y_min == float(tab.y_min[k]) and road.y_max == tab.y_max[k]
+        here = np.isfinite(tab.centre[k])
+        np.testing.assert_array_equal(road.lane_centres,
+                                      np.where(here, tab.centre[k], ego.slot_centres()))
+        assert road.lane_width == float(np.mean(tab.width[k][here]))
+        assert road.lane_centres is not ego.road().lane_centres  # a fresh array each call
     if name != "roads_curve250":
         assert ends > 0  # the lane end was in reach at some stations
