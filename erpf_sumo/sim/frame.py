@@ -93,6 +93,7 @@ _HINT_WINDOW = 150.0  # [m] reference searched either side of the hinted s
 _T_TOL = 1e-9  # slack on t in [0, 1] so a point on a vertex belongs to both segments
 _NEAR = np.array([-2, -1, 0, 1])  # segments tried first: these, from the nearest vertex
 _FULL_SEARCH = 16  # up to this many segments every point tries all of them at once
+_TABLES_KEPT = 16  # lane tables kept for frames of the same route (RouteFrame.lanes)
 
 
 def _wrap(a: FloatArray) -> FloatArray:
@@ -585,9 +586,26 @@ class RouteFrame:
 
     # ---------------------------------------------------------------- lanes
     def lanes(self) -> LaneTable:
-        """The lane slots along the route (built on first use, then cached)."""
+        """The lane slots along the route (built on first use, then cached).
+
+        The table is a function of the reference line, ``x_origin``, the d offset and the
+        route's lanes (ids, shapes, widths, speed limits, successors); frames that agree on
+        all of them (the runs of one scenario in a process) share one table, built once
+        (its arrays are read-only)."""
         if self._table is None:
-            self._table = _build_table(self, self._net_lanes)
+            key = (self._P.tobytes(), self._x_origin, self._d_offset,
+                   tuple((ln.lane_id, ln.shape.shape, ln.shape.tobytes(), ln.width, ln.speed,
+                          ln.successors) for ln in self._net_lanes))
+            table = _TABLES.pop(key, None)
+            if table is None:
+                table = _build_table(self, self._net_lanes)
+                for name in ("s", "centre", "width", "speed", "y_min", "y_max", "end_s",
+                             "lane_ids"):
+                    getattr(table, name).flags.writeable = False
+            _TABLES[key] = table  # most recently used last
+            while len(_TABLES) > _TABLES_KEPT:
+                del _TABLES[next(iter(_TABLES))]
+            self._table = table
         return self._table
 
     def lane_index(self, s: ArrayLike, d: ArrayLike) -> IntArray:
@@ -728,6 +746,9 @@ def _route_lanes(net: Any, edges: Sequence[Any]) -> list[_NetLane]:
 
 
 # -------------------------------------------------------------------- lane table
+_TABLES: dict[tuple[Any, ...], LaneTable] = {}
+
+
 def _build_table(frame: RouteFrame, net_lanes: Sequence[_NetLane]) -> LaneTable:
     s_lo, s_hi = frame.s_min, frame.s_max
     mapped = []

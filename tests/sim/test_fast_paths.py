@@ -270,3 +270,19 @@ def test_coupling_road_queries_equal_the_array_forms(frames: dict[str, RouteFram
         assert road.lane_centres is not ego.road().lane_centres  # a fresh array each call
     if name != "roads_curve250":
         assert ends > 0  # the lane end was in reach at some stations
+
+
+def test_frames_of_one_route_share_one_lane_table() -> None:
+    from erpf_sumo.sim.frame import _build_table
+
+    net = nets_dir() / "roads_merge.net.xml"
+    route = ("up", "acc", "down")
+    a, b = (RouteFrame.from_net(net, route) for _ in range(2))
+    other = RouteFrame.from_net(net, route, x_origin=5.0)
+    assert a.lanes() is b.lanes() and other.lanes() is not a.lanes()
+    fresh = _build_table(b, b._net_lanes)
+    for name in ("s", "centre", "width", "speed", "y_min", "y_max", "end_s", "lane_ids"):
+        shared = getattr(a.lanes(), name)
+        np.testing.assert_array_equal(shared, getattr(fresh, name))
+        assert not shared.flags.writeable
+    np.testing.assert_allclose(other.lanes().s, fresh.s - 5.0, rtol=0.0, atol=1e-9)
