@@ -42,7 +42,7 @@ from erpf_sumo.control.base import Command, Neighbours, Observation, Road, RoadA
 from erpf_sumo.control.model import TURN_CURVATURE
 from erpf_sumo.errors import UserError
 from erpf_sumo.sim import geometry
-from erpf_sumo.sim.frame import RouteFrame, _wrap1
+from erpf_sumo.sim.frame import RouteFrame
 from erpf_sumo.sim.reference import LaneState
 
 FloatArray = NDArray[np.float64]
@@ -284,7 +284,7 @@ class EgoCoupling:
     def _centre_xy(self) -> tuple[float, float, float]:
         x, frame = float(self.x), self.frame
         cx, cy = frame.xy1(x, float(self.y))
-        return cx, cy, _wrap1(frame.tangent1(x) + float(self.psi))
+        return cx, cy, frame.xy_heading1(x, float(self.psi))
 
     def sense(self) -> Sensed:
         """The vehicles in the sensing radius now (one subscription read)."""

@@ -183,7 +183,7 @@ class LaneTable:
         """Row index of each s (any shape); s before the first knot gives row 0."""
         if isinstance(s, float):
             return np.int64(self.row(s))
-        idx = self.s.searchsorted(np.asarray(s, dtype=float), side="right") - 1
+        idx = np.asarray(self.s).searchsorted(np.asarray(s, dtype=float), side="right") - 1
         return np.minimum(np.maximum(idx, 0), len(self.s) - 1)
 
     def row(self, s: float) -> int:
@@ -509,6 +509,11 @@ class RouteFrame:
         operations."""
         return _wrap1(_interp1(s + self._x_origin, self._sk_list, self._vh_list))
 
+    def xy_heading1(self, s: float, psi: float) -> float:
+        """:meth:`xy_heading` of one frame heading ``psi`` [rad] at one s [m] [rad], with
+        the same floating-point operations."""
+        return _wrap1(self.tangent1(s) + psi)
+
     def pose_to_sumo1(self, s: float, d: float, psi: float, length: float
                       ) -> tuple[float, float, float]:
         """:meth:`pose_to_sumo` of one pose (Python floats; front-bumper x, y [m], SUMO
@@ -544,7 +549,7 @@ class RouteFrame:
     def xy_heading(self, s: ArrayLike, psi: ArrayLike) -> FloatArray:
         """True x-y heading [rad, CCW from +x] of a frame heading ``psi`` [rad] at s."""
         if isinstance(s, float) and isinstance(psi, float):
-            return np.float64(_wrap1(self.tangent1(s) + psi))
+            return np.float64(self.xy_heading1(s, psi))
         return _wrap(self.tangent_angle(s) + np.asarray(psi, dtype=float))
 
     def vec_to_frame(self, vx: ArrayLike, vy: ArrayLike, s: ArrayLike
