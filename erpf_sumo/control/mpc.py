@@ -61,11 +61,14 @@ from erpf_sumo.control.safety import (
     emergency_plan,
     footprints_overlap,
     heading_bound,
-    heading_extents,
+    max_turned_extents,
     neighbour_extents,
     plan_clearance,
     plan_clearance_each,
     plan_collides,
+    plan_heading_tan,
+    prediction_heading_tan,
+    turned_clearance_sq,
 )
 
 FloatArray = NDArray[np.float64]
@@ -213,6 +216,9 @@ class StepProblem:
     half_k: FloatArray | None = None  # (k, M, 2) the same, neighbours turned (floor_nb_heading)
     ego_size: tuple[float, float] = (0.0, 0.0)  # the ego's (length, width) [m], for the floor
     psi0: float = 0.0  # the ego's heading relative to the road now [rad]
+    nb_size: tuple[FloatArray, FloatArray] | None = None  # neighbours' (length, width) [m]
+    tan_nb: FloatArray | None = None  # (k, M) tan of their predicted headings (floor_heading)
+    box_half: FloatArray | None = None  # half-sums of boxes holding the turned footprints
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
     risk_report: PendingSnapshot | None = None  # without risk in the cost: snap deferred
 
@@ -546,22 +552,31 @@ class RiskMPC:
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             return np.zeros(S.shape[:-2])
         k = self._floor_k
-        clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
-                             self._floor_half(S, prob))
+        if self.params.floor_heading:
+            clr = np.sqrt(self._turned_sq(S, prob).min(axis=(-2, -1)))
+        else:
+            clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
+                                 self._floor_half(prob))
         return np.maximum(floor - clr, 0.0)
 
-    def _floor_half(self, S: FloatArray, prob: StepProblem) -> FloatArray:
-        """The floor's footprint half-sums for plans ``S``: ``prob.half`` (M, 2), and with
-        ``floor_heading`` the ego's footprint turned to its heading at each step (the
-        plan's, or what the plant's current heading keeps of it): (..., k, M, 2)
-        (:func:`.safety.heading_extents`)."""
-        p = self.params
-        half = prob.half if prob.half_k is None else prob.half_k
-        if not p.floor_heading:
-            return half
-        ext = heading_extents(S, self._floor_k, prob.ego_size[0], prob.ego_size[1],
-                              p.tan_psi, prob.psi0, TURN_CURVATURE)
-        return half + ext[..., :, None, :]
+    def _turned_sq(self, S: FloatArray, prob: StepProblem) -> FloatArray:
+        """Squared turned-footprint clearances (..., k, M) of plans ``S`` to the floor's
+        predictions (``floor_heading``; :func:`.safety.turned_clearance_sq`), exact below the
+        floor: the pairs whose boxes (the neighbours' turned ones, the ego's grown by the
+        most any heading within psi_max adds) keep the floor are not measured further."""
+        k = self._floor_k
+        assert prob.pred_floor is not None and prob.nb_size is not None
+        tan_e = plan_heading_tan(S, k, self.params.tan_psi, prob.psi0, TURN_CURVATURE)
+        return turned_clearance_sq(S[..., 1 : k + 1, :2], tan_e, prob.pred_floor[1 : k + 1],
+                                   prob.tan_nb, prob.ego_size, *prob.nb_size,
+                                   cutoff=self.params.clearance_floor, box_half=prob.box_half,
+                                   aligned_half=self._floor_half(prob))
+
+    @staticmethod
+    def _floor_half(prob: StepProblem) -> FloatArray:
+        """The road-aligned floor's footprint half-sums: ``prob.half`` (M, 2), or with the
+        neighbours turned (``floor_nb_heading``) ``prob.half_k`` (k, M, 2)."""
+        return prob.half if prob.half_k is None else prob.half_k
 
     def shortfalls(self, S: FloatArray, prob: StepProblem) -> tuple[FloatArray, FloatArray]:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m], against every
@@ -573,8 +588,11 @@ class RiskMPC:
             z = np.zeros(S.shape[:-2])
             return z, z.copy()
         k = self._floor_k
-        each = plan_clearance_each(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
-                                   self._floor_half(S, prob))
+        if self.params.floor_heading:
+            each = np.sqrt(self._turned_sq(S, prob).min(axis=-2))
+        else:
+            each = plan_clearance_each(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
+                                       self._floor_half(prob))
         short = np.maximum(floor - each.min(axis=-1), 0.0)
         front = prob.front
         if front is None or front.size == 0:
@@ -775,6 +793,14 @@ class RiskMPC:
                 if ext is not None:
                     prob.half_k = prob.half + ext
             prob.ego_size = (float(obs.ego_length), float(obs.ego_width))
+            if p.floor_heading:
+                prob.nb_size = (np.asarray(nb.length, dtype=float),
+                                np.asarray(nb.width, dtype=float))
+                prob.tan_nb = (prediction_heading_tan(prob.pred_floor, self._floor_k)
+                               if p.floor_nb_heading else
+                               np.zeros((self._floor_k, len(nb))))
+                prob.box_half = (prob.half if prob.half_k is None else prob.half_k) + \
+                    max_turned_extents(p.tan_psi, *prob.ego_size)
             prob.psi0 = float(obs.ego_psi)
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)
             k = self._floor_k

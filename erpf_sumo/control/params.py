@@ -133,15 +133,16 @@ class MPCParams:
     clearance below the floor for speed (docs/control.md, "Clearance floor"). The default
     is the 2 m clearance goal of docs/results.md, set before the tuning, not by it.
     Risk-in-the-cost controllers (rpf, erpf-basic, erpf) only [m]."""
-    floor_heading: bool = False
-    """True: the floor measures the ego's footprint turned to its heading at each step (the
+    floor_heading: bool = True
+    """True: the floor measures the footprints as turned rectangles wherever that brings
+    them nearer than road-aligned ones: the ego's turned to its heading at each step (the
     plan's, atan(v_y / v) within psi_max, or what is left of the plant's current heading
     ``Observation.ego_psi`` after turning back at TURN_CURVATURE per metre, whichever is
-    larger), as its axis-aligned bounding box: at low speed a small lateral speed is a
-    large heading, and a 5 m car at 0.2 rad reaches 0.48 m further across the road than
-    its road-aligned footprint. False (the default): road-aligned footprints. On the
-    stress suite it lifts the four runs whose heading swung a corner towards a passing car
-    (``stress_wall``) and loses as much elsewhere (docs/control.md, "Clearance floor")."""
+    larger) and each neighbour's to the heading of its predicted motion (with
+    ``floor_nb_heading``). At low speed a small lateral speed is a large heading, and a 5 m
+    car at 0.2 rad swings its corners 0.5 m out, in front on the side it turns to and behind
+    on the other; the plant's heading lags the plan's, so the nearer of the two footprints
+    counts. False: road-aligned footprints only (docs/control.md, "Clearance floor")."""
     floor_nb_heading: bool = True
     """True: the floor measures each neighbour's footprint turned to the heading of its
     predicted motion (atan(dy / dx) step by step; aligned from where the prediction stops

@@ -81,32 +81,6 @@ def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -
     return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=(-2, -1)))
 
 
-def heading_extents(S: FloatArray, k: int, length: float, width: float, tan_psi: float,
-                    psi0: float = 0.0, turn_curvature: float = 0.0) -> FloatArray:
-    """How much further than its road-aligned footprint the ego's footprint, turned to its
-    heading, reaches at steps 1..k of plans ``S`` (..., N+1, 3): (..., k, 2) extra half
-    length and half width [m], those of the footprint's axis-aligned bounding box.
-
-    The heading at step j is the larger of the plan's, atan(|y_j - y_{j-1}| / (x_j -
-    x_{j-1})) capped at atan(tan_psi) (the heading bound), and what is left of the current
-    heading ``psi0`` after turning back at ``turn_curvature`` [1/m] over the metres driven
-    since: at low speed a car cannot straighten within the step it stops moving sideways.
-    A footprint turned by psi spans (L cos psi + W sin psi) x (W cos psi + L sin psi); at
-    0.2 rad a 5 x 2 m car reaches 0.48 m further across the road, at one corner in front
-    and the opposite one behind.
-    """
-    S = np.asarray(S, dtype=float)
-    ds = S[..., 1 : k + 1, 0] - S[..., :k, 0]
-    t = np.abs(S[..., 1 : k + 1, 1] - S[..., :k, 1])
-    t /= np.maximum(ds, 1e-9)
-    np.minimum(t, tan_psi, out=t)  # tan of the plan's heading
-    if psi0 != 0.0:
-        left = abs(psi0) - turn_curvature * np.cumsum(ds, axis=-1)
-        np.clip(left, 0.0, np.arctan(tan_psi), out=left)
-        np.maximum(t, np.tan(left), out=t)
-    return turned_extents(t, length, width)
-
-
 def turned_extents(t: FloatArray, length: FloatArray | float, width: FloatArray | float
                    ) -> FloatArray:
     """How much further than its road-aligned footprint a ``length`` x ``width`` footprint
@@ -123,6 +97,20 @@ def turned_extents(t: FloatArray, length: FloatArray | float, width: FloatArray 
     out[..., 0] = 0.5 * (length * c + width * sn)
     out[..., 1] = 0.5 * (width * c + length * sn)
     return out
+
+
+def max_turned_extents(tan_max: float, length: float, width: float) -> FloatArray:
+    """The most a ``length`` x ``width`` footprint's axis-aligned box grows at any heading
+    within atan(``tan_max``) of the road: (2,) extra half length and half width [m]
+    (:func:`turned_extents`; L cos psi + W sin psi peaks at atan(W / L))."""
+    psi_max = math.atan(tan_max)
+
+    def peak(a: float, b: float) -> float:  # the largest a cos psi + b sin psi, 0..psi_max
+        if math.atan2(b, a) <= psi_max:
+            return math.hypot(a, b)
+        return a * math.cos(psi_max) + b * math.sin(psi_max)
+
+    return np.array([0.5 * (peak(length, width) - length), 0.5 * (peak(width, length) - width)])
 
 
 def neighbour_extents(pred_xy: FloatArray, k: int, length: FloatArray, width: FloatArray
@@ -160,6 +148,138 @@ def _clearance_sq(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) ->
     np.maximum(g, 0.0, out=g)
     g *= g
     return g[..., 0] + g[..., 1]
+
+
+_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])  # corner signs
+
+
+def plan_heading_tan(S: FloatArray, k: int, tan_psi: float, psi0: float = 0.0,
+                     turn_curvature: float = 0.0) -> FloatArray:
+    """Signed tan of the ego's heading at steps 1..k of plans ``S`` (..., N+1, 3): (..., k).
+
+    The heading at step j is the plan's, atan((y_j - y_{j-1}) / (x_j - x_{j-1})) within
+    +-atan(tan_psi) (the heading bound), or, where larger in size, what is left of the
+    current heading ``psi0`` [rad] after turning back at ``turn_curvature`` [1/m] over the
+    metres driven since, with its sign: at low speed a car cannot straighten within the
+    step it stops moving sideways.
+    """
+    S = np.asarray(S, dtype=float)
+    ds = S[..., 1 : k + 1, 0] - S[..., :k, 0]
+    t = S[..., 1 : k + 1, 1] - S[..., :k, 1]
+    t /= np.maximum(ds, 1e-9)
+    np.clip(t, -tan_psi, tan_psi, out=t)
+    if psi0 != 0.0:
+        left = abs(psi0) - turn_curvature * np.cumsum(ds, axis=-1)
+        np.clip(left, 0.0, math.atan(tan_psi), out=left)
+        tl = np.tan(left)
+        keep = tl > np.abs(t)
+        t[keep] = math.copysign(1.0, psi0) * tl[keep]
+    return t
+
+
+def prediction_heading_tan(pred_xy: FloatArray, k: int) -> FloatArray:
+    """Signed tan of each neighbour's heading at steps 1..k of ``pred_xy`` (N+1, M, 2):
+    dy / dx of its predicted motion, 0 (aligned) where it does not move forward: (k, M)."""
+    P = np.asarray(pred_xy, dtype=float)
+    dx = P[1 : k + 1, :, 0] - P[:k, :, 0]
+    dy = P[1 : k + 1, :, 1] - P[:k, :, 1]
+    return np.divide(dy, dx, out=np.zeros_like(dy), where=dx > 1e-6)
+
+
+def turned_clearance_sq(plan_xy: FloatArray, tan_e: FloatArray, pred_xy: FloatArray,
+                        tan_n: FloatArray, ego_size: tuple[float, float],
+                        nb_length: FloatArray, nb_width: FloatArray, *,
+                        cutoff: float = math.inf, box_half: FloatArray | None = None,
+                        aligned_half: FloatArray | None = None) -> FloatArray:
+    """Squared footprint clearances (..., K, M) of turned rectangles: the ego's
+    (``ego_size`` = length, width [m]) centred at ``plan_xy`` (..., K, 2) at heading
+    atan(``tan_e``) (..., K), to each neighbour's (``nb_length``, ``nb_width`` (M,))
+    centred at ``pred_xy`` (K, M, 2) at heading atan(``tan_n``) (K, M); 0 where they
+    overlap (:func:`rectangle_gap_sq`).
+
+    With a finite ``cutoff`` [m] and ``box_half`` (M, 2) or (K, M, 2), the half-sums of
+    axis-aligned boxes that contain the turned footprints, only the pairs whose boxes come
+    closer than ``cutoff`` are measured as rectangles; the others keep their boxes'
+    squared clearance, a lower bound of at least cutoff^2 (exact below the cutoff, which
+    is all a floor of ``cutoff`` needs). With ``aligned_half`` (M, 2) or (K, M, 2), the
+    half-sums of the road-aligned footprints (the neighbours' turned boxes with
+    ``floor_nb_heading``), each measured pair keeps the nearer of the turned rectangles and
+    the aligned ones: the plant's heading lags the plan's, so the footprint can be anywhere
+    between the two (only with ``box_half``).
+    """
+    hle, hwe = 0.5 * ego_size[0], 0.5 * ego_size[1]
+    hl = 0.5 * np.asarray(nb_length, dtype=float)
+    hw = 0.5 * np.asarray(nb_width, dtype=float)
+    if box_half is None or not math.isfinite(cutoff):
+        d = pred_xy - plan_xy[..., :, None, :]  # (..., K, M, 2)
+        return rectangle_gap_sq(d[..., 0], d[..., 1], tan_e[..., None], tan_n,
+                                hle, hwe, hl, hw)
+    sq = _clearance_sq(plan_xy, pred_xy, box_half)
+    near = sq < cutoff * cutoff
+    if near.any():
+        idx = np.nonzero(near)
+        lead, kk, mm = idx[:-1], idx[-2], idx[-1]
+        pe, pn = plan_xy[lead], pred_xy[kk, mm]  # (P, 2)
+        turned = rectangle_gap_sq(pn[:, 0] - pe[:, 0], pn[:, 1] - pe[:, 1], tan_e[lead],
+                                  tan_n[kk, mm], hle, hwe, hl[mm], hw[mm])
+        if aligned_half is not None:
+            np.minimum(turned, _clearance_sq(plan_xy, pred_xy, aligned_half)[near],
+                       out=turned)
+        sq[near] = turned
+    return sq
+
+
+def rectangle_gap_sq(dx: FloatArray, dy: FloatArray, tan_e: FloatArray, tan_n: FloatArray,
+                     hle: float, hwe: float, hl: FloatArray, hw: FloatArray) -> FloatArray:
+    """Squared distance (...) of two turned rectangles, 0 where they overlap: the ego's
+    (half length and width ``hle``, ``hwe`` [m]) at heading atan(``tan_e``), and another
+    (``hl``, ``hw``) at atan(``tan_n``) whose centre is (``dx``, ``dy``) from the ego's
+    [m]; every argument broadcast elementwise.
+
+    Each rectangle's corners are taken into the other's body frame: there the separating
+    axis test is an interval test per coordinate, and a corner's squared distance to the
+    rectangle is max(|u| - l, 0)^2 + max(|w| - h, 0)^2; the least of the eight is the
+    distance of two disjoint rectangles (it is attained at a corner of one of them), as in
+    :func:`erpf_sumo.sim.geometry.clearance_and_overlap`.
+    """
+    ce = 1.0 / np.sqrt(1.0 + tan_e * tan_e)
+    se = tan_e * ce
+    co = 1.0 / np.sqrt(1.0 + tan_n * tan_n)
+    so = tan_n * co
+    cr = (ce * co + se * so)[..., None]  # the relative heading's cos and sin (..., 1)
+    sr = (ce * so - se * co)[..., None]
+    hl = np.asarray(hl, dtype=float)[..., None]
+    hw = np.asarray(hw, dtype=float)[..., None]
+    ax, ay = hl * _SIGNS[:, 0], hw * _SIGNS[:, 1]  # the other's corners, its own frame
+    u = (ce * dx + se * dy)[..., None] + cr * ax - sr * ay  # ... in the ego's frame
+    w = (ce * dy - se * dx)[..., None] + sr * ax + cr * ay
+    bx, by = hle * _SIGNS[:, 0], hwe * _SIGNS[:, 1]  # the ego's corners
+    u2 = -(co * dx + so * dy)[..., None] + cr * bx + sr * by  # ... in the other's frame
+    w2 = (so * dx - co * dy)[..., None] - sr * bx + cr * by
+    hl, hw = hl[..., 0], hw[..., 0]
+    apart = ((u.min(-1) >= hle) | (u.max(-1) <= -hle) | (w.min(-1) >= hwe)
+             | (w.max(-1) <= -hwe) | (u2.min(-1) >= hl) | (u2.max(-1) <= -hl)
+             | (w2.min(-1) >= hw) | (w2.max(-1) <= -hw))
+    d = np.minimum(_corner_sq(u, w, hle, hwe), _corner_sq(u2, w2, hl[..., None],
+                                                          hw[..., None]))
+    d[~apart] = 0.0
+    return d
+
+
+def _corner_sq(u: FloatArray, w: FloatArray, hl: FloatArray | float,
+               hw: FloatArray | float) -> FloatArray:
+    """Least squared distance (...) of corners (..., 4) at body-frame (u, w) to a centred
+    rectangle of half sizes (hl, hw) (0 inside it)."""
+    gx = np.abs(u)
+    gx -= hl
+    np.maximum(gx, 0.0, out=gx)
+    gy = np.abs(w)
+    gy -= hw
+    np.maximum(gy, 0.0, out=gy)
+    gx *= gx
+    gy *= gy
+    gx += gy
+    return gx.min(axis=-1)
 
 
 def emergency_inputs(v0: float, N: int, dt: float, a_min: float) -> FloatArray:

@@ -14,7 +14,14 @@ from oracles.toyworld import TWO_LANES, ToyWorld, run_closed_loop
 from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
-from erpf_sumo.control.safety import heading_extents, neighbour_extents, plan_clearance
+from erpf_sumo.control.safety import (
+    max_turned_extents,
+    neighbour_extents,
+    plan_clearance,
+    plan_heading_tan,
+    turned_clearance_sq,
+    turned_extents,
+)
 
 HALF = np.array([[5.0, 2.0]])  # two 5 m x 2 m cars: half-sums of the sizes
 
@@ -212,28 +219,80 @@ def test_clearance_to_each_neighbour_and_the_shortfalls_agree() -> None:
     assert prob.front.tolist() == [0] and short.max() > 0.0
 
 
-def test_heading_extents_closed_form() -> None:
-    """A 5 x 2 m car: at heading psi its axis-aligned box grows by
-    ((L (cos psi - 1) + W sin psi) / 2, (W (cos psi - 1) + L sin psi) / 2)."""
-    def grow(psi: float) -> list[float]:
-        c, s = np.cos(psi), np.sin(psi)
-        return [0.5 * (5.0 * (c - 1.0) + 2.0 * s), 0.5 * (2.0 * (c - 1.0) + 5.0 * s)]
-
+def test_plan_heading_tan_closed_form() -> None:
+    """The plan's heading, signed, within the heading bound; where larger, what is left of
+    the heading now after turning back per metre driven."""
     tan_max = np.tan(0.2)
-    # 1 m/step along, 0.1 m/step across: the plan's heading atan(0.1)
+    # 1 m/step along, 0.1 m/step across: the plan's heading atan(0.1); to the right, -0.1
     S = np.array([[0.0, 0.0, 10.0], [1.0, 0.1, 10.0], [2.0, 0.2, 10.0]])
-    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max),
-                               [grow(np.arctan(0.1))] * 2, atol=1e-12)
+    np.testing.assert_allclose(plan_heading_tan(S, 2, tan_max), [0.1, 0.1], atol=1e-12)
+    S[:, 1] *= -1.0
+    np.testing.assert_allclose(plan_heading_tan(S, 2, tan_max), [-0.1, -0.1], atol=1e-12)
     # 0.5 m/step across is beyond the heading bound: psi_max
     S[:, 1] = [0.0, 0.5, 1.0]
-    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max), [grow(0.2)] * 2,
-                               atol=1e-12)
-    # straight ahead at 0.1 m/step with a heading of 0.15 rad now: it turns back by
-    # 0.2 rad/m x 0.1 m per step, 0.13 then 0.11 rad
+    np.testing.assert_allclose(plan_heading_tan(S, 2, tan_max), [tan_max] * 2, atol=1e-12)
+    # straight ahead at 0.1 m/step with a heading of -0.15 rad now: it turns back by
+    # 0.2 rad/m x 0.1 m per step, -0.13 then -0.11 rad
     S = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 1.0], [0.2, 0.0, 1.0]])
-    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max, 0.15, 0.2),
-                               [grow(0.13), grow(0.11)], atol=1e-12)
-    np.testing.assert_allclose(heading_extents(S, 2, 5.0, 2.0, tan_max), 0.0, atol=1e-15)
+    np.testing.assert_allclose(plan_heading_tan(S, 2, tan_max, -0.15, 0.2),
+                               np.tan([-0.13, -0.11]), atol=1e-12)
+    np.testing.assert_allclose(plan_heading_tan(S, 2, tan_max), 0.0, atol=1e-15)
+
+
+def test_turned_clearance_is_the_runners_clearance() -> None:
+    """Batched over plans, steps and neighbours, the floor's turned-rectangle clearance is
+    the one the runner measures (:func:`erpf_sumo.sim.geometry.clearance_and_overlap`),
+    overlaps (0) included."""
+    from erpf_sumo.sim.geometry import clearance_and_overlap
+
+    rng = np.random.default_rng(5)
+    C, K, M = 4, 6, 5
+    plan = rng.uniform(-6.0, 6.0, (C, K, 2))
+    tan_e = rng.uniform(-0.3, 0.3, (C, K))
+    pred = rng.uniform(-9.0, 9.0, (K, M, 2))
+    tan_n = rng.uniform(-0.4, 0.4, (K, M))
+    length, width = rng.uniform(3.0, 12.0, M), rng.uniform(1.5, 2.6, M)
+    got = np.sqrt(turned_clearance_sq(plan, tan_e, pred, tan_n, (4.8, 1.9), length, width))
+    assert got.shape == (C, K, M)
+    overlaps = 0
+    for c in range(C):
+        for k in range(K):
+            ref, over = clearance_and_overlap(
+                (plan[c, k, 0], plan[c, k, 1], np.arctan(tan_e[c, k]), 4.8, 1.9),
+                pred[k, :, 0], pred[k, :, 1], np.arctan(tan_n[k]), length, width)
+            np.testing.assert_allclose(got[c, k], ref, atol=1e-12)
+            overlaps += int(over.sum())
+    assert 0 < overlaps < C * K * M
+    # below a cutoff only the pairs whose containing boxes come closer are measured: the
+    # same values there, and a lower bound of at least the cutoff elsewhere
+    box = (0.5 * np.column_stack([4.8 + length, 1.9 + width])
+           + max_turned_extents(0.3, 4.8, 1.9) + turned_extents(np.abs(tan_n), length, width))
+    cut = np.sqrt(turned_clearance_sq(plan, tan_e, pred, tan_n, (4.8, 1.9), length, width,
+                                      cutoff=2.0, box_half=box))
+    below = got < 2.0
+    assert 0 < below.sum() < below.size
+    np.testing.assert_allclose(cut[below], got[below], atol=1e-12)
+    assert np.all(cut[~below] >= 2.0) and np.all(cut[~below] <= got[~below] + 1e-12)
+    # with the aligned footprints as well: the nearer of the two wherever it is below 2 m
+    half = 0.5 * np.column_stack([4.8 + length, 1.9 + width])
+    g = np.maximum(np.abs(pred[None] - plan[:, :, None]) - half, 0.0)  # (C, K, M, 2)
+    aligned = np.hypot(g[..., 0], g[..., 1])
+    both = np.sqrt(turned_clearance_sq(plan, tan_e, pred, tan_n, (4.8, 1.9), length, width,
+                                       cutoff=2.0, box_half=box, aligned_half=half))
+    ref = np.minimum(got, aligned)
+    np.testing.assert_allclose(both[ref < 2.0], ref[ref < 2.0], atol=1e-12)
+    assert np.all(both[ref >= 2.0] >= 2.0) and (aligned < got).any() and (got < aligned).any()
+
+
+def test_max_turned_extents_closed_form() -> None:
+    """Within 0.2 rad a 5 x 2 m box grows most at 0.2 rad; allowed any heading, its half
+    length grows to the half diagonal, at atan(W / L), and its half width to it as well."""
+    np.testing.assert_allclose(max_turned_extents(np.tan(0.2), 5.0, 2.0),
+                               turned_extents(np.array([np.tan(0.2)]), 5.0, 2.0)[0], atol=1e-12)
+    half_diag = 0.5 * np.hypot(5.0, 2.0)
+    np.testing.assert_allclose(max_turned_extents(1e9, 5.0, 2.0),
+                               [half_diag - 2.5, half_diag - 1.0], atol=1e-9)
+    np.testing.assert_allclose(max_turned_extents(0.0, 5.0, 2.0), 0.0, atol=1e-15)
 
 
 def standing_shortfalls(obs, flag: str) -> dict[bool, float]:
@@ -257,6 +316,29 @@ def test_the_floor_sees_the_corner_a_heading_swings_out() -> None:
     assert short[False] == pytest.approx(2.0 - (3.5 - 1.8), abs=1e-9)
     grow_y = 0.5 * (1.8 * (np.cos(0.15) - 1.0) + 5.0 * np.sin(0.15))
     assert short[True] == pytest.approx(short[False] + grow_y, abs=1e-9)
+
+
+def test_a_corner_that_swings_away_leaves_the_aligned_floor() -> None:
+    """Stopped at 0.15 rad (turned left) with a car standing behind on the left: the rear
+    left corner swings away from it, so the turned rectangles are further apart than the
+    road-aligned footprints, and the floor keeps the nearer, the aligned one (the plant's
+    heading may lag the plan's). The nearest points are the ego's rear left corner and the
+    car's front right one."""
+    nb = neighbours([[-6.0, 8.0]], [[0.0, 0.0]])
+    obs = replace(make_obs(x=0.0, y=5.25, v=0.0, v_ref=0.0, y_ref=5.25, nb=nb), ego_psi=0.15)
+    short = standing_shortfalls(obs, "floor_heading")
+    L, W = float(nb.length[0]), float(nb.width[0])
+    nb_corner = np.array([-6.0 + 0.5 * L, 8.0 - 0.5 * W])
+    c, s = np.cos(0.15), np.sin(0.15)
+    rear_left = np.array([-2.5 * c - 0.9 * s, 5.25 - 2.5 * s + 0.9 * c])
+    aligned = np.array([-2.5, 5.25 + 0.9])
+    assert short[False] == pytest.approx(2.0 - np.hypot(*(nb_corner - aligned)), abs=1e-9)
+    assert short[True] == short[False]
+    turned = turned_clearance_sq(np.array([[0.0, 5.25]]), np.array([np.tan(0.15)]),
+                                 np.array([[[-6.0, 8.0]]]), np.zeros((1, 1)), (5.0, 1.8),
+                                 np.array([L]), np.array([W]))
+    assert np.sqrt(turned[0, 0]) == pytest.approx(np.hypot(*(nb_corner - rear_left)), abs=1e-9)
+    assert np.sqrt(turned[0, 0]) > 2.0 - short[False] + 0.15
 
 
 def test_neighbour_extents_closed_form() -> None:
