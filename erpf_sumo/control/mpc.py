@@ -218,7 +218,6 @@ class StepProblem:
     psi0: float = 0.0  # the ego's heading relative to the road now [rad]
     nb_size: tuple[FloatArray, FloatArray] | None = None  # neighbours' (length, width) [m]
     tan_nb: FloatArray | None = None  # (k, M) tan of their predicted headings (floor_heading)
-    box_half: FloatArray | None = None  # half-sums of boxes holding the turned footprints
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
     risk_report: PendingSnapshot | None = None  # without risk in the cost: snap deferred
 
@@ -562,15 +561,15 @@ class RiskMPC:
     def _turned_sq(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """Squared turned-footprint clearances (..., k, M) of plans ``S`` to the floor's
         predictions (``floor_heading``; :func:`.safety.turned_clearance_sq`), exact below the
-        floor: the pairs whose boxes (the neighbours' turned ones, the ego's grown by the
-        most any heading within psi_max adds) keep the floor are not measured further."""
+        floor: the pairs whose aligned clearance keeps the floor by more than the most any
+        heading within psi_max can add to the ego's reach are not measured further."""
         k = self._floor_k
         assert prob.pred_floor is not None and prob.nb_size is not None
-        tan_e = plan_heading_tan(S, k, self.params.tan_psi, prob.psi0, TURN_CURVATURE)
+        tan_e = partial(plan_heading_tan, S, k, self.params.tan_psi, prob.psi0, TURN_CURVATURE)
         return turned_clearance_sq(S[..., 1 : k + 1, :2], tan_e, prob.pred_floor[1 : k + 1],
                                    prob.tan_nb, prob.ego_size, *prob.nb_size,
-                                   cutoff=self.params.clearance_floor, box_half=prob.box_half,
-                                   aligned_half=self._floor_half(prob))
+                                   aligned_half=self._floor_half(prob),
+                                   cutoff=self.params.clearance_floor, reach=self._floor_reach)
 
     @staticmethod
     def _floor_half(prob: StepProblem) -> FloatArray:
@@ -645,6 +644,8 @@ class RiskMPC:
         self._da_k = p.da_max * j[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
+        self._reach_size: tuple[float, float] | None = None  # the ego size _floor_reach is of
+        self._floor_reach = 0.0  # [m] how much further the turned ego reaches, at most
         self._feas_w = np.empty(11 * N)  # feasible()'s violations
         self._ks = np.arange(p.multi_start_stride, N + 1, p.multi_start_stride)
         self._rank_cache: dict[int, NDArray[np.intp]] = {}
@@ -799,8 +800,10 @@ class RiskMPC:
                 prob.tan_nb = (prediction_heading_tan(prob.pred_floor, self._floor_k)
                                if p.floor_nb_heading else
                                np.zeros((self._floor_k, len(nb))))
-                prob.box_half = (prob.half if prob.half_k is None else prob.half_k) + \
-                    max_turned_extents(p.tan_psi, *prob.ego_size)
+                if prob.ego_size != self._reach_size:
+                    self._reach_size = prob.ego_size
+                    self._floor_reach = float(np.hypot(*max_turned_extents(p.tan_psi,
+                                                                           *prob.ego_size)))
             prob.psi0 = float(obs.ego_psi)
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)
             k = self._floor_k

@@ -5,6 +5,7 @@ emergency brake)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -186,45 +187,49 @@ def prediction_heading_tan(pred_xy: FloatArray, k: int) -> FloatArray:
     return np.divide(dy, dx, out=np.zeros_like(dy), where=dx > 1e-6)
 
 
-def turned_clearance_sq(plan_xy: FloatArray, tan_e: FloatArray, pred_xy: FloatArray,
-                        tan_n: FloatArray, ego_size: tuple[float, float],
+def turned_clearance_sq(plan_xy: FloatArray, tan_e: FloatArray | Callable[[], FloatArray],
+                        pred_xy: FloatArray, tan_n: FloatArray, ego_size: tuple[float, float],
                         nb_length: FloatArray, nb_width: FloatArray, *,
-                        cutoff: float = math.inf, box_half: FloatArray | None = None,
-                        aligned_half: FloatArray | None = None) -> FloatArray:
+                        aligned_half: FloatArray | None = None, cutoff: float = math.inf,
+                        reach: float = 0.0) -> FloatArray:
     """Squared footprint clearances (..., K, M) of turned rectangles: the ego's
     (``ego_size`` = length, width [m]) centred at ``plan_xy`` (..., K, 2) at heading
     atan(``tan_e``) (..., K), to each neighbour's (``nb_length``, ``nb_width`` (M,))
     centred at ``pred_xy`` (K, M, 2) at heading atan(``tan_n``) (K, M); 0 where they
-    overlap (:func:`rectangle_gap_sq`).
+    overlap (:func:`rectangle_gap_sq`). ``tan_e`` may be a function that returns it, called
+    only if some pair is measured.
 
-    With a finite ``cutoff`` [m] and ``box_half`` (M, 2) or (K, M, 2), the half-sums of
-    axis-aligned boxes that contain the turned footprints, only the pairs whose boxes come
-    closer than ``cutoff`` are measured as rectangles; the others keep their boxes'
-    squared clearance, a lower bound of at least cutoff^2 (exact below the cutoff, which
-    is all a floor of ``cutoff`` needs). With ``aligned_half`` (M, 2) or (K, M, 2), the
-    half-sums of the road-aligned footprints (the neighbours' turned boxes with
-    ``floor_nb_heading``), each measured pair keeps the nearer of the turned rectangles and
-    the aligned ones: the plant's heading lags the plan's, so the footprint can be anywhere
-    between the two (only with ``box_half``).
+    With ``aligned_half`` (M, 2) or (K, M, 2), the half-sums of the road-aligned footprints
+    (the neighbours' turned boxes with ``floor_nb_heading``), each pair keeps the nearer of
+    the turned rectangles and the aligned footprints: the plant's heading lags the plan's,
+    so the footprint can be anywhere between the two. A finite ``cutoff`` [m] then measures
+    as rectangles only the pairs whose aligned clearance is below ``cutoff + reach``,
+    ``reach`` [m] being at least how much further the turned ego reaches (the length of
+    :func:`max_turned_extents`); the others keep their aligned clearance, which is then
+    at least the cutoff, as the exact one is (all a floor of ``cutoff`` needs).
     """
     hle, hwe = 0.5 * ego_size[0], 0.5 * ego_size[1]
     hl = 0.5 * np.asarray(nb_length, dtype=float)
     hw = 0.5 * np.asarray(nb_width, dtype=float)
-    if box_half is None or not math.isfinite(cutoff):
+    if aligned_half is None or not math.isfinite(cutoff):
+        if callable(tan_e):
+            tan_e = tan_e()
         d = pred_xy - plan_xy[..., :, None, :]  # (..., K, M, 2)
-        return rectangle_gap_sq(d[..., 0], d[..., 1], tan_e[..., None], tan_n,
-                                hle, hwe, hl, hw)
-    sq = _clearance_sq(plan_xy, pred_xy, box_half)
-    near = sq < cutoff * cutoff
+        sq = rectangle_gap_sq(d[..., 0], d[..., 1], tan_e[..., None], tan_n, hle, hwe, hl, hw)
+        if aligned_half is not None:
+            np.minimum(sq, _clearance_sq(plan_xy, pred_xy, aligned_half), out=sq)
+        return sq
+    sq = _clearance_sq(plan_xy, pred_xy, aligned_half)
+    near = sq < (cutoff + reach) ** 2
     if near.any():
         idx = np.nonzero(near)
         lead, kk, mm = idx[:-1], idx[-2], idx[-1]
-        pe, pn = plan_xy[lead], pred_xy[kk, mm]  # (P, 2)
-        turned = rectangle_gap_sq(pn[:, 0] - pe[:, 0], pn[:, 1] - pe[:, 1], tan_e[lead],
-                                  tan_n[kk, mm], hle, hwe, hl[mm], hw[mm])
-        if aligned_half is not None:
-            np.minimum(turned, _clearance_sq(plan_xy, pred_xy, aligned_half)[near],
-                       out=turned)
+        d = pred_xy[kk, mm] - plan_xy[lead]  # (P, 2)
+        if callable(tan_e):
+            tan_e = tan_e()
+        turned = rectangle_gap_sq(d[:, 0], d[:, 1], tan_e[lead], tan_n[kk, mm], hle, hwe,
+                                  hl[mm], hw[mm])
+        np.minimum(turned, sq[near], out=turned)
         sq[near] = turned
     return sq
 

@@ -263,25 +263,29 @@ def test_turned_clearance_is_the_runners_clearance() -> None:
             np.testing.assert_allclose(got[c, k], ref, atol=1e-12)
             overlaps += int(over.sum())
     assert 0 < overlaps < C * K * M
-    # below a cutoff only the pairs whose containing boxes come closer are measured: the
-    # same values there, and a lower bound of at least the cutoff elsewhere
-    box = (0.5 * np.column_stack([4.8 + length, 1.9 + width])
-           + max_turned_extents(0.3, 4.8, 1.9) + turned_extents(np.abs(tan_n), length, width))
-    cut = np.sqrt(turned_clearance_sq(plan, tan_e, pred, tan_n, (4.8, 1.9), length, width,
-                                      cutoff=2.0, box_half=box))
-    below = got < 2.0
-    assert 0 < below.sum() < below.size
-    np.testing.assert_allclose(cut[below], got[below], atol=1e-12)
-    assert np.all(cut[~below] >= 2.0) and np.all(cut[~below] <= got[~below] + 1e-12)
-    # with the aligned footprints as well: the nearer of the two wherever it is below 2 m
+    # with the aligned footprints: the nearer of the two; below a cutoff only the pairs
+    # whose aligned clearance is below cutoff + reach are measured, the same values there,
+    # and at least the cutoff elsewhere
     half = 0.5 * np.column_stack([4.8 + length, 1.9 + width])
     g = np.maximum(np.abs(pred[None] - plan[:, :, None]) - half, 0.0)  # (C, K, M, 2)
     aligned = np.hypot(g[..., 0], g[..., 1])
-    both = np.sqrt(turned_clearance_sq(plan, tan_e, pred, tan_n, (4.8, 1.9), length, width,
-                                       cutoff=2.0, box_half=box, aligned_half=half))
     ref = np.minimum(got, aligned)
-    np.testing.assert_allclose(both[ref < 2.0], ref[ref < 2.0], atol=1e-12)
-    assert np.all(both[ref >= 2.0] >= 2.0) and (aligned < got).any() and (got < aligned).any()
+    both = np.sqrt(turned_clearance_sq(plan, tan_e, pred, tan_n, (4.8, 1.9), length, width,
+                                       aligned_half=half))
+    np.testing.assert_allclose(both, ref, atol=1e-12)
+    assert (aligned < got).any() and (got < aligned).any()
+    # the turned ego reaches at most this much further than the aligned one; turned
+    # neighbours (tan_n) reach further too, so the aligned half-sums hold their boxes
+    reach = float(np.hypot(*max_turned_extents(0.3, 4.8, 1.9)))
+    box = half + turned_extents(np.abs(tan_n), length, width)  # (K, M, 2)
+    g = np.maximum(np.abs(pred[None] - plan[:, :, None]) - box, 0.0)
+    ref = np.minimum(got, np.hypot(g[..., 0], g[..., 1]))
+    cut = np.sqrt(turned_clearance_sq(plan, lambda: tan_e, pred, tan_n, (4.8, 1.9), length,
+                                      width, aligned_half=box, cutoff=2.0, reach=reach))
+    below = ref < 2.0
+    assert 0 < below.sum() < below.size
+    np.testing.assert_allclose(cut[below], ref[below], atol=1e-12)
+    assert np.all(cut[~below] >= 2.0 - 1e-12)
 
 
 def test_max_turned_extents_closed_form() -> None:
