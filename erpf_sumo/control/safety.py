@@ -265,14 +265,14 @@ def rectangle_gap_sq(dx: FloatArray, dy: FloatArray, tan_e: FloatArray, tan_n: F
     apart = ((u.min(-1) >= hle) | (u.max(-1) <= -hle) | (w.min(-1) >= hwe)
              | (w.max(-1) <= -hwe) | (u2.min(-1) >= hl) | (u2.max(-1) <= -hl)
              | (w2.min(-1) >= hw) | (w2.max(-1) <= -hw))
-    d = np.minimum(_corner_sq(u, w, hle, hwe), _corner_sq(u2, w2, hl[..., None],
-                                                          hw[..., None]))
+    d = np.minimum(corner_dist_sq(u, w, hle, hwe),
+                   corner_dist_sq(u2, w2, hl[..., None], hw[..., None]))
     d[~apart] = 0.0
     return d
 
 
-def _corner_sq(u: FloatArray, w: FloatArray, hl: FloatArray | float,
-               hw: FloatArray | float) -> FloatArray:
+def corner_dist_sq(u: FloatArray, w: FloatArray, hl: FloatArray | float,
+                   hw: FloatArray | float) -> FloatArray:
     """Least squared distance (...) of corners (..., 4) at body-frame (u, w) to a centred
     rectangle of half sizes (hl, hw) (0 inside it)."""
     gx = np.abs(u)

@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from erpf_sumo.control.safety import corner_dist_sq
+
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
@@ -135,8 +137,8 @@ def clearance_and_overlap(
     apart = ((u.min(1) >= hle) | (u.max(1) <= -hle) | (w.min(1) >= hwe) | (w.max(1) <= -hwe)
              | (u2.min(1) >= hl) | (u2.max(1) <= -hl) | (w2.min(1) >= hw)
              | (w2.max(1) <= -hw))
-    d = np.minimum(_corner_dist_sq(u, w, hle, hwe),
-                   _corner_dist_sq(u2, w2, hl[:, None], hw[:, None]))
+    d = np.minimum(corner_dist_sq(u, w, hle, hwe),
+                   corner_dist_sq(u2, w2, hl[:, None], hw[:, None]))
     np.sqrt(d, out=d)
     d[~apart] = 0.0
     return d, ~apart
@@ -189,8 +191,8 @@ def _clearance_and_overlap_small(
 
 def _corner_min_sq(u0: float, u1: float, u2: float, u3: float, w0: float, w1: float,
                    w2: float, w3: float, hl: float, hw: float) -> float:
-    """:func:`_corner_dist_sq` of one row: the smallest of max(|u| - hl, 0)^2 +
-    max(|w| - hw, 0)^2 over four corners."""
+    """:func:`~erpf_sumo.control.safety.corner_dist_sq` of one row: the smallest of
+    max(|u| - hl, 0)^2 + max(|w| - hw, 0)^2 over four corners."""
     best = math.inf
     for u, w in ((u0, w0), (u1, w1), (u2, w2), (u3, w3)):
         gx = abs(u) - hl
@@ -199,22 +201,6 @@ def _corner_min_sq(u0: float, u1: float, u2: float, u3: float, w0: float, w1: fl
         if d < best:
             best = d
     return best
-
-
-def _corner_dist_sq(u: FloatArray, w: FloatArray, hl: FloatArray | float,
-                    hw: FloatArray | float) -> FloatArray:
-    """Smallest squared distance (M,) of corners (M, 4) at body-frame (u, w) to a centred
-    rectangle of half sizes (hl, hw) (0 inside it)."""
-    gx = np.abs(u)
-    gx -= hl
-    np.maximum(gx, 0.0, out=gx)
-    gy = np.abs(w)
-    gy -= hw
-    np.maximum(gy, 0.0, out=gy)
-    gx *= gx
-    gy *= gy
-    gx += gy
-    return gx.min(axis=1)
 
 
 def longitudinal_ttc(
