@@ -133,7 +133,7 @@ class MPCParams:
     clearance below the floor for speed (docs/control.md, "Clearance floor"). The default
     is the 2 m clearance goal of docs/results.md, set before the tuning, not by it.
     Risk-in-the-cost controllers (rpf, erpf-basic, erpf) only [m]."""
-    floor_heading: bool = True
+    floor_heading: bool = False
     """True: the floor measures the footprints as turned rectangles wherever that brings
     them nearer than road-aligned ones: the ego's turned to its heading at each step (the
     plan's, atan(v_y / v) within psi_max, or what is left of the plant's current heading
@@ -142,7 +142,9 @@ class MPCParams:
     ``floor_nb_heading``). At low speed a small lateral speed is a large heading, and a 5 m
     car at 0.2 rad swings its corners 0.5 m out, in front on the side it turns to and behind
     on the other; the plant's heading lags the plan's, so the nearer of the two footprints
-    counts. False: road-aligned footprints only (docs/control.md, "Clearance floor")."""
+    counts. False (the default): road-aligned footprints only. On the stress suite the turned
+    floor lifts erpf's lowest clearance from 1.16 to 1.28 m; in place of the NGSIM drivers
+    it is slower and collides more (docs/control.md, "Feasible motion")."""
     floor_nb_heading: bool = True
     """True: the floor measures each neighbour's footprint turned to the heading of its
     predicted motion (atan(dy / dx) step by step; aligned from where the prediction stops

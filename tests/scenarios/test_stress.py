@@ -136,11 +136,9 @@ def test_erpf_passes_the_braking_leader_at_its_start_clearance() -> None:
     lane, behind a car passing it there 1.5 m away. Its braking candidates keep the
     step-change bound, so the SQP never takes an unfiltered full step from one: it keeps
     about the 1.5 m it starts with (a ramp that jumped up to a_min / 2 from a harder
-    braking sent it 0.4 m towards that car, to 1.01 m). With the road-aligned floor, whose
-    plans that run is about; the turned floor (the default) goes round later, passing the
-    stopped leader's corner at 1.28 m."""
+    braking sent it 0.4 m towards that car, to 1.01 m)."""
     s = run_scenario(RunConfig(scenarios.resolve_config("stress_brake"), controller="erpf",
-                               seed=24, overrides={"floor_heading": "false"})).summary
+                               seed=24)).summary
     assert s["status"] == "completed", s["error"]
     assert s["collisions"] == 0
     assert s["min_clearance_m"] > 1.45
@@ -150,8 +148,8 @@ def test_erpf_passes_the_braking_leader_at_its_start_clearance() -> None:
 def test_the_turned_floor_keeps_the_swinging_corner_off_the_car_beside() -> None:
     """stress_wall, seed 9: erpf brakes from 13 m/s to 3 m/s while it moves 1.2 m across
     its lane towards the car braking beside it in the next lane, at up to 0.19 rad. The
-    road-aligned floor sees 1.5 m where the turned front corner comes to 1.16 m; the turned
-    floor (the default) holds it further off."""
+    road-aligned floor (the default) sees 1.5 m where the turned front corner comes to
+    1.16 m; the turned floor (``floor_heading``) holds it further off."""
     def run(**overrides: str) -> dict:
         s = run_scenario(RunConfig(scenarios.resolve_config("stress_wall"),
                                    controller="erpf", seed=9, overrides=overrides)).summary
@@ -159,7 +157,7 @@ def test_the_turned_floor_keeps_the_swinging_corner_off_the_car_beside() -> None
         assert s["collisions"] == 0
         return s
 
-    turned, aligned = run(), run(floor_heading="false")
+    turned, aligned = run(floor_heading="true"), run()
     assert aligned["min_clearance_m"] < 1.2
     assert turned["min_clearance_m"] > 1.3
 

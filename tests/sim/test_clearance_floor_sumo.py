@@ -39,8 +39,8 @@ def test_a_leader_slowing_behind_traffic_is_not_predicted_to_stop() -> None:
     changes lanes to pass it. Below the default brake_threshold (4 m/s^2) that is no hard
     braking: the ego passes at 2 m or more. Predicted to stop (threshold 2), the leader
     leaves no plan at the floor, the emergency brake cuts the lane change short, and the
-    ego passes it below the floor (1.96 m; 1.59 m with the road-aligned floor)."""
+    ego passes it closer."""
     on = run("uncertain_hdvs", 37)
     low = run("uncertain_hdvs", 37, brake_threshold="2")
     assert on["collisions"] == 0 and on["min_clearance_m"] >= 2.0
-    assert low["min_clearance_m"] < 2.0 and low["fallbacks"] > on["fallbacks"]
+    assert low["min_clearance_m"] < 1.8 and low["fallbacks"] > on["fallbacks"]
