@@ -58,13 +58,12 @@ from erpf_sumo.control.predict import (
 from erpf_sumo.control.qp import QPInputs, QPResult, make_qp
 from erpf_sumo.control.safety import (
     aeb_inputs,
+    clearance_sq,
     emergency_plan,
     footprints_overlap,
     heading_bound,
     max_turned_extents,
     neighbour_extents,
-    plan_clearance,
-    plan_clearance_each,
     plan_collides,
     plan_heading_tan,
     prediction_heading_tan,
@@ -550,32 +549,28 @@ class RiskMPC:
         floor = self.params.clearance_floor
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             return np.zeros(S.shape[:-2])
-        k = self._floor_k
-        if self.params.floor_heading:
-            clr = np.sqrt(self._turned_sq(S, prob).min(axis=(-2, -1)))
-        else:
-            clr = plan_clearance(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
-                                 self._floor_half(prob))
+        clr = np.sqrt(self._floor_sq(S, prob).min(axis=(-2, -1)))
         return np.maximum(floor - clr, 0.0)
 
-    def _turned_sq(self, S: FloatArray, prob: StepProblem) -> FloatArray:
-        """Squared turned-footprint clearances (..., k, M) of plans ``S`` to the floor's
-        predictions (``floor_heading``; :func:`.safety.turned_clearance_sq`), exact below the
-        floor: the pairs whose aligned clearance keeps the floor by more than the most any
-        heading within psi_max can add to the ego's reach are not measured further."""
-        k = self._floor_k
-        assert prob.pred_floor is not None and prob.nb_size is not None
-        tan_e = partial(plan_heading_tan, S, k, self.params.tan_psi, prob.psi0, TURN_CURVATURE)
-        return turned_clearance_sq(S[..., 1 : k + 1, :2], tan_e, prob.pred_floor[1 : k + 1],
-                                   prob.tan_nb, prob.ego_size, *prob.nb_size,
-                                   aligned_half=self._floor_half(prob),
-                                   cutoff=self.params.clearance_floor, reach=self._floor_reach)
-
-    @staticmethod
-    def _floor_half(prob: StepProblem) -> FloatArray:
-        """The road-aligned floor's footprint half-sums: ``prob.half`` (M, 2), or with the
-        neighbours turned (``floor_nb_heading``) ``prob.half_k`` (k, M, 2)."""
-        return prob.half if prob.half_k is None else prob.half_k
+    def _floor_sq(self, S: FloatArray, prob: StepProblem) -> FloatArray:
+        """Squared footprint clearances (..., k, M) of plans ``S`` to the floor's predictions:
+        road-aligned (the neighbours turned with ``floor_nb_heading``), and with
+        ``floor_heading`` the nearer of that and the turned rectangles
+        (:func:`.safety.turned_clearance_sq`), exact below the floor: the pairs whose aligned
+        clearance keeps the floor by more than the most any heading within psi_max can add
+        to the ego's reach are not measured further."""
+        p, k = self.params, self._floor_k
+        assert prob.pred_floor is not None and prob.half is not None
+        plan, pred = S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1]
+        half = prob.half if prob.half_k is None else prob.half_k
+        if not p.floor_heading:
+            return clearance_sq(plan, pred, half)
+        assert prob.nb_size is not None and prob.tan_nb is not None
+        reach = float(np.hypot(*max_turned_extents(p.tan_psi, *prob.ego_size)))
+        return turned_clearance_sq(
+            plan, plan_heading_tan(S, k, p.tan_psi, prob.psi0, TURN_CURVATURE), pred,
+            prob.tan_nb, prob.ego_size, *prob.nb_size, aligned_half=half,
+            cutoff=p.clearance_floor, reach=reach)
 
     def shortfalls(self, S: FloatArray, prob: StepProblem) -> tuple[FloatArray, FloatArray]:
         """How far plans (..., N+1, 3) come below ``clearance_floor`` [m], against every
@@ -586,12 +581,7 @@ class RiskMPC:
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             z = np.zeros(S.shape[:-2])
             return z, z.copy()
-        k = self._floor_k
-        if self.params.floor_heading:
-            each = np.sqrt(self._turned_sq(S, prob).min(axis=-2))
-        else:
-            each = plan_clearance_each(S[..., 1 : k + 1, :2], prob.pred_floor[1 : k + 1],
-                                       self._floor_half(prob))
+        each = np.sqrt(self._floor_sq(S, prob).min(axis=-2))
         short = np.maximum(floor - each.min(axis=-1), 0.0)
         front = prob.front
         if front is None or front.size == 0:
@@ -644,8 +634,6 @@ class RiskMPC:
         self._da_k = p.da_max * j[None, :]
         self._t_k = np.arange(N + 1, dtype=float)[None, :] * p.dt
         self._floor_k = min(N, max(1, int(round(p.clearance_floor_horizon / p.dt))))
-        self._reach_size: tuple[float, float] | None = None  # the ego size _floor_reach is of
-        self._floor_reach = 0.0  # [m] how much further the turned ego reaches, at most
         self._feas_w = np.empty(11 * N)  # feasible()'s violations
         self._ks = np.arange(p.multi_start_stride, N + 1, p.multi_start_stride)
         self._rank_cache: dict[int, NDArray[np.intp]] = {}
@@ -800,10 +788,6 @@ class RiskMPC:
                 prob.tan_nb = (prediction_heading_tan(prob.pred_floor, self._floor_k)
                                if p.floor_nb_heading else
                                np.zeros((self._floor_k, len(nb))))
-                if prob.ego_size != self._reach_size:
-                    self._reach_size = prob.ego_size
-                    self._floor_reach = float(np.hypot(*max_turned_extents(p.tan_psi,
-                                                                           *prob.ego_size)))
             prob.psi0 = float(obs.ego_psi)
             # ahead, and predicted within PATH_SIDE_GAP of the ego's side (its current y)
             k = self._floor_k

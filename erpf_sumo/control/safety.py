@@ -5,7 +5,6 @@ emergency brake)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,7 +78,7 @@ def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -
     plan_xy = np.asarray(plan_xy, dtype=float)
     if pred_xy.shape[1] == 0:
         return np.full(plan_xy.shape[:-2], np.inf)
-    return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=(-2, -1)))
+    return np.sqrt(clearance_sq(plan_xy, pred_xy, half).min(axis=(-2, -1)))
 
 
 def turned_extents(t: FloatArray, length: FloatArray | float, width: FloatArray | float
@@ -138,11 +137,12 @@ def plan_clearance_each(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArr
     """:func:`plan_clearance` to each neighbour: (..., M), the minimum over the K steps
     only (so its minimum over M is :func:`plan_clearance`, exactly) [m]."""
     plan_xy = np.asarray(plan_xy, dtype=float)
-    return np.sqrt(_clearance_sq(plan_xy, pred_xy, half).min(axis=-2))
+    return np.sqrt(clearance_sq(plan_xy, pred_xy, half).min(axis=-2))
 
 
-def _clearance_sq(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
-    """Squared footprint clearances (..., K, M) (sqrt after the minimum: it is monotone)."""
+def clearance_sq(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
+    """Squared footprint clearances (..., K, M) of :func:`plan_clearance` (sqrt after the
+    minimum: it is monotone)."""
     g = pred_xy - plan_xy[..., :, None, :]  # (..., K, M, 2)
     np.abs(g, out=g)
     g -= half
@@ -151,7 +151,8 @@ def _clearance_sq(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) ->
     return g[..., 0] + g[..., 1]
 
 
-_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])  # corner signs
+#: A rectangle's corners in its body frame, counter-clockwise: (+L/2, +W/2), (-L/2, +W/2), ...
+CORNER_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 
 
 def plan_heading_tan(S: FloatArray, k: int, tan_psi: float, psi0: float = 0.0,
@@ -187,8 +188,8 @@ def prediction_heading_tan(pred_xy: FloatArray, k: int) -> FloatArray:
     return np.divide(dy, dx, out=np.zeros_like(dy), where=dx > 1e-6)
 
 
-def turned_clearance_sq(plan_xy: FloatArray, tan_e: FloatArray | Callable[[], FloatArray],
-                        pred_xy: FloatArray, tan_n: FloatArray, ego_size: tuple[float, float],
+def turned_clearance_sq(plan_xy: FloatArray, tan_e: FloatArray, pred_xy: FloatArray,
+                        tan_n: FloatArray, ego_size: tuple[float, float],
                         nb_length: FloatArray, nb_width: FloatArray, *,
                         aligned_half: FloatArray | None = None, cutoff: float = math.inf,
                         reach: float = 0.0) -> FloatArray:
@@ -196,8 +197,7 @@ def turned_clearance_sq(plan_xy: FloatArray, tan_e: FloatArray | Callable[[], Fl
     (``ego_size`` = length, width [m]) centred at ``plan_xy`` (..., K, 2) at heading
     atan(``tan_e``) (..., K), to each neighbour's (``nb_length``, ``nb_width`` (M,))
     centred at ``pred_xy`` (K, M, 2) at heading atan(``tan_n``) (K, M); 0 where they
-    overlap (:func:`rectangle_gap_sq`). ``tan_e`` may be a function that returns it, called
-    only if some pair is measured.
+    overlap (:func:`rectangle_gap_sq`).
 
     With ``aligned_half`` (M, 2) or (K, M, 2), the half-sums of the road-aligned footprints
     (the neighbours' turned boxes with ``floor_nb_heading``), each pair keeps the nearer of
@@ -212,63 +212,63 @@ def turned_clearance_sq(plan_xy: FloatArray, tan_e: FloatArray | Callable[[], Fl
     hl = 0.5 * np.asarray(nb_length, dtype=float)
     hw = 0.5 * np.asarray(nb_width, dtype=float)
     if aligned_half is None or not math.isfinite(cutoff):
-        if callable(tan_e):
-            tan_e = tan_e()
         d = pred_xy - plan_xy[..., :, None, :]  # (..., K, M, 2)
-        sq = rectangle_gap_sq(d[..., 0], d[..., 1], tan_e[..., None], tan_n, hle, hwe, hl, hw)
+        sq = rectangle_gap_sq(d[..., 0], d[..., 1], *_cos_sin(tan_e[..., None]),
+                              *_cos_sin(tan_n), hle, hwe, hl, hw)[0]
         if aligned_half is not None:
-            np.minimum(sq, _clearance_sq(plan_xy, pred_xy, aligned_half), out=sq)
+            np.minimum(sq, clearance_sq(plan_xy, pred_xy, aligned_half), out=sq)
         return sq
-    sq = _clearance_sq(plan_xy, pred_xy, aligned_half)
+    sq = clearance_sq(plan_xy, pred_xy, aligned_half)
     near = sq < (cutoff + reach) ** 2
     if near.any():
         idx = np.nonzero(near)
         lead, kk, mm = idx[:-1], idx[-2], idx[-1]
         d = pred_xy[kk, mm] - plan_xy[lead]  # (P, 2)
-        if callable(tan_e):
-            tan_e = tan_e()
-        turned = rectangle_gap_sq(d[:, 0], d[:, 1], tan_e[lead], tan_n[kk, mm], hle, hwe,
-                                  hl[mm], hw[mm])
+        turned = rectangle_gap_sq(d[:, 0], d[:, 1], *_cos_sin(tan_e[lead]),
+                                  *_cos_sin(tan_n[kk, mm]), hle, hwe, hl[mm], hw[mm])[0]
         np.minimum(turned, sq[near], out=turned)
         sq[near] = turned
     return sq
 
 
-def rectangle_gap_sq(dx: FloatArray, dy: FloatArray, tan_e: FloatArray, tan_n: FloatArray,
-                     hle: float, hwe: float, hl: FloatArray, hw: FloatArray) -> FloatArray:
-    """Squared distance (...) of two turned rectangles, 0 where they overlap: the ego's
-    (half length and width ``hle``, ``hwe`` [m]) at heading atan(``tan_e``), and another
-    (``hl``, ``hw``) at atan(``tan_n``) whose centre is (``dx``, ``dy``) from the ego's
-    [m]; every argument broadcast elementwise.
+def rectangle_gap_sq(dx: FloatArray, dy: FloatArray, ce: FloatArray | float,
+                     se: FloatArray | float, co: FloatArray, so: FloatArray, hle: float,
+                     hwe: float, hl: FloatArray, hw: FloatArray
+                     ) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Squared distance (...) of two turned rectangles, 0 where they overlap, and whether
+    they overlap: the ego's (half length and width ``hle``, ``hwe`` [m]) at the heading of
+    cos ``ce``, sin ``se``, and another (``hl``, ``hw``) at cos ``co``, sin ``so``, whose
+    centre is (``dx``, ``dy``) from the ego's [m]; every argument broadcast elementwise.
 
     Each rectangle's corners are taken into the other's body frame: there the separating
-    axis test is an interval test per coordinate, and a corner's squared distance to the
-    rectangle is max(|u| - l, 0)^2 + max(|w| - h, 0)^2; the least of the eight is the
-    distance of two disjoint rectangles (it is attained at a corner of one of them), as in
-    :func:`erpf_sumo.sim.geometry.clearance_and_overlap`.
+    axis test is an interval test per coordinate (the four axes of the pair are the two
+    frames' axes), and a corner's squared distance to the rectangle is max(|u| - l, 0)^2 +
+    max(|w| - h, 0)^2; the least of the eight is the distance of two disjoint rectangles
+    (it is attained at a corner of one of them). The planner's floor and the runner's
+    clearance (:func:`erpf_sumo.sim.geometry.clearance_and_overlap`) both use it.
     """
-    ce = 1.0 / np.sqrt(1.0 + tan_e * tan_e)
-    se = tan_e * ce
-    co = 1.0 / np.sqrt(1.0 + tan_n * tan_n)
-    so = tan_n * co
     cr = (ce * co + se * so)[..., None]  # the relative heading's cos and sin (..., 1)
     sr = (ce * so - se * co)[..., None]
     hl = np.asarray(hl, dtype=float)[..., None]
     hw = np.asarray(hw, dtype=float)[..., None]
-    ax, ay = hl * _SIGNS[:, 0], hw * _SIGNS[:, 1]  # the other's corners, its own frame
+    ax, ay = hl * CORNER_SIGNS[:, 0], hw * CORNER_SIGNS[:, 1]  # the other's corners
     u = (ce * dx + se * dy)[..., None] + cr * ax - sr * ay  # ... in the ego's frame
     w = (ce * dy - se * dx)[..., None] + sr * ax + cr * ay
-    bx, by = hle * _SIGNS[:, 0], hwe * _SIGNS[:, 1]  # the ego's corners
+    bx, by = hle * CORNER_SIGNS[:, 0], hwe * CORNER_SIGNS[:, 1]  # the ego's corners
     u2 = -(co * dx + so * dy)[..., None] + cr * bx + sr * by  # ... in the other's frame
     w2 = (so * dx - co * dy)[..., None] - sr * bx + cr * by
-    hl, hw = hl[..., 0], hw[..., 0]
     apart = ((u.min(-1) >= hle) | (u.max(-1) <= -hle) | (w.min(-1) >= hwe)
-             | (w.max(-1) <= -hwe) | (u2.min(-1) >= hl) | (u2.max(-1) <= -hl)
-             | (w2.min(-1) >= hw) | (w2.max(-1) <= -hw))
-    d = np.minimum(corner_dist_sq(u, w, hle, hwe),
-                   corner_dist_sq(u2, w2, hl[..., None], hw[..., None]))
+             | (w.max(-1) <= -hwe) | (u2.min(-1) >= hl[..., 0]) | (u2.max(-1) <= -hl[..., 0])
+             | (w2.min(-1) >= hw[..., 0]) | (w2.max(-1) <= -hw[..., 0]))
+    d = np.minimum(corner_dist_sq(u, w, hle, hwe), corner_dist_sq(u2, w2, hl, hw))
     d[~apart] = 0.0
-    return d
+    return d, ~apart
+
+
+def _cos_sin(t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """cos and sin of atan(t)."""
+    c = 1.0 / np.sqrt(1.0 + t * t)
+    return c, t * c
 
 
 def corner_dist_sq(u: FloatArray, w: FloatArray, hl: FloatArray | float,

@@ -17,13 +17,12 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from erpf_sumo.control.safety import corner_dist_sq
+from erpf_sumo.control.safety import CORNER_SIGNS as _SIGNS
+from erpf_sumo.control.safety import rectangle_gap_sq
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-# Corner pattern in the body frame, counter-clockwise: (+L/2,+W/2), (-L/2,+W/2), ...
-_SIGNS = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
 SMALL = 8  # up to this many others the Python loop is used
 
 
@@ -121,27 +120,10 @@ def clearance_and_overlap(
     hl = 0.5 * length
     hw = 0.5 * width
     hle, hwe = 0.5 * el, 0.5 * ew
-    ce, se = np.cos(epsi), np.sin(epsi)
-    co, so = np.cos(psi), np.sin(psi)
-    dx, dy = x - ex, y - ey
-    cr = (ce * co + se * so)[:, None]  # cos and sin of the relative heading psi - epsi
-    sr = (ce * so - se * co)[:, None]
-    # the others' corners in the ego's frame (M, 4)
-    ax, ay = hl[:, None] * _SIGNS[:, 0], hw[:, None] * _SIGNS[:, 1]
-    u = (ce * dx + se * dy)[:, None] + cr * ax - sr * ay
-    w = (ce * dy - se * dx)[:, None] + sr * ax + cr * ay
-    # the ego's corners in each other's frame (M, 4)
-    bx, by = hle * _SIGNS[:, 0], hwe * _SIGNS[:, 1]
-    u2 = -(co * dx + so * dy)[:, None] + cr * bx + sr * by
-    w2 = (so * dx - co * dy)[:, None] - sr * bx + cr * by
-    apart = ((u.min(1) >= hle) | (u.max(1) <= -hle) | (w.min(1) >= hwe) | (w.max(1) <= -hwe)
-             | (u2.min(1) >= hl) | (u2.max(1) <= -hl) | (w2.min(1) >= hw)
-             | (w2.max(1) <= -hw))
-    d = np.minimum(corner_dist_sq(u, w, hle, hwe),
-                   corner_dist_sq(u2, w2, hl[:, None], hw[:, None]))
+    d, over = rectangle_gap_sq(x - ex, y - ey, np.cos(epsi), np.sin(epsi), np.cos(psi),
+                               np.sin(psi), hle, hwe, hl, hw)
     np.sqrt(d, out=d)
-    d[~apart] = 0.0
-    return d, ~apart
+    return d, over
 
 
 def _clearance_and_overlap_small(

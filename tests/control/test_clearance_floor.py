@@ -280,7 +280,7 @@ def test_turned_clearance_is_the_runners_clearance() -> None:
     box = half + turned_extents(np.abs(tan_n), length, width)  # (K, M, 2)
     g = np.maximum(np.abs(pred[None] - plan[:, :, None]) - box, 0.0)
     ref = np.minimum(got, np.hypot(g[..., 0], g[..., 1]))
-    cut = np.sqrt(turned_clearance_sq(plan, lambda: tan_e, pred, tan_n, (4.8, 1.9), length,
+    cut = np.sqrt(turned_clearance_sq(plan, tan_e, pred, tan_n, (4.8, 1.9), length,
                                       width, aligned_half=box, cutoff=2.0, reach=reach))
     below = ref < 2.0
     assert 0 < below.sum() < below.size
