@@ -170,7 +170,6 @@ class EgoCoupling:
         self.turn_limited_steps = 0
         self.length = self.width = 0.0
         self._placed = (math.nan, math.nan)
-        self._rows: list[tuple[tuple[float, float, float], ...]] | None = None
         # per lane-table row: the road's edges, lane centres and lane width (road())
         self._road_rows: dict[int, tuple[float, float, FloatArray, float]] = {}
 
@@ -315,15 +314,6 @@ class EgoCoupling:
                                         s, d, vx, length, width)
         return Sensed(ids, s, d, psi, vx, vy, length, width, clear, over, ttc)
 
-    def _slot_rows(self) -> list[tuple[tuple[float, float, float], ...]]:
-        """Per lane-table row, each slot's (end s, centre d, width) [m] as Python floats."""
-        if self._rows is None:
-            tab = self.table
-            self._rows = [tuple(zip(e, c, w, strict=True)) for e, c, w in
-                          zip(tab.end_s.tolist(), tab.centre.tolist(), tab.width.tolist(),
-                              strict=True)]
-        return self._rows
-
     def lane_ends(self, horizon: float) -> list[tuple[float, float, float]]:
         """Ends ahead, within ``horizon`` [m] of the ego's front, of the lanes its footprint
         reaches into (by more than 0.1 m): (s of the end, d of the lane's centre, the lane's
@@ -336,7 +326,7 @@ class EgoCoupling:
         front = self.front_s()
         y, half = float(self.y), 0.5 * self.width
         out = []
-        for end, centre, width in self._slot_rows()[self.table.row(float(self.x))]:
+        for end, centre, width in self.table.slots(self.table.row(float(self.x))):
             # an absent slot has NaN end, centre and width
             if not (math.isfinite(end) and centre == centre and width == width):
                 continue

@@ -170,9 +170,20 @@ class LaneTable:
     end_s: FloatArray
     lane_ids: NDArray[np.object_]
     _knots: list[float] = field(init=False, repr=False, compare=False)
+    _slots: list[tuple[tuple[float, float, float], ...]] = field(init=False, repr=False,
+                                                                 compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_knots", np.asarray(self.s, dtype=float).tolist())
+        object.__setattr__(self, "_slots", [
+            tuple(zip(e, c, w, strict=True)) for e, c, w in
+            zip(np.asarray(self.end_s).tolist(), np.asarray(self.centre).tolist(),
+                np.asarray(self.width).tolist(), strict=True)])
+
+    def slots(self, k: int) -> tuple[tuple[float, float, float], ...]:
+        """Row ``k``'s slots as Python floats: (end s, centre d, width) [m] each, NaN for an
+        absent slot."""
+        return self._slots[k]
 
     @property
     def n_slots(self) -> int:
@@ -268,7 +279,6 @@ class RouteFrame:
             length.tolist(), self._p0x.tolist(), self._p0y.tolist(), self._ex.tolist(),
             self._ey.tolist(), self._m0[:, 0].tolist(), self._m0[:, 1].tolist(),
             self._m1[:, 0].tolist(), self._m1[:, 1].tolist(), strict=True))
-        self._lane_rows: tuple[list[list[float]], list[list[float]]] | None = None
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -632,14 +642,10 @@ class RouteFrame:
         """:meth:`lane_index` of one point (s, d [m]), as a Python int: the nearest slot
         centre among the slots whose half width holds d, the first of equals."""
         tab = self.lanes()
-        if self._lane_rows is None:
-            self._lane_rows = (tab.centre.tolist(), (0.5 * tab.width).tolist())
-        r = tab.row(s)
         best, best_off = -1, math.inf
-        for i, (c, half) in enumerate(zip(self._lane_rows[0][r], self._lane_rows[1][r],
-                                          strict=True)):
+        for i, (_, c, width) in enumerate(tab.slots(tab.row(s))):
             off = abs(d - c)
-            if off <= half and off < best_off:  # NaN (absent) compares False
+            if off <= 0.5 * width and off < best_off:  # NaN (absent) compares False
                 best, best_off = i, off
         return best
 
