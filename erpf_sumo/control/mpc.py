@@ -62,6 +62,7 @@ from erpf_sumo.control.safety import (
     emergency_plan,
     footprints_overlap,
     heading_bound,
+    lateral_span,
     max_turned_extents,
     neighbour_extents,
     plan_collides,
@@ -794,6 +795,10 @@ class RiskMPC:
             gap = np.abs(prob.pred_floor[: k + 1, :, 1] - obs.y) - prob.half[:, 1]
             prob.front = np.flatnonzero(
                 (np.asarray(nb.x, dtype=float) > obs.x) & (gap.min(axis=0) < PATH_SIDE_GAP))
+            if p.floor_lateral_span:
+                prob.pred_floor, prob.half_k = lateral_span(
+                    prob.pred_floor, prob.half if prob.half_k is None else prob.half_k,
+                    nb.y, k)
         prob.ef_response = ef_hit
         prob.U_shift = prob.U_init
         t_ms = 0.0

@@ -145,6 +145,13 @@ class MPCParams:
     counts. False (the default): road-aligned footprints only. On the stress suite the turned
     floor lifts erpf's lowest clearance from 1.16 to 1.28 m; in place of the NGSIM drivers
     it is slower and collides more (docs/control.md, "Feasible motion")."""
+    floor_lateral_span: bool = True
+    """True: the floor's footprint of a neighbour moving across the road covers every
+    lateral position from where it is now to where its prediction has it at each step
+    (stopped at the lane centre it heads for), as one box. SUMO's drivers ease into their
+    lane, slower than the lateral speed they have now, and may turn back; a car leaving the
+    ego's lane is then nearer than the prediction, longer than it says. False: the
+    prediction's positions only."""
     floor_nb_heading: bool = True
     """True: the floor measures each neighbour's footprint turned to the heading of its
     predicted motion (atan(dy / dx) step by step; aligned from where the prediction stops

@@ -132,6 +132,26 @@ def neighbour_extents(pred_xy: FloatArray, k: int, length: FloatArray, width: Fl
     return turned_extents(t, np.asarray(length, dtype=float), np.asarray(width, dtype=float))
 
 
+def lateral_span(pred_xy: FloatArray, half: FloatArray, y0: FloatArray, k: int
+                 ) -> tuple[FloatArray, FloatArray]:
+    """The floor's boxes widened to each neighbour's lateral span: at steps 1..k of
+    ``pred_xy`` (N+1, M, 2) the centre moves to the middle of the observed ``y0`` (M,) and
+    the predicted y, and the half-sums ``half`` ((M, 2) or (k, M, 2)) grow across the road
+    by half their distance, so the box covers the footprint at every lateral position in
+    between. Returns (pred (N+1, M, 2), half (k, M, 2)); the inputs themselves when
+    nobody's prediction leaves its observed y."""
+    y0 = np.asarray(y0, dtype=float)
+    yp = pred_xy[1 : k + 1, :, 1]
+    span = np.abs(yp - y0)
+    if not span.any():
+        return pred_xy, half
+    out = pred_xy.copy()
+    out[1 : k + 1, :, 1] = 0.5 * (yp + y0)
+    grown = np.broadcast_to(half, (k, y0.size, 2)).copy()
+    grown[..., 1] += 0.5 * span
+    return out, grown
+
+
 def plan_clearance_each(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray
                         ) -> FloatArray:
     """:func:`plan_clearance` to each neighbour: (..., M), the minimum over the K steps

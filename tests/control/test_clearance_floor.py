@@ -15,6 +15,7 @@ from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
 from erpf_sumo.control.safety import (
+    lateral_span,
     max_turned_extents,
     neighbour_extents,
     plan_clearance,
@@ -368,9 +369,10 @@ def test_neighbour_extents_closed_form() -> None:
 
 def test_the_floor_sees_a_neighbour_turned_to_its_lane_change() -> None:
     """Stopped beside a car passing at 10 m/s that drifts towards its lane centre at
-    0.3 m/s (heading atan(0.03)), 1.7 m from the ego's side after one step: with the
-    neighbours turned (the default) the shortfall grows by exactly its turned box's extra
-    half width, 0.5 (W (cos psi - 1) + L sin psi)."""
+    0.3 m/s (heading atan(0.03)), 1.67 m from the ego's side now: with the neighbours
+    turned (the default) the shortfall grows by exactly its turned box's extra half width,
+    0.5 (W (cos psi - 1) + L sin psi); the floor measures it from where it is now (its
+    lateral span, the default), not from the lane centre it reaches after one step."""
     nb = neighbours([[0.0, 8.72]], [[10.0, 0.3]])
     obs = make_obs(x=0.0, y=5.25, v=0.0, v_ref=0.0, y_ref=5.25, nb=nb)
     short = standing_shortfalls(obs, "floor_nb_heading")
@@ -378,5 +380,37 @@ def test_the_floor_sees_a_neighbour_turned_to_its_lane_change() -> None:
     L, W = float(nb.length[0]), float(nb.width[0])
     grow_y = 0.5 * (W * (np.cos(psi) - 1.0) + L * np.sin(psi))
     half_y = 0.5 * (obs.ego_width + W)
-    assert short[False] == pytest.approx(2.0 - (8.75 - 5.25 - half_y), abs=1e-9)
+    assert short[False] == pytest.approx(2.0 - (8.72 - 5.25 - half_y), abs=1e-9)
     assert short[True] == pytest.approx(short[False] + grow_y, abs=1e-9)
+
+
+def test_lateral_span_closed_form() -> None:
+    """Each box covers the neighbour's lateral positions from its observed y to the
+    predicted one: centre at the middle, half width grown by half the span; a neighbour
+    that keeps its y keeps its box, and nobody moving returns the inputs."""
+    pred = np.zeros((4, 2, 2))
+    pred[:, 0, 1] = [8.3, 8.36, 8.42, 8.42]  # drifting up, stopped at 8.42 from step 2
+    pred[:, 1, 1] = 1.75
+    half = np.array([[4.8, 1.9], [4.8, 1.9]])
+    out, grown = lateral_span(pred, half, np.array([8.3, 1.75]), 3)
+    np.testing.assert_allclose(out[1:, 0, 1], [8.33, 8.36, 8.36], atol=1e-12)
+    np.testing.assert_allclose(grown[:, 0, 1], 1.9 + np.array([0.03, 0.06, 0.06]), atol=1e-12)
+    np.testing.assert_array_equal(out[:, 1], pred[:, 1])
+    np.testing.assert_array_equal(grown[:, 1], np.tile(half[1], (3, 1)))
+    assert out[0, 0, 1] == 8.3 and grown.shape == (3, 2, 2)
+    still = np.zeros((4, 1, 2))
+    one_half = half[:1]
+    same, h = lateral_span(still, one_half, np.zeros(1), 3)
+    assert same is still and h is one_half
+
+
+def test_the_floor_keeps_a_car_leaving_lane_where_it_is_now() -> None:
+    """Stopped beside a car passing at 10 m/s that moves away at 0.3 m/s towards its lane
+    centre: its prediction is 0.03 m further off after one step, but it may ease into its
+    lane more slowly (or turn back), so with the span (the default) the floor measures it
+    from where it is now, 0.03 m nearer."""
+    nb = neighbours([[0.0, 8.4]], [[10.0, 0.3]])
+    obs = make_obs(x=0.0, y=5.25, v=0.0, v_ref=0.0, y_ref=5.25, nb=nb)
+    short = standing_shortfalls(obs, "floor_lateral_span")
+    assert short[True] > 0.0
+    assert short[True] == pytest.approx(short[False] + 0.3 * 0.1, abs=1e-9)

@@ -181,3 +181,22 @@ def test_erpf_stopping_at_the_wall_stops_straight_off_the_car_beside_it() -> Non
     (clr_on, psi_on), (clr_off, psi_off) = run(), run(straighten_to_stop="false")
     assert psi_on < 0.01 and clr_on > 1.35
     assert psi_off > 0.15 and 0.9 < clr_off < clr_on - 0.2
+
+
+@pytest.mark.sumo
+def test_the_floor_spans_a_car_leaving_the_lane_ahead() -> None:
+    """stress_queue, seed 35: at 12 m/s erpf comes up behind a queue car that is leaving
+    the ego's lane for the next one, and passes it at the far edge of its lane. Its
+    prediction has it at its new lane centre within 0.6 s; SUMO's driver eases in, so with
+    the prediction's positions only (``floor_lateral_span=false``) the ego brakes late and
+    the car's turned rear corner comes to about 1.91 m. Measured from where the car is now
+    to where it is predicted (the default), the floor brakes in time: above 2 m."""
+    def run(**overrides: str) -> dict:
+        s = run_scenario(RunConfig(scenarios.resolve_config("stress_queue"),
+                                   controller="erpf", seed=35, overrides=overrides)).summary
+        assert s["status"] == "completed", s["error"]
+        assert s["collisions"] == 0
+        return s
+
+    assert run(floor_lateral_span="false")["min_clearance_m"] < 1.95
+    assert run()["min_clearance_m"] > 2.0
