@@ -6,6 +6,8 @@ reference trajectory and an exact rollout.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -100,29 +102,58 @@ def rollout(s0: FloatArray, U: FloatArray, dt: float) -> FloatArray:
     N = U.shape[0]
     S = np.empty((N + 1, NX))
     S[0] = s0
-    v = s0[2] + dt * np.cumsum(U[:, 0])
-    S[1:, 2] = v
-    S[1:, 1] = s0[1] + dt * np.cumsum(U[:, 1])
+    if N == 0:
+        return S
+    for i, j in ((2, 0), (1, 1)):  # v_k = v0 + dt sum a, y_k = y0 + dt sum v_y
+        col = S[1:, i]
+        U[:, j].cumsum(out=col)
+        col *= dt
+        col += s0[i]
     # x_{k+1} = x_k + dt v_k with v_0 = s0[2]
-    vk = np.concatenate(([s0[2]], v[:-1]))
-    S[1:, 0] = s0[0] + dt * np.cumsum(vk)
+    x = S[1:, 0]
+    S[:-1, 2].cumsum(out=x)
+    x *= dt
+    x += s0[0]
     return S
 
 
 def reference(p: MPCParams, s0: FloatArray, v_ref: float, y_ref: float) -> FloatArray:
     """Reference states (N+1, 3): x rolls forward from x0 at v_ref, v = v_ref, y per ``y_ramp``."""
-    k = np.arange(p.N + 1, dtype=float)
+    kdt, tau = _reference_ramps(p.N, p.dt, p.y_ramp)
     ref = np.empty((p.N + 1, NX))
-    ref[:, 0] = s0[0] + k * p.dt * v_ref
+    x = ref[:, 0]
+    np.multiply(kdt, v_ref, out=x)
+    x += s0[0]
     ref[:, 2] = v_ref
-    if p.y_ramp == "step":
+    if tau is None:
         ref[:, 1] = y_ref
     else:
-        tau = k / p.N
-        if p.y_ramp == "smooth":
-            tau = tau * tau * (3.0 - 2.0 * tau)
-        ref[:, 1] = s0[1] + tau * (y_ref - s0[1])
+        y = ref[:, 1]
+        np.multiply(tau, y_ref - s0[1], out=y)
+        y += s0[1]
     return ref
+
+
+_RAMPS: dict[tuple[int, float, str], tuple[FloatArray, FloatArray | None]] = {}
+
+
+def _reference_ramps(N: int, dt: float, y_ramp: str) -> tuple[FloatArray, FloatArray | None]:
+    """(k dt, k = 0..N; the lateral ramp tau_k of ``y_ramp``, None for "step") of
+    :func:`reference`, computed once per N, dt and ramp."""
+    key = (N, dt, y_ramp)
+    hit = _RAMPS.get(key)
+    if hit is None:
+        k = np.arange(N + 1, dtype=float)
+        tau = None
+        if y_ramp != "step":
+            tau = k / N
+            if y_ramp == "smooth":
+                tau = tau * tau * (3.0 - 2.0 * tau)
+            tau.flags.writeable = False
+        kdt = k * dt
+        kdt.flags.writeable = False
+        hit = _RAMPS[key] = (kdt, tau)
+    return hit
 
 
 def tracking_cost(
@@ -204,6 +235,17 @@ def ramp_loss(a: FloatArray | float, da: float, dt: float) -> FloatArray:
     dt sum_{j >= 1} min(a + j da, 0) = dt (n a + da n (n + 1) / 2) with n the number of
     j >= 1 at which a + j da is still negative [m/s, <= 0]."""
     n = np.maximum(np.ceil(-a / da) - 1.0, 0.0)
+    return dt * (n * a + 0.5 * da * n * (n + 1.0))
+
+
+def ramp_loss1(a: float, da: float, dt: float) -> float:
+    """:func:`ramp_loss` of one acceleration, on Python floats (the same operations)."""
+    x = -a / da
+    if not math.isfinite(x):
+        return float(ramp_loss(a, da, dt))
+    n = float(math.ceil(x)) - 1.0
+    if n < 0.0:
+        n = 0.0
     return dt * (n * a + 0.5 * da * n * (n + 1.0))
 
 

@@ -40,7 +40,7 @@ from erpf_sumo.control.model import (
     NU,
     TURN_CURVATURE,
     brake_ramps,
-    ramp_loss,
+    ramp_loss1,
     reference,
     rollout,
     slew_limit,
@@ -60,11 +60,11 @@ from erpf_sumo.control.safety import (
     aeb_inputs,
     clearance_sq,
     emergency_plan,
-    footprints_overlap,
     heading_bound,
     lateral_span,
     max_turned_extents,
     neighbour_extents,
+    overlapping_at,
     plan_collides,
     plan_heading_tan,
     prediction_heading_tan,
@@ -333,7 +333,7 @@ class RiskMPC:
         y0, v0 = float(s0[1]), float(s0[2])
         da_k = self._da_k[0]
         cap = p.v_max if v_cap is None else v_cap
-        if a_prev <= 0.0 and v0 <= np.min(cap):
+        if a_prev <= 0.0 and v0 <= (cap.min() if isinstance(cap, np.ndarray) else np.min(cap)):
             # the usual case, at or below the bound and not accelerating: the relaxation
             # below (at most v0) never lifts it
             v_hi_k = np.full(p.N, cap) if np.ndim(cap) == 0 else np.array(cap, dtype=float)
@@ -343,11 +343,11 @@ class RiskMPC:
             # from a positive acceleration the fastest braking still gains speed at first:
             # 0.1 of the way from it to the ramp down to a = 0, and the QP's backed-off
             # step-change and speed bounds to spare
-            v_fast = v0 + p.dt * np.cumsum(a_fast)
-            v_top = v0 + p.dt * np.cumsum(np.maximum(a_prev - da_k, 0.0))
+            v_fast = v0 + p.dt * a_fast.cumsum()
+            v_top = v0 + p.dt * np.maximum(a_prev - da_k, 0.0).cumsum()
             relaxed = v_fast + 0.1 * (v_top - v_fast) + self._backoff_room
         else:
-            relaxed = v0 + 0.9 * p.dt * np.cumsum(a_fast)
+            relaxed = v0 + 0.9 * p.dt * a_fast.cumsum()
         v_hi_k = np.maximum(cap, relaxed)
         return self._lateral_bounds(y0, v0, y_lo, y_hi, v_hi_k, ahead)
 
@@ -379,22 +379,30 @@ class RiskMPC:
         (the previous acceleration ramped towards 0 at da_max, at most the speed bound)."""
         p = self.params
         t = p.tan_psi
-        if not np.isfinite(t):
+        if not math.isfinite(t):
             return self._reach_y_free
         a_prev = 0.0 if self._u_applied is None else float(self._u_applied[0])
         # the lowest speed the plan keeps (the braking ramped out at da_max, a hair low:
         # uncapped by the horizon and less a rounding margin) and the bound: fast enough
         # everywhere, the heading never binds
-        v_low = (v0 + float(ramp_loss(min(a_prev, 0.0), p.da_max, p.dt))
+        v_low = (v0 + ramp_loss1(min(a_prev, 0.0), p.da_max, p.dt)
                  - 1e-9 * (1.0 + abs(v0)))
         if t * min(v0, v_low, float(v_hi_k.min())) >= p.vy_max:
             return self._reach_y_free
         a = np.minimum(a_prev + self._da_k[0], 0.0)
         v = np.empty(p.N + 1)
         v[0] = v0
-        v[1:] = np.minimum(np.maximum(v0 + p.dt * np.cumsum(a), 0.0), v_hi_k)
-        w = np.minimum(self._vy_ramp, heading_bound(v, t))
-        return p.dt * np.cumsum(w)
+        vk = v[1:]
+        a.cumsum(out=vk)
+        vk *= p.dt
+        vk += v0
+        np.maximum(vk, 0.0, out=vk)
+        np.minimum(vk, v_hi_k, out=vk)
+        w = heading_bound(v, t)
+        np.minimum(self._vy_ramp, w, out=w)
+        w.cumsum(out=w)
+        w *= p.dt
+        return w
 
     def road_bounds(self, obs: Observation, s0: FloatArray, U: FloatArray
                     ) -> tuple[tuple[FloatArray, FloatArray] | None, FloatArray]:
@@ -471,7 +479,7 @@ class RiskMPC:
         if prob.u_prev is not None:
             slew_limit(out[:, :, 1], float(prob.u_prev[1]), p.dvy_max)
         t = p.tan_psi
-        if np.isfinite(t):  # each candidate's lateral speed within its own heading bound
+        if math.isfinite(t):  # each candidate's lateral speed within its own heading bound
             vc = np.empty((out.shape[0], N + 1))
             vc[:, 0] = prob.s0[2]
             out[:, :, 0].cumsum(axis=1, out=vc[:, 1:])
@@ -593,12 +601,16 @@ class RiskMPC:
         """``U`` within the input box, and its lateral speeds within the heading bound of
         its own speeds from ``v0`` (exactly: v depends on a only), straightening before a
         stop with ``straighten_to_stop`` (the QP's own rows hold psi_max only)."""
-        U = np.minimum(np.maximum(U, self._u_lo), self._u_hi)
+        U = np.maximum(U, self._u_lo)
+        np.minimum(U, self._u_hi, out=U)
         t = self.params.tan_psi
-        if np.isfinite(t):
+        if math.isfinite(t):
             v = np.empty(U.shape[0] + 1)
             v[0] = v0
-            v[1:] = v0 + self.params.dt * np.cumsum(U[:, 0])
+            vk = v[1:]
+            U[:, 0].cumsum(out=vk)
+            vk *= self.params.dt
+            vk += v0
             b = self._heading_bound(v)
             vy = U[:, 1]
             np.maximum(vy, -b, out=vy)
@@ -746,9 +758,9 @@ class RiskMPC:
         snap = report = None
         t = perf_counter()
         if self.risk is not None:
+            # the neighbours' arrays copied (one (6, M) array, validated above)
             args = (obs.t, obs.x, obs.y, obs.v, obs.ego_length, obs.ego_width, nb.ids,
-                    *(np.array(a, dtype=float) for a in (nb.x, nb.y, nb.vx, nb.vy, nb.length,
-                                                          nb.width)))
+                    *np.array((nb.x, nb.y, nb.vx, nb.vy, nb.length, nb.width), dtype=float))
             if self._deferred is None:
                 snap = self.risk.snapshot(*args)
             else:  # only reported: taken when the diagnostics are read
@@ -823,7 +835,7 @@ class RiskMPC:
         u = self._u_applied.copy()
         p = self.params
         t = p.tan_psi
-        if np.isfinite(t):
+        if math.isfinite(t):
             a_lo = max(p.a_min, float(u[0]) - p.da_max)
             v0 = float(s0[2])
             room = t * max(0.0, min(v0, v0 + p.dt * a_lo)) + p.dvy_max - 2.0 * p.bound_backoff
@@ -846,15 +858,12 @@ class RiskMPC:
             nb = obs.neighbours
             now: set[str] = set()
             if len(nb) > 0:
-                nx = np.asarray(nb.x, float)
-                here = np.column_stack([nx, np.asarray(nb.y, float)])[None]
-                hit = np.flatnonzero(footprints_overlap(
-                    np.array([[obs.x, obs.y]]), here, obs.ego_length, obs.ego_width,
-                    nb.length, nb.width)[0])
+                hit = overlapping_at(obs.x, obs.y, obs.ego_length, obs.ego_width, nb.x, nb.y,
+                                     nb.length, nb.width)
                 now = {nb.ids[i] for i in hit}
                 for i in hit:
                     vid = nb.ids[i]
-                    if vid not in self._overlapping and nx[i] >= obs.x:
+                    if vid not in self._overlapping and float(nb.x[i]) >= obs.x:
                         self._latched_by.add(vid)  # an onset ahead or level
             self._overlapping = now
             if now & self._latched_by:
@@ -1118,10 +1127,8 @@ class RiskMPC:
         self._u_applied = U[0].copy()
         t = perf_counter()
         tm["floor"] += t - t_floor
-        diag = self._diagnostics(obs, prob, res, plan)
-        diag["qp_status"] = res.status
-        diag["aeb"] = aeb
-        diag["aeb_steps"] = int(self.aeb_steps)
+        diag = self._diagnostics(obs, prob, res, plan, {
+            "qp_status": res.status, "aeb": aeb, "aeb_steps": int(self.aeb_steps)})
         end = perf_counter()
         tm["diagnostics"] += end - t
         tm["total"] = end - t0
@@ -1154,7 +1161,8 @@ class RiskMPC:
         return "fallback-emergency", U
 
     def _diagnostics(self, obs: Observation, prob: StepProblem, res: SQPResult,
-                     plan: FloatArray) -> Diagnostics:
+                     plan: FloatArray, tail: dict[str, Any]) -> Diagnostics:
+        """The step's diagnostics, ``tail`` (none of them computed when read) last."""
         m = len(obs.neighbours)
         lazy_J = bool(res.ok and res.U is not None and math.isnan(res.J))
         diag: dict[str, Any] = {
@@ -1178,15 +1186,24 @@ class RiskMPC:
             # the snapshot is taken when its entries are first read (in key order here)
             diag.update(dict.fromkeys(SNAPSHOT_KEYS))
             diag["risk_cost"] = np.full(m, np.nan)
-            return Diagnostics(diag, frozenset(SNAPSHOT_KEYS + ("objective",) * lazy_J),
+            diag.update(tail)
+            return Diagnostics(diag, _LAZY_SNAP_J if lazy_J else _LAZY_SNAP,
                                _ReportFill(self, prob, res.U if lazy_J else None,
                                            prob.risk_report))
         else:
             for k in SNAPSHOT_KEYS + ("risk_cost",):
                 diag[k] = np.full(m, np.nan)
+        diag.update(tail)
         if lazy_J:
-            return Diagnostics(diag, frozenset({"objective"}), _ReportFill(self, prob, res.U))
+            return Diagnostics(diag, _LAZY_J, _ReportFill(self, prob, res.U))
         return Diagnostics(diag)
+
+
+#: The lazy keys of :meth:`RiskMPC._diagnostics`: the deferred snapshot's, with or without
+#: the objective, and the objective alone.
+_LAZY_SNAP = frozenset(SNAPSHOT_KEYS)
+_LAZY_SNAP_J = frozenset(SNAPSHOT_KEYS + ("objective",))
+_LAZY_J = frozenset({"objective"})
 
 
 def _snapshot_entries(diag: dict[str, Any], snap: Any) -> None:

@@ -217,8 +217,9 @@ class MPCParams:
 
     @property
     def tan_psi(self) -> float:
-        """tan(psi_max), the lateral speed allowed per m/s of speed; inf with the bound off."""
-        return math.inf if self.psi_max >= 0.5 * math.pi else math.tan(self.psi_max)
+        """tan(psi_max), the lateral speed allowed per m/s of speed; inf with the bound off
+        (computed once, on construction)."""
+        return self._tan_psi  # type: ignore[attr-defined]
 
     def __post_init__(self) -> None:
         if self.N < 2:
@@ -268,6 +269,8 @@ class MPCParams:
             raise ValueError(f"parameter 'scaling' must be >= 0, got {self.scaling!r}")
         if not 0.0 < self.ls_armijo < 1.0:
             raise ValueError(f"parameter 'ls_armijo' must be in (0, 1), got {self.ls_armijo!r}")
+        object.__setattr__(self, "_tan_psi", math.inf if self.psi_max >= 0.5 * math.pi
+                           else math.tan(self.psi_max))
 
 
 @dataclass(frozen=True)

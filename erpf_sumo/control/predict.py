@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -29,10 +30,15 @@ class ConstantVelocity:
 
     def predict(self, neighbours: Neighbours, N: int, dt: float, t: float = 0.0
                 ) -> FloatArray:
-        k = np.arange(N + 1, dtype=float)[:, None] * dt  # (N+1, 1)
-        out = np.empty((N + 1, len(neighbours), 2))
-        out[:, :, 0] = np.asarray(neighbours.x)[None, :] + k * np.asarray(neighbours.vx)[None, :]
-        out[:, :, 1] = np.asarray(neighbours.y)[None, :] + k * np.asarray(neighbours.vy)[None, :]
+        m = len(neighbours)
+        xy = np.empty((m, 2))
+        xy[:, 0] = neighbours.x
+        xy[:, 1] = neighbours.y
+        v = np.empty((m, 2))
+        v[:, 0] = neighbours.vx
+        v[:, 1] = neighbours.vy
+        out = _times(N, dt) * v  # (N+1, M, 2): p_i(0) + v_i k dt
+        out += xy
         return out
 
     def reset(self) -> None:
@@ -80,39 +86,60 @@ class BrakingAware(ConstantVelocity):
         """(M,) each neighbour's measured deceleration where it is braking (< 0), else 0;
         remembers this call's speeds (a second call at the same ``t`` reuses the first
         one's reference speeds)."""
+        return self._braking(neighbours, t)[0]
+
+    def _braking(self, neighbours: Neighbours, t: float) -> tuple[FloatArray, bool]:
+        """:meth:`braking`, and whether any neighbour brakes."""
         M = len(neighbours)
         a = np.zeros(M)
-        if M == 0 or not np.isfinite(self.threshold):
-            return a
-        vx = np.asarray(neighbours.vx, dtype=float)
+        if M == 0 or not math.isfinite(self.threshold):
+            return a, False
+        vx = np.asarray(neighbours.vx, dtype=float).tolist()
         last = self._last
         if t != self._t:
             self._prev, self._t = last, t
             last = self._last = {}
         prev = self._prev
+        thr, max_gap = -self.threshold, self.max_gap
+        hit = False
         for j, vid in enumerate(neighbours.ids):
+            vxj = vx[j]
             seen = prev.get(vid)
             if seen is not None:
                 gap = t - seen[0]
-                if 0.0 < gap <= self.max_gap:
-                    acc = (vx[j] - seen[1]) / gap
-                    if acc < -self.threshold and vx[j] > 0.0:
+                if 0.0 < gap <= max_gap:
+                    acc = (vxj - seen[1]) / gap
+                    if acc < thr and vxj > 0.0:
                         a[j] = acc
-            last[vid] = (t, float(vx[j]))
-        return a
+                        hit = True
+            last[vid] = (t, vxj)
+        return a, hit
 
     def predict(self, neighbours: Neighbours, N: int, dt: float, t: float = 0.0
                 ) -> FloatArray:
         out = super().predict(neighbours, N, dt, t)
-        a = self.accel = self.braking(neighbours, t)
-        hit = np.flatnonzero(a < 0.0)
-        if hit.size:
+        a, braking = self._braking(neighbours, t)
+        self.accel = a
+        if braking:
+            hit = np.flatnonzero(a < 0.0)
             vx = np.asarray(neighbours.vx, dtype=float)[hit]
             x0 = np.asarray(neighbours.x, dtype=float)[hit]
             tau = np.arange(N + 1, dtype=float)[:, None] * dt
             s = np.minimum(tau, vx / -a[hit])
             out[:, hit, 0] = x0 + vx * s + 0.5 * a[hit] * s * s
         return out
+
+
+_TIMES: dict[tuple[int, float], FloatArray] = {}
+
+
+def _times(N: int, dt: float) -> FloatArray:
+    """(N+1, 1, 1) the prediction times k dt, k = 0..N (computed once per N and dt)."""
+    k = _TIMES.get((N, dt))
+    if k is None:
+        k = _TIMES[(N, dt)] = np.arange(N + 1, dtype=float)[:, None, None] * dt
+        k.flags.writeable = False
+    return k
 
 
 def stop_at_lane_centre(pred: FloatArray, y: FloatArray, vy: FloatArray,

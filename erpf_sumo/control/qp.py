@@ -158,7 +158,9 @@ class _Base:
             self._P_set = P_data.copy()
         # A new P refactorises the KKT matrix: only when its values changed (a QP without
         # a risk term has the same P on every step)
-        new_P = not self._first and not np.array_equal(P_data, self._P_set)
+        P_set = self._P_set
+        new_P = not self._first and not (P_data.shape == P_set.shape
+                                         and bool((P_data == P_set).all()))
         if new_P:
             self._P_set = P_data.copy()
         if self._core is None:
@@ -180,30 +182,27 @@ class _Base:
         return np.array(x), ok, str(info.status), int(info.iter)
 
 
-def _relative(d: QPInputs) -> QPInputs:
+def _relative(d: QPInputs, bo: float) -> QPInputs:
     """The same problem with x measured from the current x0 (conditioning: OSQP's relative
-    tolerances scale with the largest |value|). Risk term: p = p' + o, o = (x0, 0), so
-    q' = q + H o. The optimal U is unchanged."""
+    tolerances scale with the largest |value|), and the road-edge bounds tightened by ``bo``
+    (so that an inexact solve still meets the true ones). Risk term: p = p' + o,
+    o = (x0, 0), so q' = q + H o. The optimal U is unchanged."""
     x0 = float(d.s0[0])
-    if x0 == 0.0:
+    if x0 == 0.0 and bo == 0.0:
         return d
-    s0 = d.s0.copy()
-    s0[0] = 0.0
-    s_ref = d.s_ref.copy()
-    s_ref[:, 0] -= x0
-    risk_q = d.risk_q
-    if d.risk_H is not None:
-        risk_q = d.risk_q + d.risk_H[:, :, 0] * x0
-    return QPInputs(s0, s_ref, d.u_prev, d.y_lo, d.y_hi, d.risk_H, risk_q, d.u0_fix,
-                    d.prox, d.U_prox, d.v_hi)
-
-
-def _backed_off(d: QPInputs, bo: float) -> QPInputs:
-    """Road-edge bounds tightened by ``bo`` (so an inexact solve still meets the true ones)."""
-    if bo == 0.0:
-        return d
-    return QPInputs(d.s0, d.s_ref, d.u_prev, d.y_lo + bo, d.y_hi - bo, d.risk_H, d.risk_q,
-                    d.u0_fix, d.prox, d.U_prox, d.v_hi)
+    s0, s_ref, risk_q = d.s0, d.s_ref, d.risk_q
+    if x0 != 0.0:
+        s0 = s0.copy()
+        s0[0] = 0.0
+        s_ref = s_ref.copy()
+        s_ref[:, 0] -= x0
+        if d.risk_H is not None:
+            risk_q = d.risk_q + d.risk_H[:, :, 0] * x0
+    y_lo, y_hi = d.y_lo, d.y_hi
+    if bo != 0.0:
+        y_lo, y_hi = y_lo + bo, y_hi - bo
+    return QPInputs(s0, s_ref, d.u_prev, y_lo, y_hi, d.risk_H, risk_q, d.u0_fix, d.prox,
+                    d.U_prox, d.v_hi)
 
 
 class SparseQP(_Base):
@@ -357,12 +356,15 @@ class SparseQP(_Base):
         hi[self._row_du] = np.tile(dmax, N)
         hi[self._row_psi] = 0.0 if np.isfinite(t) else INF
         self._lo0, self._hi0 = lo, hi
-        self._y_rows = self._row_sb.start + 2 * np.arange(N)
+        # the rows of y_k and v_k, k = 1..N (alternating in _row_sb)
+        self._y_rows = slice(self._row_sb.start, self._row_sb.stop, 2)
+        self._v_rows = slice(self._row_sb.start + 1, self._row_sb.stop, 2)
+        self._Rd2 = 2.0 * self.Rd
 
     def solve(self, d: QPInputs) -> QPResult:
         p = self.p
         N = p.N
-        d = _backed_off(_relative(d), p.bound_backoff)
+        d = _relative(d, p.bound_backoff)
         P_data = (self._P0_noprev if d.u_prev is None else self._P0_prev).copy()
         q = np.zeros(self.n)
         q[: self.ns] = self._qw * d.s_ref.reshape(-1)
@@ -382,13 +384,13 @@ class SparseQP(_Base):
         lo[self._y_rows] = d.y_lo
         hi[self._y_rows] = d.y_hi
         if d.v_hi is not None:
-            hi[self._y_rows + 1] = d.v_hi - p.bound_backoff
+            np.subtract(d.v_hi, p.bound_backoff, out=hi[self._v_rows])
         r = self._row_du.start
         if d.u_prev is None:
             lo[r : r + NU] = -INF
             hi[r : r + NU] = INF
         else:
-            q[self.ns : self.ns + NU] -= 2.0 * self.Rd * d.u_prev
+            q[self.ns : self.ns + NU] -= self._Rd2 * d.u_prev
             lo[r : r + NU] += d.u_prev
             hi[r : r + NU] += d.u_prev
         if d.u0_fix is not None:
@@ -450,7 +452,7 @@ class CondensedQP(_Base):
     def solve(self, d: QPInputs) -> QPResult:
         p = self.p
         N = p.N
-        d = _backed_off(_relative(d), p.bound_backoff)
+        d = _relative(d, p.bound_backoff)
         e0 = self.calA @ d.s0 - d.s_ref.reshape(-1)
         H = self._H_core.copy()
         g = 2.0 * self.calB.T @ (self._qdiag * e0)

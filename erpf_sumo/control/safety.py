@@ -56,6 +56,25 @@ def footprints_overlap(
     return (d[:, :, 0] < hx[None, :]) & (d[:, :, 1] < hy[None, :])
 
 
+def overlapping_at(
+    x: float,
+    y: float,
+    ego_length: float,
+    ego_width: float,
+    nb_x: FloatArray,
+    nb_y: FloatArray,
+    nb_length: FloatArray,
+    nb_width: FloatArray,
+) -> list[int]:
+    """Indices of the neighbours (centres ``nb_x``, ``nb_y`` (M,)) whose footprint overlaps
+    the ego's at ``(x, y)``: the nonzero entries of :func:`footprints_overlap`'s row for
+    this one ego centre, without margins, from the same comparisons on Python floats."""
+    L, W = float(ego_length), float(ego_width)
+    cols = (np.asarray(a, dtype=float).tolist() for a in (nb_x, nb_y, nb_length, nb_width))
+    return [i for i, (nx, ny, nl, nw) in enumerate(zip(*cols, strict=True))
+            if abs(nx - x) < 0.5 * (L + nl) and abs(ny - y) < 0.5 * (W + nw)]
+
+
 def plan_clearance(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
     """Smallest footprint clearance of each plan to any predicted neighbour [m].
 
@@ -343,9 +362,10 @@ def heading_bound(v: FloatArray, tan_psi: float, dt: float = 0.0, turn_curvature
     (1 m at 0.2 rad and 0.2 / m) and leaves the bound unchanged elsewhere
     (:func:`straighten_tan`)."""
     v = np.asarray(v, dtype=float)
-    if not np.isfinite(tan_psi):
+    if not math.isfinite(tan_psi):
         return np.full(v[..., 1:].shape, np.inf)
-    vmin = np.maximum(np.minimum(v[..., :-1], v[..., 1:]), 0.0)
+    vmin = np.minimum(v[..., :-1], v[..., 1:])
+    np.maximum(vmin, 0.0, out=vmin)
     b = tan_psi * vmin
     if turn_curvature > 0.0 and vmin.any():  # at rest throughout the bound is 0 already
         t = straighten_tan(v, tan_psi, dt, turn_curvature, brake)
@@ -362,14 +382,15 @@ def straighten_tan(v: FloatArray, tan_psi: float, dt: float, turn_curvature: flo
     case: a plan that does not come close to a stop). See :func:`heading_bound`."""
     psi_max = math.atan(tan_psi)
     # a plan ending at least this fast still drives psi_max / kappa after its horizon
-    if np.all(v[..., -1] >= math.sqrt(2.0 * brake * psi_max / turn_curvature)):
+    fast = math.sqrt(2.0 * brake * psi_max / turn_curvature)
+    if (float(v[-1]) >= fast) if v.ndim == 1 else bool((v[..., -1] >= fast).all()):
         return None
     vp = np.maximum(v, 0.0)
     tail = vp[..., -1] ** 2 / (2.0 * brake)
     seg = 0.5 * dt * (vp[..., :-1] + vp[..., 1:])  # (..., N) metres driven in each step
     after = np.empty(seg.shape)
     after[..., -1] = 0.0
-    np.cumsum(seg[..., :0:-1], axis=-1, out=after[..., -2::-1])  # sum over j > k
+    seg[..., :0:-1].cumsum(axis=-1, out=after[..., -2::-1])  # sum over j > k
     after += tail[..., None]
     after *= turn_curvature
     bind = after < psi_max
@@ -399,22 +420,41 @@ def aeb_inputs(
     ``turn_curvature`` > 0), so at rest there is no sideways motion.
     """
     v0, y = float(s0[2]), float(s0[1])
-    k = np.arange(1, N + 1, dtype=float)
-    a = np.full(N, a_min) if u_prev is None else np.maximum(a_min, u_prev[0] - da_max * k)
+    if u_prev is None:
+        a = np.full(N, a_min)
+    else:
+        a = u_prev[0] - da_max * np.arange(1, N + 1, dtype=float)
+        np.maximum(a_min, a, out=a)
     np.minimum(a, 0.0, out=a)
     v = np.empty(N + 1)
     v[0] = v0
-    v[1:] = np.maximum(v0 + dt * np.cumsum(a), 0.0)
+    vk = v[1:]
+    a.cumsum(out=vk)
+    vk *= dt
+    vk += v0
+    np.maximum(vk, 0.0, out=vk)
     U = np.empty((N, 2))
-    U[:, 0] = np.diff(v) / dt
-    b = np.minimum(heading_bound(v, tan_psi, dt, turn_curvature, -a_min), vy_max).tolist()
-    vy_prev = None if u_prev is None else float(u_prev[1])
+    np.subtract(vk, v[:-1], out=U[:, 0])
+    U[:, 0] /= dt
+    b = heading_bound(v, tan_psi, dt, turn_curvature, -a_min)
+    b = np.minimum(b, vy_max, out=b).tolist()
     vys = []
-    for bj in b:  # feedback on y: a short loop over Python floats, on the fallback path only
+    # feedback on y: a short loop over Python floats, on the fallback path only; each pair
+    # of comparisons is the one of min(max(vy, lo), hi)
+    vy_prev = None if u_prev is None else float(u_prev[1])
+    for bj in b:
         vy = (y_centre - y) / AEB_TAU_Y
         if vy_prev is not None:
-            vy = min(max(vy, vy_prev - dvy_max), vy_prev + dvy_max)
-        vy = min(max(vy, -bj), bj)
+            lo = vy_prev - dvy_max
+            if lo > vy:
+                vy = lo
+            hi = vy_prev + dvy_max
+            if hi < vy:
+                vy = hi
+        if -bj > vy:
+            vy = -bj
+        if bj < vy:
+            vy = bj
         vys.append(vy)
         y += dt * vy
         vy_prev = vy
