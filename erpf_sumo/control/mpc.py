@@ -465,7 +465,10 @@ class RiskMPC:
         out = np.empty((3 * nv, N, NU))
         out[:nv, :, 0] = base[:, 0]
         out[nv:, :, 0] = a_brake.repeat(nv, axis=0)
-        out[::nv, :, 1] = base[:, 1]
+        # the 3 longitudinal variants share the lateral ones: made (and slew-limited, row by
+        # row) in the first group, copied to the other two
+        lat = out[:nv, :, 1]
+        lat[0] = base[:, 1]
         if L:
             dy = (c - y0)[:, None]  # (L, 1)
             ady = np.abs(dy)
@@ -473,11 +476,12 @@ class RiskMPC:
                            2 * dt)
             tau = np.minimum(self._t_k / T, 1.0)
             y = dy * tau * tau * (3.0 - 2.0 * tau)  # (L, N+1), relative to y0
-            vy = (y[:, 1:] - y[:, :-1]) * (1.0 / dt)
-            for j in range(3):  # the 3 longitudinal variants share the lateral ones
-                out[j * nv + 1 : (j + 1) * nv, :, 1] = vy
+            np.subtract(y[:, 1:], y[:, :-1], out=lat[1:])
+            lat[1:] *= 1.0 / dt
         if prob.u_prev is not None:
-            slew_limit(out[:, :, 1], float(prob.u_prev[1]), p.dvy_max)
+            slew_limit(lat, float(prob.u_prev[1]), p.dvy_max)
+        out[nv : 2 * nv, :, 1] = lat
+        out[2 * nv :, :, 1] = lat
         t = p.tan_psi
         if math.isfinite(t):  # each candidate's lateral speed within its own heading bound
             vc = np.empty((out.shape[0], N + 1))
