@@ -144,20 +144,24 @@ def test_erpf_passes_the_braking_leader_at_its_start_clearance() -> None:
     assert s["min_clearance_m"] > 1.45
 
 
+def erpf_without_contact(name: str, seed: int, **overrides: str) -> dict:
+    """The summary of an ``erpf`` run of scenario ``name``, checked to have run to its end
+    without a collision."""
+    s = run_scenario(RunConfig(scenarios.resolve_config(name), controller="erpf",
+                               seed=seed, overrides=overrides)).summary
+    assert s["status"] == "completed", s["error"]
+    assert s["collisions"] == 0
+    return s
+
+
 @pytest.mark.sumo
 def test_the_turned_floor_keeps_the_swinging_corner_off_the_car_beside() -> None:
     """stress_wall, seed 9: erpf brakes from 13 m/s to 3 m/s while it moves 1.2 m across
     its lane towards the car braking beside it in the next lane, at up to 0.19 rad. The
     road-aligned floor (the default) sees 1.5 m where the turned front corner comes to
     1.16 m; the turned floor (``floor_heading``) holds it further off."""
-    def run(**overrides: str) -> dict:
-        s = run_scenario(RunConfig(scenarios.resolve_config("stress_wall"),
-                                   controller="erpf", seed=9, overrides=overrides)).summary
-        assert s["status"] == "completed", s["error"]
-        assert s["collisions"] == 0
-        return s
-
-    turned, aligned = run(floor_heading="true"), run()
+    turned = erpf_without_contact("stress_wall", 9, floor_heading="true")
+    aligned = erpf_without_contact("stress_wall", 9)
     assert aligned["min_clearance_m"] < 1.2
     assert turned["min_clearance_m"] > 1.3
 
@@ -191,12 +195,6 @@ def test_the_floor_spans_a_car_leaving_the_lane_ahead() -> None:
     the prediction's positions only (``floor_lateral_span=false``) the ego brakes late and
     the car's turned rear corner comes to about 1.91 m. Measured from where the car is now
     to where it is predicted (the default), the floor brakes in time: above 2 m."""
-    def run(**overrides: str) -> dict:
-        s = run_scenario(RunConfig(scenarios.resolve_config("stress_queue"),
-                                   controller="erpf", seed=35, overrides=overrides)).summary
-        assert s["status"] == "completed", s["error"]
-        assert s["collisions"] == 0
-        return s
-
-    assert run(floor_lateral_span="false")["min_clearance_m"] < 1.95
-    assert run()["min_clearance_m"] > 2.0
+    off = erpf_without_contact("stress_queue", 35, floor_lateral_span="false")
+    assert off["min_clearance_m"] < 1.95
+    assert erpf_without_contact("stress_queue", 35)["min_clearance_m"] > 2.0
