@@ -124,7 +124,7 @@ class BrakingAware(ConstantVelocity):
             hit = np.flatnonzero(a < 0.0)
             vx = np.asarray(neighbours.vx, dtype=float)[hit]
             x0 = np.asarray(neighbours.x, dtype=float)[hit]
-            tau = np.arange(N + 1, dtype=float)[:, None] * dt
+            tau = _times(N, dt)[:, :, 0]  # (N+1, 1)
             s = np.minimum(tau, vx / -a[hit])
             out[:, hit, 0] = x0 + vx * s + 0.5 * a[hit] * s * s
         return out

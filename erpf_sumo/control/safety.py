@@ -171,14 +171,6 @@ def lateral_span(pred_xy: FloatArray, half: FloatArray, y0: FloatArray, k: int
     return out, grown
 
 
-def plan_clearance_each(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray
-                        ) -> FloatArray:
-    """:func:`plan_clearance` to each neighbour: (..., M), the minimum over the K steps
-    only (so its minimum over M is :func:`plan_clearance`, exactly) [m]."""
-    plan_xy = np.asarray(plan_xy, dtype=float)
-    return np.sqrt(clearance_sq(plan_xy, pred_xy, half).min(axis=-2))
-
-
 def clearance_sq(plan_xy: FloatArray, pred_xy: FloatArray, half: FloatArray) -> FloatArray:
     """Squared footprint clearances (..., K, M) of :func:`plan_clearance` (sqrt after the
     minimum: it is monotone)."""

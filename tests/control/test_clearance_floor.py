@@ -15,6 +15,7 @@ from erpf_sumo.control import make_controller
 from erpf_sumo.control.params import MPCParams
 from erpf_sumo.control.predict import ConstantVelocity, stop_at_lane_centre
 from erpf_sumo.control.safety import (
+    clearance_sq,
     lateral_span,
     max_turned_extents,
     neighbour_extents,
@@ -193,13 +194,11 @@ def test_stop_at_lane_centre_treats_each_neighbour_alone(cars) -> None:
 
 
 def test_clearance_to_each_neighbour_and_the_shortfalls_agree() -> None:
-    from erpf_sumo.control.safety import plan_clearance_each
-
     rng = np.random.default_rng(3)
     plans = rng.uniform(-5, 5, (4, 7, 2))
     pred = rng.uniform(-5, 5, (7, 3, 2))
     half = np.array([[2.5, 0.9], [3.0, 1.0], [2.0, 0.8]])
-    each = plan_clearance_each(plans, pred, half)
+    each = np.sqrt(clearance_sq(plans, pred, half).min(axis=-2))  # what the floor takes
     assert each.shape == (4, 3)
     np.testing.assert_array_equal(each.min(axis=-1), plan_clearance(plans, pred, half))
     # by hand for plan 0 and neighbour 1
