@@ -563,7 +563,30 @@ class RiskMPC:
         if floor <= 0.0 or prob.pred_floor is None or prob.pred_floor.shape[1] == 0:
             return np.zeros(S.shape[:-2])
         clr = np.sqrt(self._floor_sq(S, prob).min(axis=(-2, -1)))
-        return np.maximum(floor - clr, 0.0)
+        short = np.maximum(floor - clr, 0.0)
+        if self.params.floor_stop_decel > 0.0:
+            short = np.maximum(short, self.stop_shortfall(S, prob))
+        return short
+
+    def stop_shortfall(self, S: FloatArray, prob: StepProblem) -> FloatArray:
+        """How far plans (..., N+1, 3) come below ``clearance_floor`` [m] once they brake,
+        at ``floor_stop_decel``, from their state at the end of the floor's horizon (step
+        k) to the speed of each neighbour then ahead in their path (its footprint's side
+        within PATH_SIDE_GAP of theirs; speed from the prediction's last step, at least 0,
+        kept): max(floor - (gap_k - max(v_k - v_nb, 0)^2 / (2 floor_stop_decel)), 0), gap_k
+        the longitudinal footprint gap at step k; 0 where nobody is ahead in the path."""
+        p, k = self.params, self._floor_k
+        assert prob.pred_floor is not None and prob.half is not None
+        pk = prob.pred_floor[k]  # (M, 2)
+        v_nb = np.maximum((pk[:, 0] - prob.pred_floor[k - 1, :, 0]) * (1.0 / p.dt), 0.0)
+        ego = S[..., k, :]  # (..., 3)
+        dx = pk[:, 0] - ego[..., 0:1]  # (..., M)
+        side = np.abs(pk[:, 1] - ego[..., 1:2]) - prob.half[:, 1]
+        closing = np.maximum(ego[..., 2:3] - v_nb, 0.0)
+        clr = dx - prob.half[:, 0] - closing * closing * (0.5 / p.floor_stop_decel)
+        short = np.maximum(p.clearance_floor - clr, 0.0)
+        short[(dx <= 0.0) | (side >= PATH_SIDE_GAP)] = 0.0
+        return short.max(axis=-1)
 
     def _floor_sq(self, S: FloatArray, prob: StepProblem) -> FloatArray:
         """Squared footprint clearances (..., k, M) of plans ``S`` to the floor's predictions:
@@ -598,8 +621,13 @@ class RiskMPC:
         short = np.maximum(floor - each.min(axis=-1), 0.0)
         front = prob.front
         if front is None or front.size == 0:
-            return short, np.zeros(S.shape[:-2])
-        return short, np.maximum(floor - each[..., front].min(axis=-1), 0.0)
+            front_short = np.zeros(S.shape[:-2])
+        else:
+            front_short = np.maximum(floor - each[..., front].min(axis=-1), 0.0)
+        if self.params.floor_stop_decel > 0.0:  # braking in lane acts on it as well
+            stop = self.stop_shortfall(S, prob)
+            short, front_short = np.maximum(short, stop), np.maximum(front_short, stop)
+        return short, front_short
 
     def clip_inputs(self, U: FloatArray, v0: float) -> FloatArray:
         """``U`` within the input box, and its lateral speeds within the heading bound of

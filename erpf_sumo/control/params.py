@@ -169,6 +169,15 @@ class MPCParams:
     """The floor is checked on the plan's first this many seconds (at least one step): the
     near future that the constant-velocity prediction gets right; the risk term looks
     further [s]."""
+    floor_stop_decel: float = 0.0
+    """> 0: the floor also asks the plan's state at the end of its horizon
+    (``clearance_floor_horizon``) to be able to slow to the speed of each neighbour then
+    ahead in its path, braking at this rate, and still keep the floor: gap - (v - v_nb)^2 /
+    (2 ``floor_stop_decel``) >= ``clearance_floor`` (the neighbour's speed from its
+    prediction, kept constant). The floor's 2 s are 60 m at 30 m/s, and stopping from
+    there takes 84 m, so without it stopping for a stopped row beyond the horizon rests on
+    the risk term braking early, which a stronger speed weight undoes (docs/results.md,
+    tuning). 0 (the default): the floor's clearances only [m/s^2]."""
     sqp_max_passes: int = 4
     """Maximum SQP passes (convexify, solve QP, line search) per control step [-]."""
     sqp_tol: float = 1e-3
@@ -229,7 +238,7 @@ class MPCParams:
         non_negative(
             self, "q_x", "q_y", "q_v", "qN_x", "qN_y", "qN_v", "r_da", "r_dvy", "gamma",
             "y_margin", "collision_margin_x", "collision_margin_y", "bound_backoff",
-            "clearance_floor", "clearance_floor_horizon",
+            "clearance_floor", "clearance_floor_horizon", "floor_stop_decel",
         )
         positive(self, "r_a", "r_vy", "sqp_tol", "sqp_step_tol", "eps_abs", "rho")
         if not self.brake_threshold > 0:  # inf allowed: constant velocity

@@ -413,3 +413,40 @@ def test_the_floor_keeps_a_car_leaving_lane_where_it_is_now() -> None:
     short = standing_shortfalls(obs, "floor_lateral_span")
     assert short[True] > 0.0
     assert short[True] == pytest.approx(short[False] + 0.3 * 0.1, abs=1e-9)
+
+
+def test_stop_shortfall_closed_form() -> None:
+    """A car stopped 100 m ahead in the ego's lane, one in the next lane and one behind:
+    the stopping term is the floor less (gap - v^2 / (2 b)) at the end of the floor's
+    horizon, against the car in the path only, 0 when the plan can stop in time; with
+    the term off, the shortfall is the floor's alone."""
+    b = 4.0
+    ctrl = make_controller("erpf", floor_stop_decel=b)
+    nb = neighbours([[100.0, 1.75], [60.0, 5.25], [-30.0, 1.75]],
+                    [[0.0, 0.0], [30.0, 0.0], [30.0, 0.0]])
+    prob = ctrl.prepare(make_obs(nb=nb))
+    k, floor = ctrl._floor_k, ctrl.params.clearance_floor
+    assert k == 20
+    S = np.zeros((3, ctrl.params.N + 1, 3))
+    S[:, k] = [[60.0, 1.75, 30.0],  # cruising: far short of stopping
+               [48.0, 1.75, 18.0],  # braking hard: gap 47, needs 40.5
+               [60.0, 5.25, 30.0]]  # in the next lane: nobody slower ahead in its path
+    got = ctrl.stop_shortfall(S, prob)
+    half_x = 5.0  # half the two cars' lengths
+    assert got[0] == pytest.approx(floor - (100.0 - 60.0 - half_x - 30.0**2 / (2 * b)),
+                                   abs=1e-9)
+    assert got[0] == pytest.approx(79.5, abs=1e-9)
+    assert got[1] == 0.0 and got[2] == 0.0
+    # one step short of stopping in time: the shortfall is what is missing
+    S[1, k] = [48.0, 1.75, 19.0]
+    assert ctrl.stop_shortfall(S, prob)[1] == pytest.approx(
+        floor - (47.0 - 19.0**2 / 8.0), abs=1e-9)
+    # it adds to the floor's own shortfall, never lowers it; off, the floor's alone
+    R = ctrl.rollout_many(prob.s0, np.zeros((2, ctrl.params.N, 2)))
+    off = make_controller("erpf")
+    prob0 = off.prepare(make_obs(nb=nb))
+    np.testing.assert_array_equal(
+        ctrl.shortfall(R, prob), np.maximum(off.shortfall(R, prob0), ctrl.stop_shortfall(R, prob)))
+    short, front = ctrl.shortfalls(R, prob)
+    np.testing.assert_array_equal(short, ctrl.shortfall(R, prob))
+    assert np.all(front >= ctrl.stop_shortfall(R, prob))

@@ -289,6 +289,20 @@ def test_an_avoidable_wall_is_no_emergency() -> None:
     assert all(c.status == "solved" for c in r["commands"])
 
 
+def test_the_stopping_floor_stops_a_strong_speed_pull_for_the_wall() -> None:
+    """The wall 120 m ahead, with the speed weight q_v = 0.2 in place of 0.05: the risk
+    term alone no longer brakes early enough, the floor's 2 s (60 m) see the wall too late
+    and the emergency brake meets it. With ``floor_stop_decel`` the plans must also be
+    able to stop from the end of the floor's horizon, and the ego stops on its own plans."""
+    fast = make_controller("erpf", q_v=0.2)
+    r = run_closed_loop(fast, wall(120.0), 100)
+    assert r["collided"] and fast.aeb_steps > 0
+    ctrl = make_controller("erpf", q_v=0.2, floor_stop_decel=4.8)
+    r = run_closed_loop(ctrl, wall(120.0), 100)
+    assert not r["collided"] and ctrl.aeb_steps == 0
+    assert all(c.status == "solved" for c in r["commands"])
+
+
 @pytest.mark.parametrize("name", ["rpf", "erpf-basic", "erpf"])
 def test_side_and_rear_traffic_trigger_no_aeb(name) -> None:
     """Cars in both neighbouring lanes 1 m ahead (side gaps 3.5 - 1.8 = 1.7 m, below the

@@ -198,3 +198,18 @@ def test_the_floor_spans_a_car_leaving_the_lane_ahead() -> None:
     off = erpf_without_contact("stress_queue", 35, floor_lateral_span="false")
     assert off["min_clearance_m"] < 1.95
     assert erpf_without_contact("stress_queue", 35)["min_clearance_m"] > 2.0
+
+
+@pytest.mark.sumo
+def test_the_stopping_floor_keeps_a_strong_speed_pull_off_the_wall() -> None:
+    """stress_wall, seed 0, with the speed weight q_v = 0.2 (the re-tune's, four times the
+    default): the risk term brakes at about 1.5 m/s^2 for the wall 145 m ahead, the floor's
+    2 s see it 38 m before it at 21 m/s, and the emergency brake meets it at about 7 m/s.
+    With ``floor_stop_decel`` the plan must be able to stop from the end of the floor's
+    horizon, and the ego stops behind the wall."""
+    fast = run_scenario(RunConfig(scenarios.resolve_config("stress_wall"), controller="erpf",
+                                  seed=0, overrides={"q_v": "0.2"})).summary
+    assert fast["status"] == "completed", fast["error"]
+    assert fast["collisions"] > 0
+    s = erpf_without_contact("stress_wall", 0, q_v="0.2", floor_stop_decel="4.8")
+    assert s["min_clearance_m"] > 1.4
