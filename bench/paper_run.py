@@ -230,6 +230,16 @@ def _parse(label: str) -> dict[str, str]:
     return dict(kv.split("=", 1) for kv in label.split(",") if kv)
 
 
+def changes_from_defaults(controller: str, pick: Mapping[str, str]) -> dict[str, tuple[str, str]]:
+    """The parameters where a tuning's ``pick`` differs from ``controller``'s defaults
+    (``TUNED_DEFAULTS`` over the dataclass defaults), as {key: (default, pick)} spelled as
+    the grids spell values. Empty: the tuning confirms the defaults."""
+    from erpf_sumo.control.controllers import TUNED_DEFAULTS, untuned_params
+
+    now = {**untuned_params(controller), **TUNED_DEFAULTS.get(controller, {})}
+    return {k: (_label(now[k]), v) for k, v in pick.items() if _label(now[k]) != v}
+
+
 def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[str, str]]:
     """The grid stages of :data:`STAGES` per controller on the tuning seeds; the picks.
 
@@ -280,7 +290,16 @@ def tune(out: Path, controllers: Sequence[str], workers: int) -> dict[str, dict[
         for c in controllers:
             print(table[table["controller"] == c].drop(columns="controller")
                   .to_string(index=False))
-            print(f"-> {c}: {prev[c]}\n", flush=True)
+            print(f"-> {c}: {prev[c]}", flush=True)
+            diff = changes_from_defaults(c, prev[c])
+            if diff:  # rule 5: a new pick is adopted only if the behaviour tests still pass
+                print("   differs from the defaults: "
+                      + ", ".join(f"{k} {a} -> {b}" for k, (a, b) in diff.items())
+                      + "; before adopting it, run the behaviour tests (tests/control, "
+                      "tests/scenarios/test_stress.py) with it (docs/results.md, rule 5)\n",
+                      flush=True)
+            else:
+                print("   the defaults, confirmed\n", flush=True)
     table.to_csv(out / "tune.csv", index=False)
     (out / "tune_choice.json").write_text(json.dumps(prev, indent=2) + "\n")
     return prev

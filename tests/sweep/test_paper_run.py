@@ -55,6 +55,18 @@ def test_untuned_start_spells_values_as_the_grids_do() -> None:
             assert set(grid) <= keys, (c, grid)
 
 
+def test_a_pick_is_compared_with_the_defaults_as_the_grids_spell_them() -> None:
+    # the defaults themselves: nothing differs
+    same = {"gamma": "20", "d_safe": "5", "q_v": "0.05", "distance": "footprint",
+            "vy_max": "3", "multi_start_lanes": "all"}
+    assert pr.changes_from_defaults("erpf", same) == {}
+    # the set the tuning with the floor's lateral span picks
+    pick = {**same, "d_safe": "7", "q_v": "0.2"}
+    assert pr.changes_from_defaults("erpf", pick) == {"d_safe": ("5", "7"),
+                                                      "q_v": ("0.05", "0.2")}
+    assert pr.changes_from_defaults("cbf", {"kappa": "0.4"}) == {"kappa": ("0.1", "0.4")}
+
+
 def test_stage5_halves_gamma_of_the_pick() -> None:
     assert pr._stage5("erpf", {"gamma": "40"}) == [{"gamma": ["20"]}]
     assert pr._stage5("cbf", {"kappa": "0.1"}) == [{"kappa": ["0.2"]}]
