@@ -119,12 +119,12 @@ def rollout(s0: FloatArray, U: FloatArray, dt: float) -> FloatArray:
 
 def reference(p: MPCParams, s0: FloatArray, v_ref: float, y_ref: float) -> FloatArray:
     """Reference states (N+1, 3): x rolls forward from x0 at v_ref, v = v_ref, y per ``y_ramp``."""
-    kdt, tau = _reference_ramps(p.N, p.dt, p.y_ramp)
     ref = np.empty((p.N + 1, NX))
     x = ref[:, 0]
-    np.multiply(kdt, v_ref, out=x)
+    np.multiply(step_times(p.N, p.dt), v_ref, out=x)
     x += s0[0]
     ref[:, 2] = v_ref
+    tau = _lateral_ramp(p.N, p.y_ramp)
     if tau is None:
         ref[:, 1] = y_ref
     else:
@@ -134,26 +134,33 @@ def reference(p: MPCParams, s0: FloatArray, v_ref: float, y_ref: float) -> Float
     return ref
 
 
-_RAMPS: dict[tuple[int, float, str], tuple[FloatArray, FloatArray | None]] = {}
+_TIMES: dict[tuple[int, float], FloatArray] = {}
+_RAMPS: dict[tuple[int, str], FloatArray | None] = {}
 
 
-def _reference_ramps(N: int, dt: float, y_ramp: str) -> tuple[FloatArray, FloatArray | None]:
-    """(k dt, k = 0..N; the lateral ramp tau_k of ``y_ramp``, None for "step") of
-    :func:`reference`, computed once per N, dt and ramp."""
-    key = (N, dt, y_ramp)
-    hit = _RAMPS.get(key)
-    if hit is None:
-        k = np.arange(N + 1, dtype=float)
+def step_times(N: int, dt: float) -> FloatArray:
+    """(N+1,) the horizon's times k dt, k = 0..N, read-only (computed once per N and dt;
+    the reference and the neighbours' prediction share them)."""
+    k = _TIMES.get((N, dt))
+    if k is None:
+        k = _TIMES[(N, dt)] = np.arange(N + 1, dtype=float) * dt
+        k.flags.writeable = False
+    return k
+
+
+def _lateral_ramp(N: int, y_ramp: str) -> FloatArray | None:
+    """The lateral ramp tau_k (N+1,) of :func:`reference` for ``y_ramp``, None for "step"
+    (computed once per N and ramp)."""
+    key = (N, y_ramp)
+    if key not in _RAMPS:
         tau = None
         if y_ramp != "step":
-            tau = k / N
+            tau = np.arange(N + 1, dtype=float) / N
             if y_ramp == "smooth":
                 tau = tau * tau * (3.0 - 2.0 * tau)
             tau.flags.writeable = False
-        kdt = k * dt
-        kdt.flags.writeable = False
-        hit = _RAMPS[key] = (kdt, tau)
-    return hit
+        _RAMPS[key] = tau
+    return _RAMPS[key]
 
 
 def tracking_cost(

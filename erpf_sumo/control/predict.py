@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from erpf_sumo.control.base import Neighbours
+from erpf_sumo.control.model import step_times
 
 FloatArray = NDArray[np.float64]
 
@@ -37,7 +38,7 @@ class ConstantVelocity:
         v = np.empty((m, 2))
         v[:, 0] = neighbours.vx
         v[:, 1] = neighbours.vy
-        out = _times(N, dt) * v  # (N+1, M, 2): p_i(0) + v_i k dt
+        out = step_times(N, dt)[:, None, None] * v  # (N+1, M, 2): p_i(0) + v_i k dt
         out += xy
         return out
 
@@ -124,22 +125,10 @@ class BrakingAware(ConstantVelocity):
             hit = np.flatnonzero(a < 0.0)
             vx = np.asarray(neighbours.vx, dtype=float)[hit]
             x0 = np.asarray(neighbours.x, dtype=float)[hit]
-            tau = _times(N, dt)[:, :, 0]  # (N+1, 1)
+            tau = step_times(N, dt)[:, None]  # (N+1, 1)
             s = np.minimum(tau, vx / -a[hit])
             out[:, hit, 0] = x0 + vx * s + 0.5 * a[hit] * s * s
         return out
-
-
-_TIMES: dict[tuple[int, float], FloatArray] = {}
-
-
-def _times(N: int, dt: float) -> FloatArray:
-    """(N+1, 1, 1) the prediction times k dt, k = 0..N (computed once per N and dt)."""
-    k = _TIMES.get((N, dt))
-    if k is None:
-        k = _TIMES[(N, dt)] = np.arange(N + 1, dtype=float)[:, None, None] * dt
-        k.flags.writeable = False
-    return k
 
 
 def stop_at_lane_centre(pred: FloatArray, y: FloatArray, vy: FloatArray,

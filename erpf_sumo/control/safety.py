@@ -431,22 +431,12 @@ def aeb_inputs(
     b = heading_bound(v, tan_psi, dt, turn_curvature, -a_min)
     b = np.minimum(b, vy_max, out=b).tolist()
     vys = []
-    # feedback on y: a short loop over Python floats, on the fallback path only; each pair
-    # of comparisons is the one of min(max(vy, lo), hi)
     vy_prev = None if u_prev is None else float(u_prev[1])
-    for bj in b:
+    for bj in b:  # feedback on y: a short loop over Python floats, on the fallback path only
         vy = (y_centre - y) / AEB_TAU_Y
         if vy_prev is not None:
-            lo = vy_prev - dvy_max
-            if lo > vy:
-                vy = lo
-            hi = vy_prev + dvy_max
-            if hi < vy:
-                vy = hi
-        if -bj > vy:
-            vy = -bj
-        if bj < vy:
-            vy = bj
+            vy = min(max(vy, vy_prev - dvy_max), vy_prev + dvy_max)
+        vy = min(max(vy, -bj), bj)
         vys.append(vy)
         y += dt * vy
         vy_prev = vy
