@@ -67,8 +67,9 @@ report: $(STAMP)
 	$(VENV)/bin/erpf-sumo report $(OUT)/sweep
 
 # The comparison of docs/results.md: every controller with its tuned defaults on the held-out
-# seeds 0-199 (-> $(OUT)/paper/eval/report.md) and the erpf parameter study (seeds 0-19,
-# -> $(OUT)/paper/study_*.png). ~35 min on 2 cores. Re-tuning (seeds 1000-1019) is separate:
+# seeds 0-199 (-> $(OUT)/paper/eval/report.md), the stress suite (seeds 0-49,
+# -> $(OUT)/paper/stress_table.md) and the erpf parameter study (seeds 0-19,
+# -> $(OUT)/paper/study_*.png). About 1.5 h on 2 cores. Re-tuning (seeds 1000-1019) is separate:
 # $(PY) bench/paper_run.py tune --out $(OUT)/paper_tune
 paper: $(STAMP)
 	$(PY) bench/paper_run.py all --out $(OUT)/paper --seeds 200 --study-seeds 20

@@ -24,8 +24,12 @@ Subcommands (``python bench/paper_run.py SUB --out DIR``; ``make paper`` runs ``
     seeds 0..19, one store per parameter, and the figures ``DIR/study_<key>.png``
     (collisions, mean speed ratio, 5th-percentile minimum clearance and RMS jerk against
     the value, one line per scenario).
+``stress``
+    Every controller, ``sumo`` included, on the five emergencies of the stress suite and
+    seeds 0..N-1 (default 50), into ``DIR/stress``, and their table (``bench/stress_table.py``,
+    the table of docs/sim.md) into ``DIR/stress_table.md``.
 ``all``
-    ``eval``, ``study``, then ``limits``.
+    ``eval``, ``stress``, ``study``, then ``limits``.
 ``limits``
     From the ``eval`` store: per scenario, the share of erpf's control steps behind a
     blocking leader, that leader's speed and erpf's speed otherwise (``traffic_limits``).
@@ -47,7 +51,7 @@ import pandas as pd
 
 from erpf_sumo.control.controllers import BUILTIN
 from erpf_sumo.control.params import CLEARANCE_GOAL
-from erpf_sumo.scenarios import PAPER_SCENARIOS
+from erpf_sumo.scenarios import PAPER_SCENARIOS, STRESS_SCENARIOS
 
 SCENARIOS = PAPER_SCENARIOS
 CONTROLLERS = (*BUILTIN, "sumo")
@@ -315,6 +319,21 @@ def evaluate(out: Path, seeds: int, workers: int) -> None:
     print(f"report: {res.path}")
 
 
+def stress(out: Path, seeds: int, workers: int, scenarios: Sequence[str] = STRESS_SCENARIOS,
+           controllers: Sequence[str] = CONTROLLERS) -> str:
+    """The stress suite's matrix into ``out / "stress"`` and its table into
+    ``out / "stress_table.md"``; returns the table."""
+    from stress_table import table
+
+    from erpf_sumo.sweep import build_matrix
+
+    store = out / "stress"
+    _sweep(build_matrix(scenarios, controllers, range(seeds)), store, workers)
+    text = table(store)
+    (out / "stress_table.md").write_text(text)
+    return text
+
+
 def study(out: Path, seeds: int, workers: int) -> None:
     from erpf_sumo.sweep import ResultStore, build_matrix
 
@@ -433,9 +452,10 @@ def traffic_limits(store: Path, controller: str = "erpf") -> pd.DataFrame:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("command", choices=["tune", "eval", "study", "all", "limits"])
+    ap.add_argument("command", choices=["tune", "eval", "stress", "study", "all", "limits"])
     ap.add_argument("--out", default="results/paper", help="output folder")
     ap.add_argument("--seeds", type=int, default=200, help="evaluation seeds 0..N-1")
+    ap.add_argument("--stress-seeds", type=int, default=50, help="stress-suite seeds 0..N-1")
     ap.add_argument("--study-seeds", type=int, default=20, help="study seeds 0..N-1")
     ap.add_argument("--controllers", nargs="+", default=list(TUNABLE),
                     help="controllers to tune")
@@ -447,6 +467,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         tune(out, args.controllers, args.workers)
     if args.command in ("eval", "all"):
         evaluate(out / "eval", args.seeds, args.workers)
+    if args.command in ("stress", "all"):
+        print(stress(out, args.stress_seeds, args.workers), end="")
     if args.command in ("study", "all"):
         study(out, args.study_seeds, args.workers)
     if args.command in ("limits", "all"):

@@ -68,34 +68,50 @@ def closest(runs: pd.DataFrame, controller: str = "erpf", k: int = 6) -> dict[st
     return out
 
 
+HEADER = ("| scenario | controller | runs | collisions (own / other) | runs with a collision "
+          "| min clearance [m] | runs < 2 m | runs below their start clearance "
+          "| mean speed [m/s] | turn-limited steps |\n"
+          "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+
+
+def table(store_dir: Path) -> str:
+    """The whole table of a stress sweep's store, as :func:`main` prints it: a count of the
+    runs and the failed ones (left out), the Markdown table, then the closest ``erpf`` runs
+    per scenario.
+
+    Raises
+    ------
+    UserError
+        The store has no runs.
+    """
+    from erpf_sumo.errors import UserError
+    from erpf_sumo.sweep import ResultStore
+
+    store = ResultStore(store_dir)
+    runs = store.load_runs()
+    if runs.empty:
+        raise UserError(f"{store_dir}: no stored runs; run erpf-sumo sweep --scenarios "
+                        f"stress --out {store_dir} first")
+    ok = runs[runs["run_status"] == "ok"]
+    steps = store.load_log("steps", ok["run_key"], columns=["run_key", "t", "min_clearance_m"])
+    lines = [f"{len(runs)} runs, {len(runs) - len(ok)} failed (left out of the table)", HEADER,
+             *rows(ok, start_clearance(steps))]
+    lines += [f"closest erpf runs in {sc} (seed, m): {near}" for sc, near in closest(ok).items()]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("store", type=Path, help="the sweep's --out folder")
     args = ap.parse_args(argv)
     from erpf_sumo.errors import UserError
-    from erpf_sumo.sweep import ResultStore
 
     try:
-        store = ResultStore(args.store)
-        runs = store.load_runs()
-        if runs.empty:
-            raise UserError(f"{args.store}: no stored runs; run erpf-sumo sweep --scenarios "
-                            f"stress --out {args.store} first")
-        ok = runs[runs["run_status"] == "ok"]
-        failed = len(runs) - len(ok)
-        steps = store.load_log("steps", ok["run_key"], columns=["run_key", "t", "min_clearance_m"])
+        text = table(args.store)
     except UserError as exc:
         print(f"stress_table: {exc}", file=sys.stderr)
         return 2
-    print(f"{len(runs)} runs, {failed} failed (left out of the table)")
-    print("| scenario | controller | runs | collisions (own / other) | runs with a collision "
-          "| min clearance [m] | runs < 2 m | runs below their start clearance "
-          "| mean speed [m/s] | turn-limited steps |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for line in rows(ok, start_clearance(steps)):
-        print(line)
-    for sc, near in closest(ok).items():
-        print(f"closest erpf runs in {sc} (seed, m): {near}")
+    print(text, end="")
     return 0
 
 
