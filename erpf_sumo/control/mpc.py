@@ -219,6 +219,7 @@ class StepProblem:
     nb_size: tuple[FloatArray, FloatArray] | None = None  # neighbours' (length, width) [m]
     tan_nb: FloatArray | None = None  # (k, M) tan of their predicted headings (floor_heading)
     pred_floor: FloatArray | None = None  # (N+1, M, 2) the clearance floor's prediction
+    v_stop: FloatArray | None = None  # (M,) neighbours' speeds the stopping term brakes to
     risk_report: PendingSnapshot | None = None  # without risk in the cost: snap deferred
 
     def start_eval(self) -> tuple[float, Any, FloatArray] | None:
@@ -578,7 +579,10 @@ class RiskMPC:
         p, k = self.params, self._floor_k
         assert prob.pred_floor is not None and prob.half is not None
         pk = prob.pred_floor[k]  # (M, 2)
-        v_nb = np.maximum((pk[:, 0] - prob.pred_floor[k - 1, :, 0]) * (1.0 / p.dt), 0.0)
+        v_nb = prob.v_stop
+        if v_nb is None:  # once per step: it depends on the prediction only
+            v_nb = prob.v_stop = np.maximum(
+                (pk[:, 0] - prob.pred_floor[k - 1, :, 0]) * (1.0 / p.dt), 0.0)
         ego = S[..., k, :]  # (..., 3)
         dx = pk[:, 0] - ego[..., 0:1]  # (..., M)
         side = np.abs(pk[:, 1] - ego[..., 1:2]) - prob.half[:, 1]
