@@ -1,4 +1,4 @@
-"""The paper's comparison: tune every controller, evaluate on held-out seeds, study parameters.
+"""The paper's comparison: tune, evaluate on held-out seeds and the stress suite, study.
 
 Subcommands (``python bench/paper_run.py SUB --out DIR``; ``make paper`` runs ``all``):
 
