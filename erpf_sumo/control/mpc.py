@@ -578,11 +578,9 @@ class RiskMPC:
         the longitudinal footprint gap at step k; 0 where nobody is ahead in the path."""
         p, k = self.params, self._floor_k
         assert prob.pred_floor is not None and prob.half is not None
+        assert prob.v_stop is not None
         pk = prob.pred_floor[k]  # (M, 2)
         v_nb = prob.v_stop
-        if v_nb is None:  # once per step: it depends on the prediction only
-            v_nb = prob.v_stop = np.maximum(
-                (pk[:, 0] - prob.pred_floor[k - 1, :, 0]) * (1.0 / p.dt), 0.0)
         ego = S[..., k, :]  # (..., 3)
         dx = pk[:, 0] - ego[..., 0:1]  # (..., M)
         side = np.abs(pk[:, 1] - ego[..., 1:2]) - prob.half[:, 1]
@@ -847,6 +845,9 @@ class RiskMPC:
                 prob.pred_floor, prob.half_k = lateral_span(
                     prob.pred_floor, prob.half if prob.half_k is None else prob.half_k,
                     nb.y, k)
+            if p.floor_stop_decel > 0.0:  # the speeds the stopping term brakes to
+                pf = prob.pred_floor
+                prob.v_stop = np.maximum((pf[k, :, 0] - pf[k - 1, :, 0]) * (1.0 / p.dt), 0.0)
         prob.ef_response = ef_hit
         prob.U_shift = prob.U_init
         t_ms = 0.0
