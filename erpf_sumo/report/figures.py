@@ -50,7 +50,8 @@ def _time_col(df: pd.DataFrame) -> str:
 def comparison_bars(
     stats: pd.DataFrame, scenarios: Sequence[str], controllers: Sequence[str]
 ) -> Figure:
-    """Mean speed and collisions per run, per controller, grouped by scenario.
+    """Mean speed (whiskers: its 95 % confidence interval) and collisions per run, per
+    controller, grouped by scenario.
 
     Parameters
     ----------
@@ -76,6 +77,7 @@ def comparison_bars(
     for j, ctrl in enumerate(controllers):
         xs = centres - 0.4 + width * (j + 0.5)
         v = np.full(len(scenarios), np.nan)
+        v_ci = np.full(len(scenarios), np.nan)
         c_mean = np.full(len(scenarios), np.nan)
         c_lo = np.full(len(scenarios), np.nan)
         c_hi = np.full(len(scenarios), np.nan)
@@ -83,11 +85,13 @@ def comparison_bars(
             if (scen, ctrl) in sub.index:
                 r = sub.loc[(scen, ctrl)]
                 v[i] = r["mean speed [m/s]"]
+                v_ci[i] = r.get("mean speed ci95 [m/s]", np.nan)
                 c_mean[i] = r["collisions mean"]
                 c_lo[i] = r["collisions min"]
                 c_hi[i] = r["collisions max"]
         colour = controller_colour(ctrl, controllers)
-        ax_v.bar(xs, v, width, color=colour, label=ctrl)
+        ax_v.bar(xs, v, width, color=colour, label=ctrl, yerr=np.nan_to_num(v_ci), capsize=2,
+                 error_kw={"elinewidth": 0.8, "ecolor": "#333333"})
         err = np.vstack([c_mean - c_lo, c_hi - c_mean])
         ax_c.bar(xs, c_mean, width, color=colour, yerr=np.nan_to_num(err), capsize=2,
                  error_kw={"elinewidth": 0.8, "ecolor": "#333333"})
@@ -106,7 +110,7 @@ def comparison_bars(
             pc = pm.get("collisions_mean", pm.get("collisions"))
             if pc is not None:
                 ax_c.plot(xs[i], pc, ls="none", **kw)
-    ax_v.set_ylabel("mean speed [m/s]")
+    ax_v.set_ylabel("mean speed [m/s]\n(whisker: 95 % confidence)")
     ax_c.set_ylabel("collisions per run\n(bar: mean, whisker: min–max)")
     ax_c.set_xticks(centres, list(scenarios), rotation=15)
     for ax in (ax_v, ax_c):

@@ -19,10 +19,13 @@ _COLUMNS: tuple[tuple[str, str], ...] = (
     ("collisions", "collision events per run: mean over runs (fewest–most in one run)"),
     ("collisions total", "sum over runs"),
     ("runs with any", "share of runs with at least one collision"),
-    ("mean speed [m/s]", "mean over runs of the run's mean ego speed"),
+    ("mean speed [m/s]", "mean over runs of the run's mean ego speed, ± the half-width of "
+                         "its 95 % confidence interval (Student's t over the runs)"),
     ("speed / v_ref", "mean over runs of the run's mean speed over its reference speed"),
     ("speed / sumo", "mean over the seeds both ran of the run's mean speed over that of "
-                     "SUMO's own driver (controller `sumo`) on the same scenario and seed"),
+                     "SUMO's own driver (controller `sumo`) on the same scenario and seed, ± "
+                     "the half-width of its 95 % confidence interval (Student's t over those "
+                     "seeds: a paired comparison)"),
     ("min clearance [m]", "smallest footprint clearance over all runs"),
     ("min TTC [s]", "smallest time to collision over all runs (— if never closing)"),
     ("RMS jerk [m/s³]", "mean over runs of the run's RMS longitudinal jerk"),
@@ -58,8 +61,11 @@ def summarise_runs(
     -------
     DataFrame indexed by (scenario, controller, overrides), columns ``runs, failed,
     collisions mean, collisions min, collisions max, collisions total, runs with any,
-    mean speed [m/s], speed / v_ref, speed / sumo, min clearance [m], min TTC [s], RMS jerk [m/s³],
-    solve p50 [ms], solve p95 [ms]`` and ``paper`` (the paper's numbers as text, "" if none).
+    mean speed [m/s], mean speed ci95 [m/s], speed / v_ref, speed / sumo, speed / sumo ci95,
+    min clearance [m], min TTC [s], RMS jerk [m/s³], solve p50 [ms], solve p95 [ms]`` and
+    ``paper`` (the paper's numbers as text, "" if none); the ``ci95`` columns are the
+    half-widths of the 95 % confidence intervals of the means before them
+    (:func:`ci95_half_width`).
     """
     runs = runs.copy()
     if "overrides" not in runs.columns:
@@ -82,9 +88,11 @@ def summarise_runs(
             "collisions total": coll.sum(min_count=1),
             "runs with any": (coll > 0).mean() if coll.notna().any() else math.nan,
             "mean speed [m/s]": _col(ok, "mean_speed_mps").mean(),
+            "mean speed ci95 [m/s]": ci95_half_width(_col(ok, "mean_speed_mps")),
             "speed / v_ref": _col(ok, "speed_ratio").mean(),
             "speed / sumo": float(np.nanmean(vs_sumo)) if np.isfinite(vs_sumo).any()
             else math.nan,
+            "speed / sumo ci95": ci95_half_width(vs_sumo),
             "min clearance [m]": _col(ok, "min_clearance_m").min(),
             "min TTC [s]": _col(ok, "min_ttc_s").min(),
             "RMS jerk [m/s³]": _col(ok, "rms_jerk_mps3").mean(),
@@ -98,6 +106,19 @@ def summarise_runs(
         return pd.DataFrame(columns=[c for c, _ in _COLUMNS] + ["paper"])
     index = pd.MultiIndex.from_tuples([k for k, _ in rows], names=list(GROUP))
     return pd.DataFrame([r for _, r in rows], index=index)
+
+
+def ci95_half_width(values: object) -> float:
+    """Half-width of the 95 % confidence interval of the mean of ``values`` (NaN ignored):
+    t_{0.975, n-1} s / sqrt(n), s the sample standard deviation (Student's t, the runs taken
+    as independent draws); NaN for fewer than two values."""
+    from scipy.stats import t
+
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size < 2:
+        return math.nan
+    return float(t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
 
 
 def _sumo_speeds(runs: pd.DataFrame) -> dict[tuple[str, int], float]:
@@ -120,11 +141,26 @@ def _fmt(v: object, header: str) -> str:
         return v or "—"
     if header in ("runs", "failed"):
         return str(int(v))
-    if header in ("runs with any", "speed / v_ref", "speed / sumo"):
+    if header in ("runs with any", "speed / v_ref"):
         return f"{100 * float(v):.0f} %"
+    if header == "speed / sumo":
+        return f"{100 * float(v):.1f} %"
     if header == "collisions total":
         return f"{float(v):g}"
     return f"{float(v):.2f}"
+
+
+#: The columns whose cells carry their confidence half-width, and its column.
+_CI_OF = {"mean speed [m/s]": "mean speed ci95 [m/s]", "speed / sumo": "speed / sumo ci95"}
+
+
+def _ci_text(row: pd.Series, header: str) -> str:
+    """`` ± h`` for a column with a finite confidence half-width (in its cell's units)."""
+    col = _CI_OF.get(header)
+    h = row.get(col, math.nan) if col is not None else math.nan
+    if not isinstance(h, float) or not math.isfinite(h) or not math.isfinite(float(row[header])):
+        return ""
+    return f" ± {100 * h:.1f}" if header == "speed / sumo" else f" ± {h:.2f}"
 
 
 def to_markdown(stats: pd.DataFrame, controller_order: Sequence[str] = (),
@@ -157,7 +193,7 @@ def to_markdown(stats: pd.DataFrame, controller_order: Sequence[str] = (),
         for k in keys:
             row = block.loc[k]
             cells = [f"`{k[1]}`"] + ([k[2] or "(defaults)"] if multi else [])
-            cells += [_fmt(row[h], h) for h in headers]
+            cells += [_fmt(row[h], h) + _ci_text(row, h) for h in headers]
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)

@@ -38,6 +38,8 @@ def test_statistics_per_group() -> None:
     assert (cbf["collisions min"], cbf["collisions max"], cbf["collisions total"]) == (0, 2, 3)
     assert cbf["runs with any"] == pytest.approx(2 / 3)
     assert cbf["mean speed [m/s]"] == pytest.approx(32.0)
+    # 30, 32, 34 m/s: s = 2, t_{0.975, 2} = 4.302653 -> 4.302653 * 2 / sqrt(3)
+    assert cbf["mean speed ci95 [m/s]"] == pytest.approx(4.968275, abs=1e-6)
     assert cbf["speed / v_ref"] == pytest.approx(0.8)
     assert cbf["min clearance [m]"] == 0.0 and cbf["min TTC [s]"] == pytest.approx(0.4)
     assert cbf["RMS jerk [m/s³]"] == pytest.approx(2.0)
@@ -48,8 +50,11 @@ def test_statistics_per_group() -> None:
     assert erpf["paper"] == ""  # only the default parameter set gets the paper's numbers
     assert math.isnan(erpf["min TTC [s]"])
     md = to_markdown(st, ["cbf", "erpf"])
-    assert "| `cbf` | (defaults) | 3 | 1 | 1.00 (0–2) | 3 | 67 % | 32.00 | 80 % | — | 0.00 |" in md
-    assert "| `erpf` | gamma=2 | 1 | 0 | 0.00 (0–0) |" in md
+    assert ("| `cbf` | (defaults) | 3 | 1 | 1.00 (0–2) | 3 | 67 % | 32.00 ± 4.97 | 80 % | — "
+            "| 0.00 |") in md
+    # one run has no confidence interval
+    assert math.isnan(erpf["mean speed ci95 [m/s]"])
+    assert "| `erpf` | gamma=2 | 1 | 0 | 0.00 (0–0) | 0 | 0 % | 40.00 | — |" in md
 
 
 def test_paper_numbers_match_the_notes() -> None:
@@ -84,4 +89,32 @@ def test_speed_against_sumos_driver_on_the_same_seeds() -> None:
     assert stats.loc[("a", "erpf", ""), "speed / sumo"] == pytest.approx(1.2)
     assert stats.loc[("a", "sumo", ""), "speed / sumo"] == pytest.approx(1.0)
     assert math.isnan(stats.loc[("b", "erpf", ""), "speed / sumo"])
-    assert "| 120 % |" in to_markdown(stats)
+    assert stats.loc[("a", "erpf", ""), "speed / sumo ci95"] == pytest.approx(0.0)
+    assert "| 120.0 % ± 0.0 |" in to_markdown(stats)
+
+
+def test_confidence_half_width_closed_form() -> None:
+    """t_{0.975, n-1} s / sqrt(n): 1, 2, 3, 4 has s = sqrt(5/3) and t_{0.975, 3} =
+    3.182446, so 3.182446 sqrt(5/3) / 2; NaN is ignored; under two values there is none."""
+    from erpf_sumo.report.tables import ci95_half_width
+
+    assert ci95_half_width([1.0, 2.0, 3.0, 4.0]) == pytest.approx(2.054260, abs=1e-6)
+    assert ci95_half_width([1.0, math.nan, 2.0, 3.0, 4.0]) == pytest.approx(2.054260, abs=1e-6)
+    # n = 200 (the evaluation's seeds): t_{0.975, 199} = 1.971957
+    x = [0.0, 1.0] * 100
+    assert ci95_half_width(x) == pytest.approx(1.971957 * 0.5012547 / math.sqrt(200), abs=1e-6)
+    assert math.isnan(ci95_half_width([5.0])) and math.isnan(ci95_half_width([]))
+
+
+def test_paired_ratio_interval_in_the_table() -> None:
+    """Ratios 1.0, 1.1, 1.2 over three seeds against sumo: mean 1.1, s = 0.1, t_{0.975, 2}
+    = 4.302653, half-width 0.248414 -> "110.0 % ± 24.8"."""
+    rows = [("erpf", 0, 20.0), ("erpf", 1, 22.0), ("erpf", 2, 24.0),
+            ("sumo", 0, 20.0), ("sumo", 1, 20.0), ("sumo", 2, 20.0)]
+    runs = pd.DataFrame([{"scenario": "a", "controller": c, "seed": sd, "mean_speed_mps": v,
+                          "run_status": "ok", "overrides": "", "collisions": 0}
+                         for c, sd, v in rows])
+    stats = summarise_runs(runs)
+    assert stats.loc[("a", "erpf", ""), "speed / sumo"] == pytest.approx(1.1)
+    assert stats.loc[("a", "erpf", ""), "speed / sumo ci95"] == pytest.approx(0.248414, abs=1e-6)
+    assert "| 22.00 ± 4.97 | — | 110.0 % ± 24.8 |" in to_markdown(stats)
