@@ -18,7 +18,8 @@ _COLUMNS: tuple[tuple[str, str], ...] = (
     ("failed", "runs that raised (see the runs table)"),
     ("collisions", "collision events per run: mean over runs (fewest–most in one run)"),
     ("collisions total", "sum over runs"),
-    ("runs with any", "share of runs with at least one collision"),
+    ("runs with any", "share of runs with at least one collision (its 95 % Wilson score "
+                      "interval: how high the per-run collision rate may be, even at 0 %)"),
     ("mean speed [m/s]", "mean over runs of the run's mean ego speed, ± the half-width of "
                          "its 95 % confidence interval (Student's t over the runs)"),
     ("speed / v_ref", "mean over runs of the run's mean speed over its reference speed"),
@@ -65,7 +66,8 @@ def summarise_runs(
     min clearance [m], min TTC [s], RMS jerk [m/s³], solve p50 [ms], solve p95 [ms]`` and
     ``paper`` (the paper's numbers as text, "" if none); the ``ci95`` columns are the
     half-widths of the 95 % confidence intervals of the means before them
-    (:func:`ci95_half_width`).
+    (:func:`ci95_half_width`), ``runs with any lo95`` and ``hi95`` the Wilson interval of
+    that share (:func:`wilson95`).
     """
     runs = runs.copy()
     if "overrides" not in runs.columns:
@@ -87,6 +89,8 @@ def summarise_runs(
             "collisions max": coll.max(),
             "collisions total": coll.sum(min_count=1),
             "runs with any": (coll > 0).mean() if coll.notna().any() else math.nan,
+            **dict(zip(("runs with any lo95", "runs with any hi95"),
+                       wilson95(int((coll > 0).sum()), int(coll.notna().sum())), strict=True)),
             "mean speed [m/s]": _col(ok, "mean_speed_mps").mean(),
             "mean speed ci95 [m/s]": ci95_half_width(_col(ok, "mean_speed_mps")),
             "speed / v_ref": _col(ok, "speed_ratio").mean(),
@@ -119,6 +123,17 @@ def ci95_half_width(values: object) -> float:
     if x.size < 2:
         return math.nan
     return float(t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+
+
+def wilson95(k: int, n: int) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a share of ``k`` in ``n`` (NaN, NaN for n = 0): the
+    interval that stays informative at 0 of n (upper end z^2 / (n + z^2))."""
+    if n <= 0:
+        return math.nan, math.nan
+    from scipy.stats import binomtest
+
+    ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
 def _sumo_speeds(runs: pd.DataFrame) -> dict[tuple[str, int], float]:
@@ -156,6 +171,11 @@ _CI_OF = {"mean speed [m/s]": "mean speed ci95 [m/s]", "speed / sumo": "speed / 
 
 def _ci_text(row: pd.Series, header: str) -> str:
     """`` ± h`` for a column with a finite confidence half-width (in its cell's units)."""
+    if header == "runs with any":
+        lo, hi = row.get("runs with any lo95", math.nan), row.get("runs with any hi95", math.nan)
+        if not (isinstance(hi, float) and math.isfinite(hi)):
+            return ""
+        return f" ({100 * lo:.{0 if lo == 0.0 else 1}f}–{100 * hi:.1f})"
     col = _CI_OF.get(header)
     h = row.get(col, math.nan) if col is not None else math.nan
     if not isinstance(h, float) or not math.isfinite(h) or not math.isfinite(float(row[header])):

@@ -50,11 +50,12 @@ def test_statistics_per_group() -> None:
     assert erpf["paper"] == ""  # only the default parameter set gets the paper's numbers
     assert math.isnan(erpf["min TTC [s]"])
     md = to_markdown(st, ["cbf", "erpf"])
-    assert ("| `cbf` | (defaults) | 3 | 1 | 1.00 (0–2) | 3 | 67 % | 32.00 ± 4.97 | 80 % | — "
-            "| 0.00 |") in md
+    assert ("| `cbf` | (defaults) | 3 | 1 | 1.00 (0–2) | 3 | 67 % (20.8–93.9) | 32.00 ± 4.97 "
+            "| 80 % | — | 0.00 |") in md
     # one run has no confidence interval
     assert math.isnan(erpf["mean speed ci95 [m/s]"])
-    assert "| `erpf` | gamma=2 | 1 | 0 | 0.00 (0–0) | 0 | 0 % | 40.00 | — |" in md
+    # 0 of 1: the Wilson interval's upper end z^2 / (1 + z^2) = 79.3 %
+    assert "| `erpf` | gamma=2 | 1 | 0 | 0.00 (0–0) | 0 | 0 % (0–79.3) | 40.00 | — |" in md
 
 
 def test_paper_numbers_match_the_notes() -> None:
@@ -118,3 +119,20 @@ def test_paired_ratio_interval_in_the_table() -> None:
     assert stats.loc[("a", "erpf", ""), "speed / sumo"] == pytest.approx(1.1)
     assert stats.loc[("a", "erpf", ""), "speed / sumo ci95"] == pytest.approx(0.248414, abs=1e-6)
     assert "| 22.00 ± 4.97 | — | 110.0 % ± 24.8 |" in to_markdown(stats)
+
+
+def test_wilson_interval_closed_form() -> None:
+    """(p + z^2/2n -+ z sqrt(p (1 - p)/n + z^2/4n^2)) / (1 + z^2/n) with z = 1.959964: 0 of
+    200 gives [0, z^2 / (200 + z^2)] = [0, 1.8845 %] (no collision in 200 runs still allows
+    up to 1.9 % per run); 2 of 3 gives [20.77 %, 93.85 %]."""
+    from erpf_sumo.report.tables import wilson95
+
+    z = 1.959964
+    lo, hi = wilson95(0, 200)
+    assert lo == pytest.approx(0.0, abs=1e-12)
+    assert hi == pytest.approx(z * z / (200 + z * z), abs=1e-6)
+    p, n = 2 / 3, 3
+    c, h = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    assert wilson95(2, 3) == pytest.approx(((c - h) / (1 + z * z / n), (c + h) / (1 + z * z / n)),
+                                           abs=1e-6)
+    assert all(math.isnan(v) for v in wilson95(0, 0))
