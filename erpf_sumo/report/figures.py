@@ -85,7 +85,7 @@ def comparison_bars(
             if (scen, ctrl) in sub.index:
                 r = sub.loc[(scen, ctrl)]
                 v[i] = r["mean speed [m/s]"]
-                v_ci[i] = r.get("mean speed ci95 [m/s]", np.nan)
+                v_ci[i] = r["mean speed ci95 [m/s]"]
                 c_mean[i] = r["collisions mean"]
                 c_lo[i] = r["collisions min"]
                 c_hi[i] = r["collisions max"]

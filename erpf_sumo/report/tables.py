@@ -78,9 +78,11 @@ def summarise_runs(
     for key, g in runs.groupby(list(GROUP), sort=True, dropna=False):
         ok = g[g["run_status"] == "ok"] if "run_status" in g.columns else g
         coll = _col(ok, "collisions")
+        speed = _col(ok, "mean_speed_mps")
         ref = [sumo_speed.get((key[0], sd), math.nan) for sd in ok.get("seed", [])]
-        vs_sumo = (_col(ok, "mean_speed_mps").to_numpy() / np.asarray(ref, dtype=float)
+        vs_sumo = (speed.to_numpy() / np.asarray(ref, dtype=float)
                    if len(ref) else np.zeros(0))
+        any_lo, any_hi = wilson95(int((coll > 0).sum()), int(coll.notna().sum()))
         row = {
             "runs": len(ok),
             "failed": len(g) - len(ok),
@@ -89,10 +91,10 @@ def summarise_runs(
             "collisions max": coll.max(),
             "collisions total": coll.sum(min_count=1),
             "runs with any": (coll > 0).mean() if coll.notna().any() else math.nan,
-            **dict(zip(("runs with any lo95", "runs with any hi95"),
-                       wilson95(int((coll > 0).sum()), int(coll.notna().sum())), strict=True)),
-            "mean speed [m/s]": _col(ok, "mean_speed_mps").mean(),
-            "mean speed ci95 [m/s]": ci95_half_width(_col(ok, "mean_speed_mps")),
+            "runs with any lo95": any_lo,
+            "runs with any hi95": any_hi,
+            "mean speed [m/s]": speed.mean(),
+            "mean speed ci95 [m/s]": ci95_half_width(speed),
             "speed / v_ref": _col(ok, "speed_ratio").mean(),
             "speed / sumo": float(np.nanmean(vs_sumo)) if np.isfinite(vs_sumo).any()
             else math.nan,
@@ -178,7 +180,7 @@ def _ci_text(row: pd.Series, header: str) -> str:
         return f" ({100 * lo:.{0 if lo == 0.0 else 1}f}–{100 * hi:.1f})"
     col = _CI_OF.get(header)
     h = row.get(col, math.nan) if col is not None else math.nan
-    if not isinstance(h, float) or not math.isfinite(h) or not math.isfinite(float(row[header])):
+    if not (isinstance(h, float) and math.isfinite(h)):  # NaN also where the mean is
         return ""
     return f" ± {100 * h:.1f}" if header == "speed / sumo" else f" ± {h:.2f}"
 
