@@ -10,6 +10,7 @@ unknown name is an error listing the valid ones (:func:`apply_overrides`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from collections.abc import Mapping
@@ -339,7 +340,10 @@ _TRUE = {"1", "true", "yes", "on"}
 _FALSE = {"0", "false", "no", "off"}
 
 
-def _field_types(cls: type) -> dict[str, Any]:
+@functools.cache
+def _field_types(cls: type) -> Mapping[str, Any]:
+    """The resolved field types of the parameter dataclass ``cls``, resolved once per class
+    (every run coerces its overrides through them)."""
     return typing.get_type_hints(cls)
 
 
