@@ -13,10 +13,9 @@ from erpf_sumo.cli import COMMANDS, build_parser, main
 
 
 def test_version(capsys) -> None:
-    try:
+    with pytest.raises(SystemExit) as exc:
         main(["--version"])
-    except SystemExit as exc:
-        assert exc.code == 0
+    assert exc.value.code == 0
     assert __version__ in capsys.readouterr().out
 
 

@@ -9,6 +9,7 @@ import pytest
 from oracles.toyworld import TWO_LANES, ToyWorld
 
 from erpf_sumo.control import make_controller
+from erpf_sumo.control.model import condensed_cost
 from erpf_sumo.control.mpc import SQPResult, StartPick, StepProblem
 
 
@@ -44,20 +45,25 @@ def test_sqp_result_is_typed_and_consistent_with_the_objective() -> None:
     assert res.shortfall == pytest.approx(float(ctrl.shortfall(S, prob)), abs=1e-12)
 
 
-def test_start_pick_carries_the_evaluation_of_candidate_zero() -> None:
-    ctrl, w = _warm("erpf")
+# After 8 steps behind the slow leader the shifted previous plan wins the multi-start;
+# after 10 a lane move does (index 2: the guess's accelerations with a smoothstep to the
+# other lane centre).
+@pytest.mark.parametrize("steps, picks_guess", [(8, True), (10, False)])
+def test_start_pick_carries_the_evaluation_of_candidate_zero(steps, picks_guess) -> None:
+    ctrl, w = _warm("erpf", steps=steps)
     obs = w.observe()
     prob = ctrl.prepare(obs)
     pick = prob.start
     assert isinstance(pick, StartPick)
+    assert (pick.index == 0) == picks_guess
     assert prob.U_init is pick.U and prob.U_shift is not None
     cand = ctrl.candidates(prob, obs.road.lane_centres)
     np.testing.assert_array_equal(cand[pick.index], pick.U)
-    if pick.index == 0:  # evaluated on the whole horizon in the ranking's call
+    if picks_guess:  # evaluated on the whole horizon in the ranking's call
         J, _, S = ctrl.objective(pick.U, prob)
         assert pick.J == pytest.approx(J, rel=1e-12)
         assert prob.start_eval() is not None
-    else:
+    else:  # the others only on the ranking's strided steps: the SQP evaluates it again
         assert pick.J is None and prob.start_eval() is None
     # a start other than the pick is evaluated again
     prob.U_init = pick.U.copy()
@@ -73,7 +79,11 @@ def test_mpc_has_no_multi_start_and_a_tracking_only_result() -> None:
     assert np.isnan(res.J) and res.S is None  # nothing but the diagnostics needs them
     cmd = ctrl.finish(w.observe(), prob, res, 0.0)
     assert cmd.diagnostics["start"] == 0
-    assert cmd.diagnostics["objective"] == ctrl.objective(res.U, prob)[0]  # when read
+    # when read: the tracking cost 1/2 U'HU + g'U + c of the plan, in closed form
+    H, g, c = condensed_cost(ctrl.params, prob.s0, prob.s_ref, prob.u_prev)
+    u = res.U.reshape(-1)
+    assert cmd.diagnostics["objective"] == pytest.approx(0.5 * u @ H @ u + g @ u + c,
+                                                         rel=1e-9)
 
 
 def test_not_run_result() -> None:

@@ -23,8 +23,9 @@ Refresh the reference only for an intended change of the output::
 
     ERPF_REFRESH_FROZEN=1 .venv/bin/pytest tests/ngsim/test_frozen_output.py
 
-writes ``fixtures/frozen_output.parquet`` from the current code (the tests then compare
-against what was just written).
+writes ``fixtures/frozen_output.parquet`` from the current code and fails the tests on
+purpose, since they would only compare the output with itself; run them again without the
+variable to test.
 """
 
 from __future__ import annotations
@@ -282,6 +283,8 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Built]:
     res = {case: build(case, tmp) for case in sorted(CASES)}
     if os.environ.get(REFRESH_ENV) == "1":
         write_reference(res)
+        pytest.fail(f"{REFRESH_ENV}=1: wrote {FROZEN.name} from this code; run the tests again "
+                    f"without {REFRESH_ENV} to compare against it")
     return res
 
 
