@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from erpf_sumo.sim.metrics import summarise
 
@@ -27,10 +28,10 @@ def test_metrics_closed_form() -> None:
         v_ref=30.0, clearance_threshold=2.0, ttc_threshold=1.5, lane_tolerance=0.25,
     )
     assert s["min_clearance_m"] == 1.0
-    assert s["time_below_clearance_s"] == 0.2
+    assert s["time_below_clearance_s"] == pytest.approx(0.2, abs=1e-12)
     assert s["min_ttc_s"] == 1.0
-    assert s["time_ttc_below_s"] == 0.2
-    assert s["mean_speed_mps"] == 25.0
+    assert s["time_ttc_below_s"] == pytest.approx(0.2, abs=1e-12)
+    assert s["mean_speed_mps"] == pytest.approx(25.0, abs=1e-12)
     assert abs(s["speed_ratio"] - 25.0 / 30.0) < 1e-12
     assert s["progress_m"] == 500.0
     # Target changes at step 10; the ego jumps from 1.75 to 5.20 m between steps 29 and 30.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pandas as pd
+import pytest
 import stress_table as st
 
 
@@ -30,7 +31,9 @@ def _steps() -> pd.DataFrame:
 
 def test_the_start_clearance_is_the_first_logged_step() -> None:
     s = st.start_clearance(_steps())
-    assert s["a0"] == 1.6 and s["c0"] == 4.1  # t = 0.1 is the first, whatever the order
+    # t = 0.1 is the first, whatever the order
+    assert s["a0"] == pytest.approx(1.6, abs=1e-12)
+    assert s["c0"] == pytest.approx(4.1, abs=1e-12)
 
 
 def test_rows_count_collisions_clearances_and_the_start_rule() -> None:
