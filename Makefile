@@ -9,17 +9,19 @@ OUT ?= results
 .PHONY: help setup lock run test lint bench bench-risk sweep report paper nets figures clean
 
 help:
+	@echo "make setup      create .venv and install the locked dependencies and the package"
 	@echo "make run        set up .venv, run the default scenario ($(SCENARIO)) and print its summary"
 	@echo "make test       set up .venv and run the test suite"
 	@echo "make lint       ruff over the code"
 	@echo "make lock       re-resolve the dependencies into requirements.lock"
-	@echo "make bench      benchmarks (risk model, controllers, import, sweep); writes results/bench.json"
+	@echo "make bench      benchmarks (risk model, controllers, road frame, import, sweep); writes results/bench.json"
 	@echo "make bench-risk risk-model benchmark only"
 	@echo "make sweep      Monte-Carlo sweep: paper scenarios x controllers x 20 seeds -> results/sweep"
 	@echo "make report     figures and report.md from results/sweep"
 	@echo "make paper      the paper's comparison table and figures from scratch"
 	@echo "make figures    risk-model figures (ellipse grid, ERPF vs RPF heatmap) into docs/img"
 	@echo "make nets       rebuild sumo_nets/*.net.xml from the plain node/edge files (netconvert)"
+	@echo "make clean      remove .venv, results and the build files"
 
 # The environment is installed from requirements.lock (exact versions, what CI tests), then
 # the project itself in editable mode without resolving anything again.

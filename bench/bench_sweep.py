@@ -2,7 +2,7 @@
 
 ``run()`` (what ``bench/run_all.py`` collects) measures
 
-- ``paper_matrix``: the issue's matrix (every paper scenario x the five planners ``mpc``,
+- ``paper_matrix``: the paper matrix (every paper scenario x the five planners ``mpc``,
   ``rpf``, ``cbf``, ``erpf-basic``, ``erpf`` x 20 seeds = 500 runs), timed on a subset of
   ``SUBSET_SEEDS`` seeds into a fresh store with 1 and with 2 local workers, as a user sees
   it (worker start-up and every store write included): ``runs_per_s``,

@@ -33,7 +33,8 @@ def register(subparsers: Any) -> None:
                    help="simulation end [s] (default: the scenario's own); inf: until the "
                         "ego reaches the end of its road")
     p.add_argument("--out", default=None, metavar="DIR",
-                   help="write summary.json, steps.parquet and neighbours.parquet here")
+                   help="write summary.json, steps.parquet, neighbours.parquet and "
+                        "lanes.parquet (the road along the route) here")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario, controller or risk parameter (repeatable)")
     p.add_argument("--gui", action="store_true", help="watch it in sumo-gui (through traci)")

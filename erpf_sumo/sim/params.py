@@ -52,7 +52,8 @@ class ScenarioParams:
     return_gap: float = 10.0
     """[m] Bumper-to-bumper gap ahead of the overtaken vehicle before returning home."""
     block_headway: float = 3.0
-    """[s] A slower leader blocks when its bumper gap is below v_ego x this headway."""
+    """[s] A slower leader blocks when its bumper gap is below max(v_ego, v_ref, 1 m/s) x
+    this headway."""
     block_speed_margin: float = 1.0
     """[m/s] A leader blocks only if it is slower than v_ref by more than this."""
     free_gap_front: float = 15.0

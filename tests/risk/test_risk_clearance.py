@@ -395,7 +395,7 @@ def test_other_metrics_do_not_shrink(distance, make_snapshot):
     assert snap.shrinks is False
     np.testing.assert_array_equal(snap.half_x, 0.0)
     np.testing.assert_array_equal(snap.half_y, 0.0)
-    # the old distance formula, bit for bit
+    # the scaled centre-offset distance hypot(s dx, dy), bit for bit
     gap = np.array([25.0, 8.0, -12.0, 70.0])
     lat = np.array([1.75, 5.25, 1.75, 5.25]) - 1.75
     np.testing.assert_array_equal(snap.d, np.hypot(snap.scale * gap, lat))

@@ -68,7 +68,7 @@ def assert_safe_and_on_road(res: RunResult) -> None:
 
 def test_chained_edges_are_one_road(tmp_path: Path) -> None:
     """a) Three chained 400 m edges: the ego drives from e0 through e1 into e2 (the road
-    frame used to end with the first edge); its x grows by the distance driven."""
+    frame spans the whole route, not its first edge); its x grows by the distance driven."""
     cfg = scenario(tmp_path, "chain", "roads_chain", "e0 e1 e2", [
         veh("ego", "ego_t", 250, 1, 28, params={"v_ref": 30}),
         veh("a", "hdv_t", 300, 1, 20, 0.6), veh("b", "hdv_t", 280, 0, 24, 0.72),
