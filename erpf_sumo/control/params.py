@@ -19,6 +19,7 @@ from typing import Any, Literal
 
 from erpf_sumo.checks import finite, non_negative, positive
 
+N_MAX = 1000  # [steps] longest prediction horizon (N = 1000 at dt 0.1 s looks 100 s ahead)
 CLEARANCE_GOAL = 2.0  # [m] footprint clearance to every other vehicle: the project's safety goal
 
 Formulation = Literal["sparse", "condensed"]
@@ -232,8 +233,9 @@ class MPCParams:
         return self._tan_psi  # type: ignore[attr-defined]
 
     def __post_init__(self) -> None:
-        if self.N < 2:
-            raise ValueError(f"parameter 'N' must be >= 2, got {self.N!r}")
+        if not 2 <= self.N <= N_MAX:
+            raise ValueError(f"parameter 'N' must be from 2 to {N_MAX} (the controller's "
+                             f"matrices grow with N squared), got {self.N!r}")
         positive(self, "dt", "v_max", "limit_decel", "vy_max", "da_max", "dvy_max", "a_max",
                  "psi_max")
         non_negative(

@@ -10,6 +10,7 @@ from erpf_sumo.outputs import format_summary, seed_arg
 from erpf_sumo.sim.overrides import parse_sets
 
 _EXIT_SIMULATION_ERROR = 3
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process stopped by Ctrl-C
 
 
 def register(subparsers: Any) -> None:
@@ -85,6 +86,48 @@ def print_warnings(command: str, warnings: list[str]) -> None:
         print(f"erpf-sumo {command}: warning: {text}", file=sys.stderr)
 
 
+def out_arg(value: str | None, flag: str = "--out") -> Any:
+    """``--out`` checked before any work (:func:`erpf_sumo.outputs.check_out_dir`), or None
+    when not given; an empty path is refused (it would write nothing, silently)."""
+    from erpf_sumo.errors import UserError
+    from erpf_sumo.outputs import check_out_dir
+
+    if value is None:
+        return None
+    if not value.strip():
+        raise UserError(f"{flag} {value!r} is empty; give a folder path (it is created if "
+                        "missing), or leave out " + flag)
+    return check_out_dir(value, flag)
+
+
+def save_partial(command: str, partial: Any, out: Any) -> None:
+    """A failed run's logs so far: its warnings on stderr, the logs to ``out`` (when given)
+    and a line saying so."""
+    if partial is None:
+        return
+    print_warnings(command, partial.warnings)
+    if out is not None:
+        save(partial, out, "partial logs")
+        print(f"partial logs written to {out}", file=sys.stderr)
+
+
+def report_interrupt(command: str, exc: BaseException, out: Any) -> int:
+    """Ctrl-C during a run (a :class:`~erpf_sumo.sim.runner.SimulationInterrupted`): its
+    warnings on stderr, the logs so far (``exc.partial``) written to ``out``, one line
+    saying where they are; returns exit code 130."""
+    partial = getattr(exc, "partial", None)
+    if partial is None:
+        where = "nothing was logged"
+    elif out is None:
+        where = "no --out given, so its logs are not kept"
+    else:
+        print_warnings(command, partial.warnings)
+        save(partial, out, "partial logs")
+        where = f"the logs up to then are in {out} (summary status 'interrupted')"
+    print(f"erpf-sumo {command}: {exc or 'interrupted'}; {where}", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
 def save(result: Any, out: Any, what: str) -> None:
     """``write_outputs`` with a full disk or a vanished folder worded as one line."""
     from erpf_sumo.errors import UserError
@@ -100,9 +143,13 @@ def save(result: Any, out: Any, what: str) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from erpf_sumo.errors import UserError
-    from erpf_sumo.outputs import check_out_dir
     from erpf_sumo.scenarios import resolve_config
-    from erpf_sumo.sim.runner import RunConfig, SimulationError, run_scenario
+    from erpf_sumo.sim.runner import (
+        RunConfig,
+        SimulationError,
+        SimulationInterrupted,
+        run_scenario,
+    )
     from erpf_sumo.sim.sumo_options import check_user_args
 
     if args.list_params:
@@ -111,7 +158,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.config is None:
         raise UserError("CONFIG is missing: give a .sumocfg, nets/NAME.sumocfg or a bundled "
                         "scenario name (e.g. highway3)")
-    out = check_out_dir(args.out) if args.out else None
+    out = out_arg(args.out)
     sumo_args = tuple(getattr(args, "sumo_args", ()) or ())
     check_user_args(sumo_args)
     cfg = RunConfig(
@@ -128,13 +175,11 @@ def _run(args: argparse.Namespace) -> int:
     try:
         result = run_scenario(cfg, progress=progress)
     except SimulationError as exc:
-        if exc.partial is not None:
-            print_warnings("run", exc.partial.warnings)
-            if out is not None:
-                save(exc.partial, out, "partial logs")
-                print(f"partial logs written to {out}", file=sys.stderr)
+        save_partial("run", exc.partial, out)
         print(f"erpf-sumo run: simulation error: {exc}", file=sys.stderr)
         return _EXIT_SIMULATION_ERROR
+    except SimulationInterrupted as exc:
+        return report_interrupt("run", exc, out)
     print_warnings("run", result.warnings)
     print(format_summary(result.summary))
     if out is not None:

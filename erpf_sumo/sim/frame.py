@@ -295,9 +295,9 @@ class RouteFrame:
         Raises
         ------
         UserError
-            Missing file, empty route, unknown or internal edge, route edges not connected,
-            a lane index not on ``route[0]``, a route that turns back, or an edge whose
-            opposite direction shares its lanes.
+            Missing file, malformed XML (line and column), empty route, unknown or internal
+            edge, route edges not connected, a lane index not on ``route[0]``, a route that
+            turns back, or an edge whose opposite direction shares its lanes.
         """
         import sumolib
 
@@ -308,7 +308,7 @@ class RouteFrame:
         if not edges_ids:
             raise UserError("the route is empty: give the ego's route as its edge ids in order "
                             "(at least one edge)")
-        net = sumolib.net.readNet(str(path), withInternal=True)
+        net = _read_net(sumolib, path)
         for eid in edges_ids:
             if not net.hasEdge(eid):
                 raise UserError(f"{path}: route edge {eid!r} is not in the network")
@@ -651,6 +651,21 @@ class RouteFrame:
 
 
 # -------------------------------------------------------------------- net reading
+def _read_net(sumolib: Any, path: Path) -> Any:
+    """``sumolib.net.readNet`` of ``path`` (internal edges included); XML that sumolib's
+    parser rejects (SUMO's own reader may accept it, e.g. trailing NUL bytes) is a
+    :class:`UserError` naming the file, line and column."""
+    import xml.sax
+
+    try:
+        return sumolib.net.readNet(str(path), withInternal=True)
+    except xml.sax.SAXParseException as exc:
+        raise UserError(
+            f"{path}: malformed XML at line {exc.getLineNumber()}, column "
+            f"{exc.getColumnNumber() + 1}: {exc.getMessage()}; regenerate the network with "
+            "netconvert (or fix the file)") from None
+
+
 def _check_one_way(net: Any, edge: Any, path: Path) -> None:
     """Refuse an edge whose opposite direction shares its lanes."""
     from sumolib.geomhelper import distancePointToPolygon

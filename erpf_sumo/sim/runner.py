@@ -56,11 +56,14 @@ from erpf_sumo.sim.params import ScenarioParams
 from erpf_sumo.sim.reference import LaneReference
 from erpf_sumo.sim.scenario import ScenarioFiles, read_scenario
 
-__all__ = ["RunConfig", "RunResult", "SimContext", "SimulationError", "StepHook",
-           "run_scenario", "write_outputs"]
+__all__ = ["RunConfig", "RunResult", "SimContext", "SimulationError", "SimulationInterrupted",
+           "StepHook", "run_scenario", "write_outputs"]
 
 _END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of its route
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
+_END_EPS = 1e-6  # [s] a control step starting this close to the end is not run
+_INTERRUPTED = "interrupted"  # OSQP's status of a solve a Ctrl-C (SIGINT) stopped
+_SOLVER_STATUS_KEYS = ("qp_status", "cbf_status")  # diagnostics holding the solver's status
 _SCALARS = (bool, int, float, str)  # diagnostics np.isscalar is True for, checked first
 _OFF_ROAD_TOL = 5e-3  # [m] footprint beyond a road edge by more than this is off the road
 
@@ -110,7 +113,8 @@ class RunConfig:
         if self.end is not None and not self.end > 0:  # nan and <= 0 fail; inf is allowed
             raise ValueError(f"RunConfig.end must be > 0 seconds, got {self.end!r}")
         if not self.ego_id:
-            raise ValueError("RunConfig.ego_id must not be empty")
+            raise UserError("the ego's vehicle id is empty: give the id of the ego's <vehicle> "
+                            "in the route files (--ego ID; default ego)")
 
 
 class RunResult:
@@ -123,7 +127,8 @@ class RunResult:
     ----------
     summary : dict
         The metrics (:mod:`erpf_sumo.sim.metrics`), plus ``scenario``, ``controller``,
-        ``seed``, ``status`` ("completed" or "error") and ``error`` (message or "").
+        ``seed``, ``status`` ("completed", "error" or "interrupted") and ``error`` (message
+        or "").
         JSON-serialisable; units in the key names.
     steps : pandas.DataFrame
         One row per control step (``steps_table``: the same as a ``pyarrow.Table``).
@@ -223,6 +228,16 @@ class RunResult:
 
 class SimulationError(Exception):
     """The simulation failed mid-run; ``partial`` holds whatever was logged until then."""
+
+    def __init__(self, message: str, partial: RunResult | None = None) -> None:
+        super().__init__(message)
+        self.partial = partial
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C (KeyboardInterrupt) during the run; ``partial`` holds the logs until then
+    (summary status "interrupted"). A KeyboardInterrupt, so callers that stop on Ctrl-C
+    still stop."""
 
     def __init__(self, message: str, partial: RunResult | None = None) -> None:
         super().__init__(message)
@@ -358,12 +373,7 @@ class _Run:
         if cfg.gui:
             cmd += list(sumo_options.GUI_OPTIONS)
         sumo_options.close(tc)  # one simulation per process: never run on top of a stale one
-        try:
-            tc.start(cmd)
-        except (tc.TraCIException, tc.FatalTraCIError) as exc:
-            sumo_options.close(tc)
-            msg = str(exc).strip().replace("\n", ";")
-            raise UserError(f"SUMO could not load {cfg.config}: {msg}") from None
+        sumo_options.start(tc, cmd, cfg.config, None if cfg.gui else tmp / "sumo_start.txt")
         self.dt = float(tc.simulation.getDeltaT())
         ratio = self.params.control_period / self.dt
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
@@ -405,7 +415,10 @@ class _Run:
                 tc, ego_id, str(files.net_file), sensing_radius=self.params.sensing_radius,
                 x_origin=self.params.x_origin, sumo_drives=self.sumo_drives)
         except UserError as exc:
-            raise UserError(f"{files.net_file}: {exc}") from None
+            msg = str(exc)
+            if not msg.startswith(f"{files.net_file}:"):
+                msg = f"{files.net_file}: {msg}"
+            raise UserError(msg) from None
         self.x_start = ego.x
         self.params = p = self._resolve_params(ego)
         if self.sumo_drives:
@@ -425,6 +438,18 @@ class _Run:
                 f"t={self.ctx.time:.2f} s: that collision is the scenario's placement, not the "
                 f"controller's (move the ego's departPos/departLane in {files.ego_file})")
         self._record_fine()
+
+    def check_end(self) -> None:
+        """Refuse a run that ends less than one control period after its first control step
+        (the time the ego is in the simulation): it would have no control step at all, or
+        one that runs past the end."""
+        first, period = self.ctx.time, self.params.control_period
+        if self.end < first + period - _END_EPS:
+            source = "--end" if self.cfg.end is not None else f"<end> of {self.cfg.config}"
+            raise UserError(
+                f"the run ends at {self.end:g} s ({source}), less than one control period "
+                f"({period:g} s) after its first control step at t={first:.2f} s; give an "
+                f"--end of at least {first + period:.2f} s (or inf)")
 
     def _resolve_params(self, ego: EgoCoupling) -> ScenarioParams:
         """v_ref from the speed limit where the ego starts (unless set), lanes as slots."""
@@ -492,6 +517,8 @@ class _Run:
                 f"{type(exc).__name__}: {exc}"
             ) from exc
         wall = time.perf_counter() - t0
+        if _solver_interrupted(cmd):
+            raise KeyboardInterrupt  # the Ctrl-C the QP solver caught: stop as for any other
         if not (math.isfinite(cmd.accel) and math.isfinite(cmd.v_lat)):
             raise SimulationError(
                 f"controller {self.cfg.controller!r} returned a non-finite command "
@@ -662,6 +689,15 @@ class _Run:
                          lanes_table(ego.table))
 
 
+def _solver_interrupted(cmd: Command) -> bool:
+    """OSQP catches a Ctrl-C that arrives during a solve and only returns the status
+    "interrupted" (the controllers then fall back): True when the command's status or its
+    solver status diagnostic (``qp_status``, ``cbf_status``; read without computing the lazy
+    ones) ends so."""
+    statuses = [cmd.status, *(cmd.diagnostics.get(k) for k in _SOLVER_STATUS_KEYS)]
+    return any(isinstance(v, str) and v.endswith(_INTERRUPTED) for v in statuses)
+
+
 def run_scenario(
     cfg: RunConfig, hooks: Sequence[StepHook] = (), progress: bool = False
 ) -> RunResult:
@@ -687,13 +723,15 @@ def run_scenario(
     SimulationError
         The run failed after it started (ego not inserted or removed, ego at the end of its
         route, SUMO raising, a non-finite command); ``.partial`` holds the logs so far.
+    SimulationInterrupted
+        Ctrl-C after SUMO started (a KeyboardInterrupt); ``.partial`` holds the logs so far.
     """
     run = _Run(cfg, hooks, progress)
     tc = run.tc
     try:
         try:
             result = _drive(run, progress)
-        except SimulationError as exc:
+        except (SimulationError, SimulationInterrupted) as exc:
             sumo_options.close(tc)  # SUMO writes its error log on closing
             if exc.partial is not None:
                 run.add_sumo_messages(exc.partial)
@@ -707,15 +745,17 @@ def run_scenario(
 
 
 def _drive(run: _Run, progress: bool) -> RunResult:
-    """Start SUMO, insert the ego and run the loop; SimulationError carries partial logs."""
+    """Start SUMO, insert the ego and run the loop; SimulationError and SimulationInterrupted
+    carry the partial logs."""
     cfg, tc = run.cfg, run.tc
     run.start()
+    bar = None
     try:
         run.insert_ego()
+        run.check_end()
         for hook in run.hooks:
             hook.on_start(run.ctx)
         run.controller.reset()
-        bar = None
         if progress:
             from tqdm import tqdm
 
@@ -723,18 +763,19 @@ def _drive(run: _Run, progress: bool) -> RunResult:
             total = None if math.isinf(run.end) else \
                 int(math.ceil((run.end - run.ctx.time) / period - 1e-6))
             bar = tqdm(total=total, unit="step", desc=cfg.config.stem, leave=False)
-        eps = 1e-6
-        while run.ctx.time < run.end - eps and not run.reached_road_end:
+        while run.ctx.time < run.end - _END_EPS and not run.reached_road_end:
             cmd = run.control()
             run.advance(cmd)
             if bar is not None:
                 bar.update(1)
-        if bar is not None:
-            bar.close()
     except SimulationError as exc:
         run.error = str(exc)
         exc.partial = run.result("error")
         raise
+    except KeyboardInterrupt:
+        t_now = run.ctx.time if hasattr(run, "ctx") else 0.0
+        run.error = f"interrupted (Ctrl-C) at t={t_now:.2f} s"
+        raise SimulationInterrupted(run.error, run.result("interrupted")) from None
     except (tc.TraCIException, tc.FatalTraCIError) as exc:
         t_now = run.ctx.time if hasattr(run, "ctx") else 0.0
         run.error = f"SUMO raised at t={t_now:.2f} s: {str(exc).strip()}"
@@ -747,4 +788,7 @@ def _drive(run: _Run, progress: bool) -> RunResult:
                          f"t={t_now:.2f} s (it left the network, or something removed it; "
                          f"SUMO said: {str(exc).strip()})")
         raise SimulationError(run.error, run.result("error")) from None
+    finally:
+        if bar is not None:
+            bar.close()
     return run.result("completed")

@@ -19,6 +19,11 @@ argument                                  handling
 ``--begin``, ``--end``                    refused: the runner's loop ends at erpf-sumo's
                                           ``--end`` (the config's ``<end>`` otherwise) and
                                           starts at the config's ``<begin>``
+``-r``, ``--route-files``, ``-n``,        refused: the runner reads the ego's params and
+``--net-file``                            depart from the config's route files and builds
+                                          the road frame from its net; set them in the
+                                          .sumocfg (``--additional-files``: honoured, the
+                                          runner reads none)
 ``--collision.action`` other than         refused: a SUMO that removes or teleports a
 warn or none                              struck vehicle would hide it from our own
                                           collision check (none: honoured, only
@@ -38,9 +43,11 @@ import functools
 import os
 import socket
 import subprocess
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +61,12 @@ BASE_OPTIONS: tuple[str, ...] = (
     "--duration-log.disable", "true",
 )
 GUI_OPTIONS: tuple[str, ...] = ("--start", "true", "--quit-on-end", "true")
+# Files the runner reads itself from the config (SUMO would load the ones after --): option ->
+# what the runner reads from them.
+_CONFIG_ONLY = {
+    "route-files": "the ego's <param>s and depart",
+    "net-file": "the road frame's network",
+}
 _BOOL_WORDS = frozenset({"true", "false", "on", "off", "yes", "no", "1", "0", "x", "-"})
 _DISPLAY_TIMEOUT = 2.0  # [s] to reach the X server before --gui gives up
 
@@ -160,6 +173,10 @@ def check_user_args(args: Sequence[str]) -> None:
         if name in ("configuration-file", "remote-port"):
             raise UserError(f"the SUMO argument --{name} after -- conflicts with the runner; "
                             "give the config as CONFIG instead")
+        if name in _CONFIG_ONLY:
+            raise UserError(f"the SUMO argument --{name} after -- is not supported: the runner "
+                            f"reads {_CONFIG_ONLY[name]} from the config's <{name}>; set "
+                            f"<{name}> in the .sumocfg instead")
         if name == "end":
             raise UserError("the SUMO argument --end after -- would be ignored: the run ends "
                             "at erpf-sumo's --end SECONDS (give it before --)")
@@ -262,6 +279,91 @@ def gui_binary() -> str:
     return str(Path(sumo.SUMO_HOME) / "bin" / "sumo-gui")
 
 
+_GENERIC_START_ERRORS = ("", "Process Error")  # libsumo's text when SUMO printed the cause
+
+
+@contextmanager
+def stderr_to(path: Path | None) -> Iterator[None]:
+    """File descriptor 2 (where SUMO's C++ code prints) redirected into ``path`` for the
+    block, then restored; nothing redirected when ``path`` is None or fd 2 is closed."""
+    if path is None:
+        yield
+        return
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield
+        return
+    try:
+        with open(path, "wb") as sink:
+            os.dup2(sink.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def first_error(text: str) -> str:
+    """SUMO's first ``Error:`` message in ``text`` with its indented continuation lines
+    (`` In file '...'``, `` At line/column 2/1.``) joined into one line; "" if none."""
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("Error:"):
+            parts = [line.removeprefix("Error:").strip()]
+            for more in lines[i + 1:]:
+                if not more.startswith(" ") or not more.strip():
+                    break
+                parts.append(more.strip())
+            return "; ".join(p.rstrip(".;") for p in parts if p)
+    return ""
+
+
+def start(tc: Any, cmd: Sequence[str], config: Path, capture: Path | None) -> None:
+    """``tc.start(cmd)`` for ``config``, with what SUMO prints on stderr captured in
+    ``capture`` (libsumo only, None with --gui: a sumo-gui process would inherit the
+    redirection) and passed on to stderr when SUMO loads; a refusal is a one-line
+    :class:`UserError` carrying SUMO's own message.
+
+    Raises
+    ------
+    UserError
+        ``SUMO could not load CONFIG: MESSAGE``, MESSAGE being libsumo's exception text or,
+        when that is only "Process Error", the first error SUMO printed.
+    """
+    try:
+        with stderr_to(capture):
+            tc.start(list(cmd))
+    except (tc.TraCIException, tc.FatalTraCIError) as exc:
+        close(tc)
+        printed = _read_capture(capture)
+        msg = str(exc).strip()
+        if msg in _GENERIC_START_ERRORS:
+            said = first_error(printed)
+            if said:
+                msg = said
+            else:
+                _pass_on(printed)
+                msg = f"{msg or 'no message'} (SUMO's own message, if any, is on the lines above)"
+        raise UserError(f"SUMO could not load {config}: {msg.replace(chr(10), ';')}") from None
+    _pass_on(_read_capture(capture))
+
+
+def _read_capture(capture: Path | None) -> str:
+    if capture is None or not capture.is_file():
+        return ""
+    return capture.read_text(errors="replace")
+
+
+def _pass_on(text: str) -> None:
+    """What SUMO printed while loading, to the real stderr (fd 2, where it was going)."""
+    if text:
+        try:
+            os.write(2, text.encode())
+        except OSError:
+            pass
+
+
 def close(tc: Any) -> None:
     """Close the simulation if one is running (idempotent)."""
     try:
@@ -272,8 +374,8 @@ def close(tc: Any) -> None:
 
 
 __all__ = ["BASE_OPTIONS", "GUI_OPTIONS", "check_display", "check_user_args", "close",
-           "gui_binary", "merge_options", "parse_user_args", "sumo_module",
-           "sumo_option_types", "user_option"]
+           "first_error", "gui_binary", "merge_options", "parse_user_args", "start",
+           "stderr_to", "sumo_module", "sumo_option_types", "user_option"]
 
 
 

@@ -13,9 +13,12 @@ import pytest
 from simhelpers import ego_xml, hdv_xml, make_net, make_scenario
 
 from erpf_sumo.cli import main
+from erpf_sumo.control.params import MPCParams
 from erpf_sumo.errors import UserError
 from erpf_sumo.scenarios import resolve_config
-from erpf_sumo.sim.runner import RunConfig
+from erpf_sumo.sim import runner
+from erpf_sumo.sim.runner import RunConfig, SimulationInterrupted, run_scenario
+from erpf_sumo.sim.sumo_options import check_user_args
 
 pytestmark = pytest.mark.sumo
 
@@ -200,6 +203,15 @@ def test_bad_end(capsys: pytest.CaptureFixture, value: str) -> None:
     (["-c", "other.sumocfg"], "the SUMO argument --configuration-file after -- conflicts"),
     (["--warp-drive", "1"], "SUMO has no option '--warp-drive' (after --)"),
     (["fcd.xml"], "SUMO argument 'fcd.xml' after -- is not an option"),
+    (["--route-files", "x.rou.xml"], "the SUMO argument --route-files after -- is not "
+                                     "supported: the runner reads the ego's <param>s and "
+                                     "depart from the config's <route-files>; set "
+                                     "<route-files> in the .sumocfg instead"),
+    (["-r", "x.rou.xml"], "the SUMO argument --route-files after -- is not supported"),
+    (["--net-file", "x.net.xml"], "the SUMO argument --net-file after -- is not supported: "
+                                  "the runner reads the road frame's network from the "
+                                  "config's <net-file>; set <net-file> in the .sumocfg"),
+    (["-n", "x.net.xml"], "the SUMO argument --net-file after -- is not supported"),
 ])
 def test_sumo_args_the_runner_cannot_honour(tmp_path: Path, capsys: pytest.CaptureFixture,
                                             monkeypatch: pytest.MonkeyPatch,
@@ -301,3 +313,164 @@ def test_i80_is_a_replay_network(capsys: pytest.CaptureFixture) -> None:
     one_line_error(err, "'i80' is the NGSIM network sumo_nets/i80.net.xml, driven by recorded "
                         "traffic: replay it with `erpf-sumo replay DATASET --leader ID`")
     assert "`erpf-sumo run` takes one of: benchmark_overtake, curve, highway3" in err
+
+
+def test_additional_files_after_dashes_are_left_to_sumo() -> None:
+    # The runner reads no additional file, not even the config's: SUMO's are SUMO's business.
+    check_user_args(["-a", "x.add.xml"])
+    check_user_args(["--additional-files", "x.add.xml"])
+
+
+def test_empty_ego_id(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = user_dir(tmp_path)
+    rc, stdout, err = cli(capsys, "overtake", "--ego", "", "--end", "1", "--out", str(out))
+    assert rc == 2 and stdout == ""
+    one_line_error(err, "the ego's vehicle id is empty: give the id of the ego's <vehicle> in "
+                        "the route files (--ego ID; default ego)")
+    untouched(out)
+
+
+@pytest.mark.parametrize("out", ["", " "])
+def test_empty_out(capsys: pytest.CaptureFixture, out: str) -> None:
+    rc, stdout, err = cli(capsys, "overtake", "--end", "1", "--out", out)
+    assert rc == 2 and stdout == ""
+    one_line_error(err, f"--out {out!r} is empty; give a folder path")
+
+
+def test_horizon_beyond_its_bound(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = user_dir(tmp_path)
+    rc, stdout, err = cli(capsys, "overtake", "--set", "N=100000", "--end", "1",
+                          "--out", str(out))
+    assert rc == 2 and stdout == ""
+    one_line_error(err, "controller 'erpf': parameter 'N' must be from 2 to 1000 (the "
+                        "controller's matrices grow with N squared), got 100000")
+    untouched(out)
+    assert MPCParams(N=1000).N == 1000
+
+
+def test_net_that_sumolib_cannot_parse(net: Path, tmp_path: Path,
+                                       capsys: pytest.CaptureFixture) -> None:
+    cfg = scenario(net, tmp_path, "nul", [ego_xml(100, 0, 20)])
+    bad = tmp_path / net.name
+    text = bad.read_bytes()
+    bad.write_bytes(text + b"\0" * 300)  # SUMO's reader accepts it, sumolib's does not
+    line = text.count(b"\n") + 1
+    out = user_dir(tmp_path)
+    rc, stdout, err = cli(capsys, str(cfg), "--controller", "sim-test", "--end", "1",
+                          "--out", str(out))
+    assert rc == 2 and stdout == ""
+    one_line_error(err, f"{bad}: malformed XML at line {line}, column 1: not well-formed "
+                        "(invalid token); regenerate the network with netconvert")
+    assert f"{bad}: {bad}" not in err
+    untouched(out)
+
+
+def test_empty_net_file_carries_sumos_own_message(net: Path, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture) -> None:
+    cfg = scenario(net, tmp_path, "empty", [ego_xml(100, 0, 20)])
+    (tmp_path / net.name).write_bytes(b"")
+    out = user_dir(tmp_path)
+    rc, stdout, err = cli(capsys, str(cfg), "--controller", "sim-test", "--out", str(out))
+    assert rc == 2 and stdout == ""
+    one_line_error(err, f"SUMO could not load {cfg}: invalid document structure; In file "
+                        f"'{tmp_path / net.name}'; At line/column 2/1")
+    assert "Process Error" not in err
+    untouched(out)
+
+
+@pytest.mark.parametrize(("args", "text"), [
+    (["--end", "1e-9"], "the run ends at 1e-09 s (--end), less than one control period "
+                        "(0.1 s) after its first control step at t=0.10 s; give an --end of "
+                        "at least 0.20 s (or inf)"),
+    (["--end", "0.25", "--set", "control_period=0.2"],
+     "the run ends at 0.25 s (--end), less than one control period (0.2 s) after its first "
+     "control step at t=0.10 s; give an --end of at least 0.30 s (or inf)"),
+])
+def test_end_shorter_than_one_control_period(tmp_path: Path, capsys: pytest.CaptureFixture,
+                                             args: list[str], text: str) -> None:
+    out = user_dir(tmp_path)
+    rc, stdout, err = cli(capsys, "overtake", "--controller", "sim-test", *args,
+                          "--out", str(out))
+    assert rc == 2 and stdout == ""
+    one_line_error(err, text)
+    untouched(out)
+    rc, _, err = cli(capsys, "overtake", "--controller", "sim-test", "--end", "0.2",
+                     "--out", str(out))
+    assert rc == 0, err
+    assert json.loads((out / "summary.json").read_text())["steps"] == 1
+
+
+def interrupt_after(monkeypatch: pytest.MonkeyPatch, steps: int) -> None:
+    """Ctrl-C (KeyboardInterrupt) arriving in the control step after ``steps`` steps."""
+    real = runner._Run.control
+
+    def control(self: runner._Run) -> object:
+        assert self.logs is not None
+        if self.logs.k == steps:
+            raise KeyboardInterrupt
+        return real(self)
+
+    monkeypatch.setattr(runner._Run, "control", control)
+
+
+def test_ctrl_c_keeps_the_logs_so_far(tmp_path: Path, capsys: pytest.CaptureFixture,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    import libsumo
+
+    interrupt_after(monkeypatch, 5)
+    out = user_dir(tmp_path)
+    rc, stdout, err = cli(capsys, "overtake", "--controller", "sim-test", "--end", "inf",
+                          "--out", str(out))
+    assert rc == 130 and stdout == ""
+    assert err.strip().splitlines()[-1] == (
+        f"erpf-sumo run: interrupted (Ctrl-C) at t=0.60 s; the logs up to then are in {out} "
+        "(summary status 'interrupted')")
+    assert "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["steps"] == 5
+    assert summary["error"] == "interrupted (Ctrl-C) at t=0.60 s"
+    steps = pd.read_parquet(out / "steps.parquet")
+    assert list(steps["t"].round(6)) == [0.1, 0.2, 0.3, 0.4, 0.5]
+    assert {"neighbours.parquet", "lanes.parquet", "notes.txt"} <= {p.name for p in
+                                                                    out.iterdir()}
+    assert (out / "notes.txt").read_text() == NOTE
+    assert not libsumo.isLoaded()  # SUMO closed
+    # Without --out: nothing written, and the line says so.
+    rc, _, err = cli(capsys, "overtake", "--controller", "sim-test", "--end", "inf")
+    assert rc == 130
+    assert err.strip().splitlines()[-1] == ("erpf-sumo run: interrupted (Ctrl-C) at t=0.60 s; "
+                                            "no --out given, so its logs are not kept")
+    # A library caller gets a KeyboardInterrupt carrying the partial result.
+    with pytest.raises(KeyboardInterrupt) as info:
+        run_scenario(RunConfig(resolve_config("overtake"), controller="sim-test"))
+    assert isinstance(info.value, SimulationInterrupted)
+    assert info.value.partial is not None and len(info.value.partial.steps) == 5
+    assert not libsumo.isLoaded()
+
+
+def test_ctrl_c_the_qp_solver_caught_stops_the_run(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    # OSQP takes a Ctrl-C during a solve for itself and only returns status "interrupted".
+    from erpf_sumo.control.base import Command, make_controller
+
+    cls = type(make_controller("sim-test"))
+    real = cls.step
+    calls = []
+
+    def step(self: object, obs: object) -> Command:
+        cmd = real(self, obs)
+        calls.append(1)
+        if len(calls) == 4:
+            cmd.diagnostics["qp_status"] = "interrupted"
+        return cmd
+
+    monkeypatch.setattr(cls, "step", step)
+    out = user_dir(tmp_path)
+    rc, stdout, err = cli(capsys, "overtake", "--controller", "sim-test", "--end", "inf",
+                          "--out", str(out))
+    assert rc == 130 and stdout == ""
+    assert err.strip().splitlines()[-1].startswith(
+        "erpf-sumo run: interrupted (Ctrl-C) at t=0.40 s; the logs up to then are in ")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["steps"] == 3
