@@ -210,11 +210,32 @@ def _segments(args: argparse.Namespace) -> int:
         return 0
     with_fmt = seg.head(args.top).round(2)
     print(with_fmt.to_string(index=False))
-    print(
-        f"{len(seg)} segment(s); replay one with: erpf-sumo replay {args.dataset} "
-        f"--leader {int(seg.vehicle_id[0])} --window {seg.t_start[0]:.0f}:{seg.t_end[0]:.0f}"
-    )
+    print(f"{len(seg)} segment(s); {_replay_line(args.dataset, args.period, seg, args.top)}")
     return 0
+
+
+def _replay_line(dataset: str, period: str | None, seg: Any, top: int) -> str:
+    """The ``erpf-sumo replay`` command of the first listed segment that the replay
+    accepts as printed (:func:`ngsim_import.segments.replay_hint`), or why there is none."""
+    import shlex
+
+    from ngsim_import.dataset import open_dataset, resolve_period
+    from ngsim_import.segments import replay_hint
+
+    info = open_dataset(dataset)
+    per = resolve_period(info, period)
+    tries = min(top, 5)
+    hint = replay_hint(dataset, per, seg, max_tries=tries)
+    if hint is None:
+        return (f"erpf-sumo replay refuses the first {min(tries, len(seg))}: the ego never fits "
+                "behind their leader on the mainline (a smaller --gap may make room)")
+    a, b = hint.window
+    per_arg = f" --period {per}" if len(info.periods) > 1 else ""
+    where = (f"; the ego first fits behind it at {a:.1f} s" if a > hint.t_start + 0.05
+             else "")
+    return (f"replay one with: erpf-sumo replay {shlex.quote(dataset)}{per_arg} --leader "
+            f"{hint.vehicle_id} --side {hint.side} --window {a:.1f}:{b:.1f} (vehicle "
+            f"{hint.vehicle_id}'s segment from {hint.t_start:.1f} s{where})")
 
 
 def _check_csv(csv: Path) -> None:
@@ -227,6 +248,10 @@ def _check_csv(csv: Path) -> None:
         raise UserError(f"--csv {str(csv)!r} is a folder; give a file name, e.g. seg.csv")
     parent = csv.parent if str(csv.parent) else Path(".")
     if not parent.is_dir():
+        above = next((p for p in (parent, *parent.parents) if p.exists()), None)
+        if above is not None and not above.is_dir():
+            raise UserError(f"--csv {str(csv)!r}: {str(above)!r} is a file, not a folder; "
+                            "give a file name in a folder, e.g. seg.csv")
         raise UserError(f"--csv {str(csv)!r}: folder {str(parent)!r} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK) or (csv.exists() and not os.access(csv, os.W_OK)):
         raise UserError(f"--csv {str(csv)!r} cannot be written; choose a file you can write")
@@ -241,12 +266,13 @@ def _replay(args: argparse.Namespace) -> int:
     import tempfile
 
     from erpf_sumo.errors import UserError
-    from erpf_sumo.outputs import check_out_dir, check_seed, format_summary
+    from erpf_sumo.outputs import check_seed, format_summary
+    from erpf_sumo.sim.cli import out_arg, report_interrupt, save_partial
     from erpf_sumo.sim.overrides import parse_sets
-    from erpf_sumo.sim.runner import SimulationError
+    from erpf_sumo.sim.runner import SimulationError, SimulationInterrupted
     from ngsim_import.replay import ReplayConfig, parse_window, run_replay, write_replay
 
-    out = check_out_dir(args.out)
+    out = out_arg(args.out)
     out_existed = out.exists()
     seed = check_seed(args.seed)
     overrides = parse_sets(args.overrides)
@@ -282,13 +308,11 @@ def _replay(args: argparse.Namespace) -> int:
         try:
             res = run_replay(cfg, progress=progress)
         except SimulationError as exc:
-            if exc.partial is not None:
-                from erpf_sumo.sim.runner import write_outputs
-
-                write_outputs(exc.partial, out)
-                print(f"partial logs written to {out}", file=sys.stderr)
+            save_partial("replay", exc.partial, out)
             print(f"erpf-sumo replay: simulation error: {exc}", file=sys.stderr)
             return 3
+        except SimulationInterrupted as exc:
+            return report_interrupt("replay", exc, out)
     except UserError:
         if not out_existed:  # bad input: leave no trace of an --out that was not there
             shutil.rmtree(out, ignore_errors=True)

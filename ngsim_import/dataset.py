@@ -217,6 +217,7 @@ def convert(
                         f"({exc.strerror}); choose a folder you can write to") from None
     try:
         periods = _PeriodCodes()
+        seen: set[str] = set()  # periods of the location's rows, kept by --period or not
 
         def blocks() -> Iterator[Block]:
             for blk in _prefetch(
@@ -228,6 +229,8 @@ def convert(
                     columns=_READ_COLUMNS,
                 )
             ):
+                if period is not None:
+                    seen.update(blk.labels)
                 if blk.num_rows:
                     report.rows_read += blk.num_rows
                     yield _stage_block(blk, periods)
@@ -253,7 +256,7 @@ def convert(
             sink.close_quietly()
             raise
         if report.rows_read == 0:
-            raise UserError(_empty_message(src_p, location, period))
+            raise UserError(_empty_message(src_p, location, period, seen))
         total, periods = sink.total, sink.periods
         if total.rows_out == 0:
             raise UserError(
@@ -558,8 +561,17 @@ def _prefetch(it: Iterator[pa.Table], depth: int = 1) -> Iterator[pa.Table]:
                 th.join(0.01)
 
 
-def _empty_message(src: Path, location: str, period: str | None) -> str:
+def _empty_message(
+    src: Path, location: str, period: str | None, periods: set[str] | None = None
+) -> str:
+    """Why ``convert`` found no rows: with ``periods`` (those of the location's rows in the
+    file), the periods to pick from."""
     what = f"location {location!r}" + (f", period {period!r}" if period else "")
+    if period is not None and periods:
+        return (
+            f"{src}: no rows for {what}; the file's rows of location {location!r} are of "
+            f"period(s) {', '.join(sorted(periods))}: pick one with --period"
+        )
     return (
         f"{src}: no rows for {what}; check --location / --period against the file "
         "(periods are named like 0400-0415)"
@@ -670,6 +682,13 @@ def open_dataset(path: str | Path) -> DatasetInfo:
 
 
 def resolve_period(info: DatasetInfo, period: str | None) -> str:
+    """``period``, or the dataset's only period when None; UserError for a period the
+    dataset does not hold, None with several, or a dataset without periods."""
+    if not info.periods:
+        raise UserError(
+            f"{info.path}: holds no periods (its {META_NAME} lists none); convert the NGSIM "
+            "file again (`erpf-sumo ngsim convert SRC --out DATASET --overwrite`)"
+        )
     if period is None:
         if len(info.periods) != 1:
             raise UserError(

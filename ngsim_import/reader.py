@@ -27,11 +27,13 @@ import pyarrow.csv as pcsv
 
 from erpf_sumo.errors import UserError
 from ngsim_import.schema import (
+    I80_LANES,
     INT_COLUMNS,
     PORTAL_EXTRA,
     RENAME,
     REQUIRED,
     TEXT_COLUMNS,
+    VEHICLE_CLASSES,
 )
 
 Layout = Literal["csv-header", "text-18"]
@@ -86,12 +88,15 @@ def detect_layout(path: str | Path) -> SourceInfo:
         CSV), or a headerless line that is not 18 numbers.
     """
     p = Path(path)
+    if p.is_dir():
+        raise UserError(f"{p}: is a folder, not a CSV file; give the path of an NGSIM "
+                        "trajectory file (the data-portal CSV or a trajectories-*.txt file)")
     if not p.is_file():
         raise UserError(f"{p}: no such file; give the path of an NGSIM trajectory file")
     with p.open("rb") as fh:
         first = b""
         lineno = 0
-        for raw in fh:
+        for raw in iter(lambda: fh.readline(_FIRST_LINE_MAX), b""):
             lineno += 1
             if raw.strip():
                 first = raw
@@ -99,6 +104,11 @@ def detect_layout(path: str | Path) -> SourceInfo:
     if not first:
         raise UserError(f"{p}: the file is empty; expected NGSIM trajectory rows")
     text = first.decode("utf-8", errors="replace").strip().lstrip("\ufeff")
+    if _NOT_TEXT_RE.search(text):
+        raise UserError(
+            f"{p}: line {lineno} is not text (it starts {_preview(first)}); this is not an "
+            "NGSIM trajectory file: give the data-portal CSV or a trajectories-*.txt file"
+        )
     m = _PERIOD_RE.search(p.name)
     period = f"{m.group(1)}-{m.group(2)}" if m else None
     if re.search(r"[A-DF-Za-df-z_]", text):  # letters other than an exponent's e: a header
@@ -109,9 +119,12 @@ def detect_layout(path: str | Path) -> SourceInfo:
         if missing:
             known = sum(1 for c in canon if c in _CANON.values())
             what = "is not an NGSIM trajectory CSV" if known < 3 else "lacks NGSIM columns"
+            shown = ", ".join(names[:12]) + (", ..." if len(names) > 12 else "")
+            if len(shown) > 200:
+                shown = shown[:200] + "..."
             raise UserError(
                 f"{p}: line {lineno}: header {what}: missing column(s) {', '.join(missing)} "
-                f"(header has {', '.join(names[:12])}{', ...' if len(names) > 12 else ''}); "
+                f"(header has {shown}); "
                 "expected the NGSIM names Vehicle_ID, Frame_ID, Global_Time, Local_X, Local_Y, "
                 "v_Length, v_Width, v_Class, Lane_ID, ..."
             )
@@ -127,6 +140,22 @@ def detect_layout(path: str | Path) -> SourceInfo:
             "text layout (or a CSV header with NGSIM column names); this is not an NGSIM file"
         )
     return SourceInfo(p, "text-18", delim, TEXT_COLUMNS, period)
+
+
+#: Bytes of a line read when telling the layout; longer lines are cut there.
+_FIRST_LINE_MAX = 1 << 16
+#: Characters that no text line holds: controls other than tab, newline, carriage return
+#: and form feed, and the replacement character of bytes that are not UTF-8.
+_NOT_TEXT_RE = re.compile("[\x00-\x08\x0b\x0e-\x1f\x7f\ufffd]")
+
+
+def _preview(raw: bytes, n: int = 60) -> str:
+    """The start of ``raw`` as a printable repr of at most ``n`` characters (bytes that are
+    not printable ASCII escaped, ``\\xNN``), with ``...`` when cut."""
+    k = min(len(raw), n)
+    while k and len(repr(raw[:k])) - 1 > n:
+        k -= 1
+    return repr(raw[:k])[1:] + ("..." if k < len(raw) else "")
 
 
 def period_codes(t: np.ndarray) -> tuple[np.ndarray, list[str]]:
@@ -259,6 +288,81 @@ def _find_width_error(info: SourceInfo, start_line: int = 1) -> UserError:
                     "fix or remove that row"
                 )
     return UserError(f"{info.path}: a row has the wrong number of fields")
+
+
+_CLASS_TEXT = ", ".join(f"{k} {v}" for k, v in VEHICLE_CLASSES.items())
+#: Column -> what its value must be, for :func:`_check_values`.
+_VALUE_RULES: dict[str, str] = {
+    "v_Length": "a length > 0 ft",
+    "v_Width": "a width > 0 ft",
+    "v_Class": f"an NGSIM vehicle class ({_CLASS_TEXT})",
+    "Lane_ID": f"an I-80 lane ({I80_LANES[0]} to {I80_LANES[-2]} mainline, "
+    f"{I80_LANES[-1]} on-ramp)",
+}
+
+
+def _check_values(
+    info: SourceInfo, block: pa.RecordBatch | pa.Table, location: str | None,
+    first_line: Callable[[], int],
+) -> None:
+    """Refuse a physically impossible vehicle size, an unknown vehicle class or (on I-80) a
+    lane that does not exist, in the rows of ``location``: UserError naming the file, line
+    (``first_line()`` is the line of the block's first row), column and value. Missing
+    values are left alone (they stay null)."""
+    names = block.schema.names
+    bad_rows: dict[str, np.ndarray] = {}
+    for col in _VALUE_RULES:
+        if col not in names:
+            continue
+        a = block.column(col).to_numpy(zero_copy_only=False)  # float with NaN where null
+        with np.errstate(invalid="ignore"):
+            if col == "v_Class":  # integers: 1, 2, 3
+                ok = (a >= min(VEHICLE_CLASSES)) & (a <= max(VEHICLE_CLASSES))
+            elif col == "Lane_ID":
+                ok = (a >= I80_LANES[0]) & (a <= I80_LANES[-1])
+            else:
+                ok = (a > 0) & (a < np.inf)
+        bad = ~ok & ~np.isnan(a) if a.dtype.kind == "f" else ~ok
+        if bad.any():
+            bad_rows[col] = bad
+    if not bad_rows:
+        return
+    kept = _location_mask(block, location)
+    first: tuple[int, str] | None = None
+    for col, bad in bad_rows.items():
+        if col == "Lane_ID":  # other locations number their lanes otherwise
+            bad = bad & _location_mask(block, "i-80", location)
+        rows = np.flatnonzero(bad & kept)
+        if rows.size and (first is None or rows[0] < first[0]):
+            first = (int(rows[0]), col)
+    if first is None:
+        return
+    row, col = first
+    value = block.column(col)[row].as_py()
+    text = f"{value:g}" if isinstance(value, float) else str(value)
+    raise UserError(
+        f"{info.path}: line {first_line() + row}, column {col}: value {text!r} is not "
+        f"{_VALUE_RULES[col]}; fix or remove that row"
+    )
+
+
+def _location_mask(
+    block: pa.RecordBatch | pa.Table, location: str | None, default: str | None = None
+) -> np.ndarray:
+    """(n,) whether each row is of ``location`` (case-insensitive; None: every row). Rows of
+    a file without a ``Location`` column are of ``default`` when given, else of any."""
+    n = block.num_rows
+    if location is None:
+        return np.ones(n, dtype=bool)
+    if "Location" not in block.schema.names:
+        same = default is None or default.strip().lower() == location.strip().lower()
+        return np.full(n, same)
+    loc = block.column("Location")
+    loc = loc.combine_chunks() if isinstance(loc, pa.ChunkedArray) else loc
+    if pa.types.is_dictionary(loc.type):
+        loc = loc.cast(pa.string())
+    hit = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc)), location.lower())
+    return np.asarray(pc.fill_null(hit, False).to_numpy(zero_copy_only=False), dtype=bool)
 
 
 def _filter_location(
@@ -427,9 +531,9 @@ def iter_ngsim(
         return _convert_block(info, block, location, period)
 
     if info.layout == "csv-header":
-        yield from _iter_csv(info, wanted, conv, block_size)
+        yield from _iter_csv(info, wanted, conv, block_size, location)
     else:
-        yield from _iter_blocks(info, wanted, conv, block_size)
+        yield from _iter_blocks(info, wanted, conv, block_size, location)
 
 
 def iter_ngsim_arrays(
@@ -459,16 +563,21 @@ def iter_ngsim_arrays(
         return _block_arrays(info, block, location, period, keep)
 
     if info.layout == "csv-header":
-        yield from _iter_csv(info, wanted, conv, block_size)
+        yield from _iter_csv(info, wanted, conv, block_size, location)
     else:
-        yield from _iter_blocks(info, wanted, conv, block_size)
+        yield from _iter_blocks(info, wanted, conv, block_size, location)
 
 
 def _iter_csv(
-    info: SourceInfo, wanted: list[str], conv: Callable[[pa.RecordBatch], _T], block_size: int
+    info: SourceInfo,
+    wanted: list[str],
+    conv: Callable[[pa.RecordBatch], _T],
+    block_size: int,
+    location: str | None,
 ) -> Iterator[_T]:
     """The data-portal CSV: pyarrow's streaming reader (``open_csv``), only the ``wanted``
-    columns converted, with their types given (no inference); ``conv`` of each block."""
+    columns converted, with their types given (no inference); ``conv`` of each block, after
+    :func:`_check_values` of the rows of ``location``."""
     names = list(info.columns)
     skip = 0  # lines up to and including the header
     with info.path.open("rb") as fh:
@@ -489,7 +598,10 @@ def _iter_csv(
         reader = pcsv.open_csv(
             info.path, read_options=ropts, parse_options=popts, convert_options=copts
         )
+        seen = 0  # data rows before the batch
         for batch in reader:
+            _check_values(info, batch, location, lambda n=skip + seen + 1: n)
+            seen += batch.num_rows
             yield conv(batch)
     except pa.ArrowInvalid as exc:
         if "Expected" in str(exc) and "columns" in str(exc):
@@ -498,11 +610,16 @@ def _iter_csv(
 
 
 def _iter_blocks(
-    info: SourceInfo, wanted: list[str], conv: Callable[[pa.Table], _T], block_size: int
+    info: SourceInfo,
+    wanted: list[str],
+    conv: Callable[[pa.Table], _T],
+    block_size: int,
+    location: str | None,
 ) -> Iterator[_T]:
     """The text layout: read ``block_size`` bytes at a time, cut at the last newline,
     collapse runs of whitespace to commas (numpy), parse the block with pyarrow's
-    multi-threaded CSV parser, yield ``conv`` of it. (Also works for a headered CSV.)"""
+    multi-threaded CSV parser, yield ``conv`` of it after :func:`_check_values` of the rows
+    of ``location``. (Also works for a headered CSV.)"""
     names = list(info.columns)
     types = {c: _arrow_type(c) for c in wanted}
     ropts = pcsv.ReadOptions(column_names=names, use_threads=True, block_size=1 << 22)
@@ -546,6 +663,8 @@ def _iter_blocks(
                     raise _find_width_error(info, start_line=line0 + 1) from None
                 raise _bad_value_error(info, exc, csv, 0, line0) from None
             del csv, buf, data
+            _check_values(info, table, location,
+                          lambda at=offset0: _lines_before(info.path, at) + 1)
             yield conv(table)
             offset0 += cut
             if not chunk:

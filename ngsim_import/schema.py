@@ -50,6 +50,12 @@ REQUIRED: tuple[str, ...] = (
     "Lane_ID",
 )
 
+#: NGSIM vehicle classes (v_Class).
+VEHICLE_CLASSES: dict[int, str] = {1: "motorcycle", 2: "auto", 3: "truck"}
+
+#: Lane_ID values of I-80: 1 leftmost (HOV) ... 6 rightmost mainline, 7 the on-ramp.
+I80_LANES: range = range(1, 8)
+
 #: Extra columns of the data-portal CSV; ``Location`` is used to filter, the others ignored.
 PORTAL_EXTRA: tuple[str, ...] = (
     "Location",

@@ -15,6 +15,7 @@ sorted keys and ``searchsorted`` (no loop over vehicles or instants).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -170,3 +171,63 @@ def dataset_segments(
     if tab.num_rows == 0:
         raise UserError(f"{path}: period {per} has no rows")
     return find_segments(tab.to_pandas(), info.periods[per]["t_start"], params)
+
+
+@dataclass(frozen=True)
+class ReplayHint:
+    """A segment's replay as ``erpf-sumo replay`` runs it (see :func:`replay_hint`).
+
+    Attributes
+    ----------
+    vehicle_id : int
+    side : str
+    t_start : float [s]
+        The segment's start (seconds of the period).
+    window : tuple[float, float] [s]
+        ``--window`` of the replay: it starts where the ego first fits behind the leader
+        at or after ``t_start`` and runs to the end of the period.
+    """
+
+    vehicle_id: int
+    side: str
+    t_start: float
+    window: tuple[float, float]
+
+
+def replay_hint(
+    path: str, period: str, seg: pd.DataFrame, max_tries: int = 5
+) -> ReplayHint | None:
+    """The first of the first ``max_tries`` segments of ``seg`` that ``erpf-sumo replay``
+    accepts with the printed ``--leader``, ``--side`` and ``--window``, or None.
+
+    The window is the one ``erpf-sumo sweep --ngsim`` replays for the segment: from the
+    first moment at or after its start at which the ego fits behind the leader (the replay
+    with an explicit ``--window`` places the ego at the window start and refuses it there
+    otherwise) to the end of the period. Each candidate is checked by planning that replay
+    (:func:`ngsim_import.replay.plan_replay`, no simulation).
+    """
+    import math
+    import tempfile
+
+    from ngsim_import.dataset import open_dataset
+    from ngsim_import.replay import ReplayConfig, plan_replay
+
+    info = open_dataset(path)
+    entry = info.periods[period]
+    span = math.floor((float(entry["t_end"]) - float(entry["t_start"])) * 10 + 1e-6) / 10
+    out = Path(tempfile.gettempdir())  # planning writes nothing
+    for row in seg.head(max_tries).itertuples(index=False):
+        vid, side, t0 = int(row.vehicle_id), str(row.side), round(float(row.t_start), 1)
+        if t0 >= span:
+            continue
+        try:
+            swept = plan_replay(ReplayConfig(data=Path(path), out=out, period=period,
+                                             window=(t0, span), leader=vid, side=side,
+                                             fit_start=True))
+            window = (round(swept.window[0], 1), span)
+            plan_replay(ReplayConfig(data=Path(path), out=out, period=period, window=window,
+                                     leader=vid, side=side))
+        except UserError:
+            continue
+        return ReplayHint(vid, side, float(row.t_start), window)
+    return None

@@ -293,7 +293,8 @@ def load_run(run_dir: str | Path) -> RunLogs:
     ------
     UserError
         The folder is missing or not a run, a file is missing or unreadable, a required
-        column is missing, or the run has no steps.
+        column is missing, not numeric or holds a NaN or infinite value, or the run has no
+        steps.
     """
     path = check_run_dir(run_dir)
     try:
@@ -314,8 +315,11 @@ def load_run(run_dir: str | Path) -> RunLogs:
     if len(steps) == 0:
         raise UserError(f"{path / 'steps.parquet'} has no rows: the run ended before its "
                         "first control step, so there is nothing to plot")
+    _require_finite(steps, STEP_COLUMNS, path / "steps.parquet")
     if len(nb):
         _require(nb, NEIGHBOUR_COLUMNS, path / "neighbours.parquet")
+        _require_finite(nb, tuple(c for c in NEIGHBOUR_COLUMNS if c != "id"),
+                        path / "neighbours.parquet")
         nb = nb.assign(id=nb["id"].astype(str)).sort_values(["step", "id"], kind="stable")
         nb = nb.reset_index(drop=True)
     steps = steps.sort_values("t", kind="stable").reset_index(drop=True)
@@ -353,6 +357,25 @@ def _require(df: Any, columns: tuple[str, ...], path: Path) -> None:
     if missing:
         raise UserError(f"{path} lacks column(s) {', '.join(missing)}; it was not written "
                         "by erpf-sumo run (run the scenario again)")
+
+
+def _require_finite(df: Any, columns: tuple[str, ...], path: Path) -> None:
+    """Refuse a log whose ``columns`` are not numeric or hold a NaN or infinite value,
+    naming the column and its first bad row (1-based, in file order)."""
+    from pandas.api.types import is_bool_dtype, is_numeric_dtype
+
+    for col in columns:
+        values = df[col]
+        if not is_numeric_dtype(values) or is_bool_dtype(values):
+            raise UserError(f"{path}: column {col} holds {values.dtype} values, not numbers "
+                            f"(row 1: {values.iat[0]!r}); the log is damaged: run the "
+                            "scenario again to rewrite it")
+        bad = np.flatnonzero(~np.isfinite(values.to_numpy(dtype=float)))
+        if bad.size:
+            i = int(bad[0])
+            raise UserError(f"{path}: column {col} is {float(values.iat[i])} at row {i + 1} "
+                            f"({bad.size} of {len(df)} rows not finite); the log is damaged: "
+                            "run the scenario again to rewrite it")
 
 
 # ----------------------------------------------------------------------------- drawing helpers

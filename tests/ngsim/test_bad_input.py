@@ -138,3 +138,77 @@ def test_cli_prints_message_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main(["ngsim", "convert", str(p), "--out", str(tmp_path / "ds")]) == 2
     err = capsys.readouterr().err
     assert "erpf-sumo ngsim: error:" in err and "weather.csv" in err and "Traceback" not in err
+
+
+IMPOSSIBLE = {
+    "negative length": ("v_Length", "-14", 500, "a length > 0 ft"),
+    "zero width": ("v_Width", "0", 10, "a width > 0 ft"),
+    "infinite length": ("v_Length", "inf", 20, "a length > 0 ft"),
+    "lane 0": ("Lane_ID", "0", 700, "an I-80 lane (1 to 6 mainline, 7 on-ramp)"),
+    "lane 99": ("Lane_ID", "99", 3, "an I-80 lane (1 to 6 mainline, 7 on-ramp)"),
+    "class 7": ("v_Class", "7", 900, "an NGSIM vehicle class (1 motorcycle, 2 auto, 3 truck)"),
+}
+
+
+@pytest.mark.parametrize("layout", ["csv", "text"])
+@pytest.mark.parametrize("case", list(IMPOSSIBLE))
+def test_physically_impossible_values(tmp_path: Path, case: str, layout: str) -> None:
+    col, value, row, want = IMPOSSIBLE[case]
+    df = pd.read_csv(TRUCK).astype({col: object})
+    df.loc[row, col] = value
+    if layout == "csv":
+        p = tmp_path / "impossible.csv"
+        df.to_csv(p, index=False)
+        line = row + 2  # after the header
+    else:
+        p = tmp_path / "trajectories-0400-0415.txt"
+        write_text_layout(df, p)
+        line = row + 1
+    expect = f"{p}: line {line}, column {col}: value {value!r} is not {want}; fix or remove"
+    for block in (1 << 12, 1 << 24):
+        with pytest.raises(UserError) as err:
+            read_ngsim(p, block_size=block)
+        assert str(err.value).startswith(expect), str(err.value)
+    out = tmp_path / "ds"
+    with pytest.raises(UserError, match=f"line {line}, column {col}: value"):
+        convert(p, out, block_size=1 << 12)
+    assert not out.exists()
+
+
+def test_lanes_of_other_locations_and_missing_values_pass(tmp_path: Path) -> None:
+    truck = pd.read_csv(TRUCK)
+    other = truck.head(100).assign(Vehicle_ID=999, Lane_ID=8)  # US-101 has lane 8
+    both = pd.concat([truck.assign(Location="i-80"), other.assign(Location="us-101")])
+    both.loc[both.index[:5], "v_Class"] = pd.NA  # an empty field: missing, not wrong
+    both = both.astype({"v_Class": "Int64"})
+    p = tmp_path / "portal.csv"
+    both.to_csv(p, index=False)
+    assert read_ngsim(p).num_rows == 1005
+    us101 = read_ngsim(p, location="us-101")
+    assert set(us101.column("lane_id").to_pylist()) == {8}
+    bad = both.copy()
+    bad.iloc[1010, bad.columns.get_loc("v_Width")] = -1.0  # a US-101 row
+    bad.to_csv(p, index=False)
+    assert read_ngsim(p).num_rows == 1005  # not among the rows read
+    with pytest.raises(UserError, match=r"line 1012, column v_Width: value '-1' is not a width"):
+        read_ngsim(p, location="us-101")
+
+
+def test_binary_file_is_shown_escaped(tmp_path: Path) -> None:
+    p = tmp_path / "traj.csv"
+    p.write_bytes(b"\x1f\x8b\x08\x08\x00\x00\x00\x00\x00\x03" + bytes(range(256)) * 40)
+    with pytest.raises(UserError) as err:
+        read_ngsim(p)
+    msg = str(err.value)
+    assert msg.startswith(f"{p}: line 1 is not text (it starts '\\x1f\\x8b\\x08\\x08\\x00")
+    assert "'...); this is not an NGSIM trajectory file" in msg
+    assert msg.isprintable() and len(msg) - len(str(p)) < 200, msg
+    png = tmp_path / "figure.csv"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 100)
+    with pytest.raises(UserError, match=r"line 1 is not text \(it starts '\\x89PNG\\r\\n'\)"):
+        read_ngsim(png)
+
+
+def test_source_that_is_a_folder(tmp_path: Path) -> None:
+    with pytest.raises(UserError, match=r": is a folder, not a CSV file; give the path of an"):
+        read_ngsim(tmp_path)

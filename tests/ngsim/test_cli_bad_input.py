@@ -3,6 +3,7 @@ one line saying what was wrong, no traceback, and nothing of the user's lost or 
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import warnings
@@ -184,6 +185,57 @@ def test_location_on_a_file_without_a_location_column(
     assert main(_convert(tmp_path / "ds", "--location", "I-80")) == 0
 
 
+def test_impossible_vehicle_values_name_the_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    df = pd.read_csv(TRUCK)
+    df.loc[40, "v_Length"] = -14.0
+    src = tmp_path / "neglen.csv"
+    df.to_csv(src, index=False)
+    _refused(["ngsim", "convert", str(src), "--out", str(tmp_path / "ds")], capsys,
+             "neglen.csv: line 42, column v_Length: value '-14' is not a length > 0 ft; fix "
+             "or remove that row")
+    _refused(["replay", str(src), "--out", str(tmp_path / "rp")], capsys,
+             "line 42, column v_Length")
+    df = pd.read_csv(TRUCK)
+    df.loc[7, "Lane_ID"] = 99
+    df.to_csv(src, index=False)
+    _refused(["ngsim", "convert", str(src), "--out", str(tmp_path / "ds")], capsys,
+             "line 9, column Lane_ID: value '99' is not an I-80 lane (1 to 6 mainline, "
+             "7 on-ramp)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["neglen.csv"]
+
+
+def test_source_that_is_a_folder_or_binary(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "downloads"
+    folder.mkdir()
+    _refused(["ngsim", "convert", str(folder), "--out", str(tmp_path / "ds")], capsys,
+             f"{folder}: is a folder, not a CSV file")
+    binary = tmp_path / "trajectories.csv"
+    binary.write_bytes(b"PK\x03\x04\x14\x00\x00\x00\x08\x00" + bytes(range(11, 256)) * 50)
+    err = _refused(["ngsim", "convert", str(binary), "--out", str(tmp_path / "ds")], capsys,
+                   "line 1 is not text (it starts 'PK\\x03\\x04\\x14\\x00")
+    assert err.rstrip("\n").isprintable(), err
+    assert len(err) < len(str(binary)) + 250, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["downloads", "trajectories.csv"]
+
+
+def test_convert_period_not_in_the_file_lists_its_periods(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _refused(_convert(tmp_path / "ds", "--period", "bogus"), capsys,
+             "no rows for location 'i-80', period 'bogus'; the file's rows of location "
+             "'i-80' are of period(s) 0400-0415: pick one with --period")
+    later = pd.read_csv(TRUCK).assign(Global_Time=lambda d: d["Global_Time"] + 3_600_000)
+    two = tmp_path / "two.csv"
+    pd.concat([pd.read_csv(TRUCK), later.assign(Vehicle_ID=37)]).to_csv(two, index=False)
+    _refused(["ngsim", "convert", str(two), "--out", str(tmp_path / "ds"), "--period",
+              "0415-0430"], capsys, "are of period(s) 0400-0415, 0500-0515: pick one")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["two.csv"]
+
+
 @pytest.mark.parametrize("mb", ["nan", "inf", "0", "-4", "1e12"])
 def test_block_mb_out_of_range(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], mb: str
@@ -218,6 +270,13 @@ def test_segments_csv_that_cannot_be_written(
     _refused(["ngsim", "segments", str(truck_dataset), "--csv", str(tmp_path)], capsys,
              "is a folder; give a file name")
     assert list(tmp_path.iterdir()) == []
+    afile = tmp_path / "afile"
+    afile.write_text("keep\n")
+    for csv in (afile / "x.csv", afile / "sub" / "x.csv"):
+        _refused(["ngsim", "segments", str(truck_dataset), "--csv", str(csv)], capsys,
+                 f"--csv {str(csv)!r}: {str(afile)!r} is a file, not a folder")
+    assert afile.read_text() == "keep\n"
+    afile.unlink()
     code, _, _ = _run(["ngsim", "segments", str(truck_dataset), "--min-dv", "0", "--csv",
                        str(tmp_path / "s.csv")], capsys)
     assert code == 0 and (tmp_path / "s.csv").read_text().startswith("vehicle_id")
@@ -232,19 +291,23 @@ def _damaged(truck_dataset: Path, tmp_path: Path, how: str) -> Path:
         part.write_bytes(part.read_bytes()[:300])
     elif how == "json":
         (ds / META_NAME).write_text('{"periods": ')
+    elif how == "no-periods":
+        meta = json.loads((ds / META_NAME).read_text())
+        (ds / META_NAME).write_text(json.dumps({**meta, "periods": {}}))
     else:
         (ds / META_NAME).write_text("[1, 2]")
     return ds
 
 
-@pytest.mark.parametrize("how", ["part", "json", "json-list"])
+@pytest.mark.parametrize("how", ["part", "json", "json-list", "no-periods"])
 def test_a_damaged_dataset(
     truck_dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], how: str
 ) -> None:
     ds = _damaged(truck_dataset, tmp_path, how)
     before = _tree(ds)
-    says = "a data file of the dataset cannot be read" if how == "part" else (
-        "damaged dataset summary")
+    says = {"part": "a data file of the dataset cannot be read",
+            "no-periods": f"{ds}: holds no periods (its _ngsim.json lists none)"}.get(
+                how, "damaged dataset summary")
     _refused(["ngsim", "segments", str(ds)], capsys, says, "ngsim convert SRC --out DATASET")
     out = tmp_path / "rp"
     _refused(["replay", str(ds), "--leader", "36", "--out", str(out)], capsys, says)

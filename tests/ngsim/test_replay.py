@@ -182,6 +182,44 @@ def test_replay_cli(
     assert "nope" in capsys.readouterr().err
 
 
+def test_replay_empty_out(truck_dataset: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(truck_dataset), "--out", ""]) == 2
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        "erpf-sumo replay: error: --out '' is empty; give a folder path (it is created if "
+        "missing), or leave out --out"]
+
+
+def test_replay_ctrl_c_keeps_the_logs_so_far(
+    truck_dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import json
+
+    from erpf_sumo.sim import runner
+
+    real = runner._Run.control
+
+    def control(self: runner._Run) -> object:  # Ctrl-C in the fourth control step
+        assert self.logs is not None
+        if self.logs.k == 3:
+            raise KeyboardInterrupt
+        return real(self)
+
+    monkeypatch.setattr(runner._Run, "control", control)
+    out = tmp_path / "int"
+    rc = main(["replay", str(truck_dataset), "--window", "50:60", "--leader", "36",
+               "--controller", "mpc", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 130, err
+    assert err.strip().splitlines()[-1].startswith("erpf-sumo replay: interrupted (Ctrl-C) at t=")
+    assert err.strip().endswith(f"the logs up to then are in {out} (summary status "
+                                "'interrupted')")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["steps"] == 3
+    assert len(pd.read_parquet(out / "steps.parquet")) == 3
+
+
 def test_same_seed_same_result(derived_dataset: Path, tmp_path: Path) -> None:
     def once(name: str):  # noqa: ANN202
         return run_replay(

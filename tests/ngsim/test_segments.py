@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import shlex
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
 
-from ngsim_import.segments import SegmentParams, find_segments
+from erpf_sumo.cli import main
+from erpf_sumo.errors import UserError
+from ngsim_import.replay import ReplayConfig, parse_window, plan_replay
+from ngsim_import.segments import SegmentParams, dataset_segments, find_segments, replay_hint
+from ngsim_import.sweep import replay_config, segment_specs
 
 
 def _traffic(block_left_until: float) -> pd.DataFrame:
@@ -70,3 +77,56 @@ def test_min_duration() -> None:
     prm = SegmentParams(radius=200.0, min_duration=15.0)
     seg = find_segments(_traffic(8.0), 0.0, prm)
     assert seg[seg.side == "left"].empty
+
+
+def _hint(dataset: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> list[str]:
+    """The replay command that ``ngsim segments`` prints, as argv (without ``erpf-sumo``)."""
+    assert main(["ngsim", "segments", str(dataset), *extra]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert "replay one with: erpf-sumo replay " in last, last
+    cmd = shlex.split(last.split("replay one with: ", 1)[1].split(" (", 1)[0])
+    assert cmd[0] == "erpf-sumo"
+    return cmd[1:]
+
+
+def test_the_printed_replay_is_the_sweeps_and_is_accepted(
+    derived_dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # One segment: vehicle 1, left, 4.5-10.5 s. The ego first fits behind it at 18.4 s: a
+    # replay with the segment's own window is refused, as the sweep's start shows.
+    seg = dataset_segments(str(derived_dataset))
+    assert (int(seg.vehicle_id[0]), seg.side[0], seg.t_start[0]) == (1, "left", 4.5)
+    with pytest.raises(UserError, match="the ego does not fit behind vehicle 1 at the window"):
+        plan_replay(ReplayConfig(data=derived_dataset, out=tmp_path, leader=1,
+                                 window=(4.5, 10.5)))
+    argv = _hint(derived_dataset, capsys)
+    assert argv == ["replay", str(derived_dataset), "--leader", "1", "--side", "left",
+                    "--window", "18.4:60.0"]
+    printed = plan_replay(ReplayConfig(data=derived_dataset, out=tmp_path, leader=1,
+                                       side="left", window=parse_window(argv[-1])))
+    swept = plan_replay(replay_config(segment_specs(derived_dataset, ["erpf"], [0])[0],
+                                      tmp_path))
+    assert printed.window[0] == pytest.approx(swept.window[0], abs=0.05)
+    assert (printed.leader, printed.lane, printed.end) == (swept.leader, swept.lane, swept.end)
+    assert printed.params == swept.params
+    assert printed.ego_front == pytest.approx(swept.ego_front, abs=1e-3)
+
+
+def test_the_hint_skips_segments_the_replay_refuses(derived_dataset: Path) -> None:
+    seg = dataset_segments(str(derived_dataset), params=SegmentParams(min_dv=1.0))
+    late = seg.head(1).assign(t_start=59.9)  # no room left in the period
+    absent = seg.head(1).assign(vehicle_id=424242)
+    assert replay_hint(str(derived_dataset), "0400-0415", pd.concat([late, absent])) is None
+    hint = replay_hint(str(derived_dataset), "0400-0415", pd.concat([late, absent, seg]))
+    assert hint is not None and hint.vehicle_id == int(seg.vehicle_id[0])
+
+
+@pytest.mark.sumo
+def test_the_printed_replay_runs(
+    derived_dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = _hint(derived_dataset, capsys, "--min-dv", "1")
+    out = tmp_path / "rp"
+    code = main([*argv, "--end", "2", "--no-progress", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    assert (out / "summary.json").is_file() and (out / "replay.json").is_file()

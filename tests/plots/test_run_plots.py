@@ -288,6 +288,20 @@ def _empty_steps(run: Path) -> None:
     _steps().iloc[:0].to_parquet(run / "steps.parquet", index=False)
 
 
+def _damage_steps(run: Path, **rows: tuple[int, object]) -> None:
+    """Rewrite steps.parquet with ``column=(row, value)`` set (0-based row)."""
+    st = _steps()
+    for col, (row, value) in rows.items():
+        st.loc[row, col] = value
+    st.to_parquet(run / "steps.parquet", index=False)
+
+
+def _damage_neighbours(run: Path, col: str, row: int, value: float) -> None:
+    nb = _neighbours()
+    nb.loc[row, col] = value
+    nb.to_parquet(run / "neighbours.parquet", index=False)
+
+
 BAD_RUNS = {
     "missing": (lambda run: None, "does not exist"),
     "file": (lambda run: None, "is a file, not a run folder"),
@@ -302,6 +316,17 @@ BAD_RUNS = {
                     "lacks column(s) x"),
     "bad lanes": (lambda run: _lanes().drop(columns="y_max").to_parquet(
         run / "lanes.parquet"), "missing column(s) y_max"),
+    "infinite x and y": (lambda run: _damage_steps(run, x=(3, np.inf), y=(5, -np.inf)),
+                         "steps.parquet: column x is inf at row 4 (1 of 30 rows not finite); "
+                         "the log is damaged: run the scenario again"),
+    "x all NaN": (lambda run: _steps().assign(x=np.nan).to_parquet(run / "steps.parquet"),
+                  "steps.parquet: column x is nan at row 1 (30 of 30 rows not finite)"),
+    "infinite t": (lambda run: _damage_steps(run, t=(29, np.inf)),
+                   "steps.parquet: column t is inf at row 30"),
+    "v as strings": (lambda run: _steps().assign(v=lambda d: d["v"].astype(str)).to_parquet(
+        run / "steps.parquet"), "steps.parquet: column v holds"),
+    "neighbour y infinite": (lambda run: _damage_neighbours(run, "y", 4, -np.inf),
+                             "neighbours.parquet: column y is -inf at row 5"),
 }
 
 
@@ -319,6 +344,8 @@ def test_bad_run_folder_is_one_line_exit_2(tmp_path, capsys, case):
     err = capsys.readouterr().err
     assert err.startswith("erpf-sumo plot: error: ") and expected in err, err
     assert err.count("\n") == 1 and "Traceback" not in err
+    if case == "v as strings":
+        assert "values, not numbers (row 1: '30.0'); the log is damaged" in err
     if before is not None:
         assert _snapshot(run) == before
         assert not (run / "plots").exists()
