@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -73,7 +74,9 @@ def build_report(
     Raises
     ------
     UserError
-        The directory holds no readable runs, or cannot be written.
+        The directory holds no readable runs, cannot be written, or has a file where the
+        report writes a folder (``figures``) or a folder where it writes a file
+        (``report.md``, ``stats.csv``).
     """
     store = ResultStore(store_dir)
     root = store.root
@@ -87,6 +90,7 @@ def build_report(
             f"{root} is not writable: the report writes report.md, stats.csv and figures/ "
             "into the store; make it writable, or copy the store and report on the copy"
         )
+    _check_outputs(root)
     scan = store.scan()
     result = ReportResult(path=root / "report.md")
     result.skipped.update({_rel(root, p): why for p, why in scan.damaged.items()})
@@ -109,15 +113,17 @@ def build_report(
     stats = summarise_runs(runs, paper_rows=rep_keys)
 
     fig_dir = root / "figures"
-    fig_dir.mkdir(exist_ok=True)
-    for stale in fig_dir.glob("*.png"):  # the report owns this folder: no stale figures
-        stale.unlink()
+    with _writing(fig_dir):
+        fig_dir.mkdir(exist_ok=True)
+        for stale in fig_dir.glob("*.png"):  # the report owns this folder: no stale figures
+            stale.unlink()
     example = _example_runs(representative_runs(ok), seed)
     ex_seed = None if example.empty else int(example["seed"].iloc[0])
 
     def draw(name: str, make: Callable[[], object]) -> None:
         path = fig_dir / f"{name}.png"
-        path.unlink(missing_ok=True)  # never show a stale figure from an earlier report
+        with _writing(path):
+            path.unlink(missing_ok=True)  # never show a stale figure from an earlier report
         try:
             fig = make()
             F.save(fig, path)
@@ -157,16 +163,44 @@ def build_report(
         heat_label = f"{heat_scen}, {heat.ctrl} run, seed {ex_seed}"
     csv = root / "stats.csv"
     tmp_csv = csv.with_name(f".{csv.name}.{os.getpid()}.tmp")
-    stats.to_csv(tmp_csv)
-    tmp_csv.replace(csv)
+    with _writing(csv, tmp_csv):
+        stats.to_csv(tmp_csv)
+        tmp_csv.replace(csv)
     picked = sorted({(c, o) for _, c, o in rep_keys if o})
     text = _markdown(root, runs, stats, scen_order, ctrl_order, ex_seed, picked,
                      (heat_label, heat.instants), result,
                      studies, ng_lines)
     tmp = result.path.with_name(f".{result.path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(result.path)
+    with _writing(result.path, tmp):
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(result.path)
     return result
+
+
+def _check_outputs(root: Path) -> None:
+    """Refuse, before any work, a store where a report output's path is taken."""
+    fig_dir = root / "figures"
+    if fig_dir.exists() and not fig_dir.is_dir():
+        raise UserError(f"{fig_dir} is in the way: it is a file, and the report writes its "
+                        "figures into a folder of that name; move or delete it")
+    for path in (root / "report.md", root / "stats.csv"):
+        if path.is_dir():
+            raise UserError(f"{path} is in the way: it is a folder, and the report writes a "
+                            "file of that name; move or delete it")
+
+
+@contextmanager
+def _writing(path: Path, tmp: Path | None = None) -> Iterator[None]:
+    """Word an OSError while writing ``path`` (a full disk, no permission) as a UserError;
+    ``tmp``, the temporary written first, is removed."""
+    try:
+        yield
+    except OSError as exc:
+        if tmp is not None:
+            with suppress(OSError):
+                tmp.unlink(missing_ok=True)
+        raise UserError(f"writing {path} failed ({exc.strerror or exc}); free some space or "
+                        "make the store writable, then run the report again") from None
 
 
 # ---------------------------------------------------------------------- data selection
@@ -438,7 +472,8 @@ def _markdown(root: Path, runs: pd.DataFrame, stats: pd.DataFrame, scen_order: l
                   "are in the `traceback` column of the runs table.", "",
                   "| run | error |", "|---|---|"]
         for _, r in failed.head(30).iterrows():
-            err = str(r.get("error") or "").splitlines()[0][:160].replace("|", "\\|")
+            err = (str(r.get("error") or "").splitlines() or ["(no error recorded)"])[0]
+            err = err[:160].replace("|", "\\|")
             lines.append(f"| `{r['run_key']}` | {err} |")
         if len(failed) > 30:
             lines.append(f"| … | {len(failed) - 30} more |")

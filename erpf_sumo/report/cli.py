@@ -36,7 +36,8 @@ def handle(args: argparse.Namespace) -> int:
         print(f"report: figure {name} not drawn: {why}")
     if res.skipped:
         print(f"report: skipped {len(res.skipped)} unreadable file(s) of the store (listed in "
-              f"{res.path.name}); re-running the sweep that made them redoes those runs:",
+              f"{res.path.name}); re-running the sweep that made them redoes those runs (a "
+              f"file of another kind in the store is only left out):",
               file=sys.stderr)
         for path, why in list(res.skipped.items())[:5]:
             print(f"  {path}: {why}", file=sys.stderr)

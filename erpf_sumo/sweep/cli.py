@@ -12,6 +12,9 @@ from erpf_sumo.outputs import SEED_MAX, check_out_dir
 
 DEFAULT_SEEDS = 20
 DEFAULT_OUT = "results/sweep"
+# Most runs one sweep takes: the client builds every run's spec up front (about 40 s and
+# 500 MB per million runs), so a larger matrix is refused before anything is built.
+MAX_RUNS = 1_000_000
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -37,8 +40,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="controller names (default: all registered controllers)")
     seeds = p.add_mutually_exclusive_group()
     seeds.add_argument("--seeds", type=int, metavar="N",
-                       help=f"seeds 0..N-1 (default {DEFAULT_SEEDS})")
-    seeds.add_argument("--seed-range", metavar="A:B", help="seeds A..B-1")
+                       help=f"seeds 0..N-1 (default {DEFAULT_SEEDS}); one sweep is at most "
+                       f"{MAX_RUNS:,} runs (scenarios x controllers x seeds x parameter sets): "
+                       "split a larger one into several sweeps into the same --out")
+    seeds.add_argument("--seed-range", metavar="A:B",
+                       help="seeds A..B-1 (the limit on runs of --seeds holds)")
     p.add_argument("--workers", type=int, metavar="K",
                    help=f"local worker processes (default: the number of cores, {os.cpu_count()})")
     p.add_argument("--scheduler", metavar="ADDRESS",
@@ -87,7 +93,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     help="a replayed vehicle that would run into the ego from behind is handed "
                     "over to SUMO's car-following model")
     p.add_argument("--dry-run", action="store_true",
-                   help="print how many runs are stored, failed and to run, and stop")
+                   help="print how many runs are stored, failed and to run, and stop (reads "
+                   "the store only: it may be read-only)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=handle)
 
@@ -97,7 +104,10 @@ def handle(args: argparse.Namespace) -> int:
     from erpf_sumo.sweep.spec import build_matrix, parse_overrides, parse_seed_range, parse_vary
     from erpf_sumo.sweep.store import ResultStore
 
-    check_out_dir(args.out)
+    if args.dry_run:
+        _check_store_readable(args.out)
+    else:
+        check_out_dir(args.out)
     run_fn = _load_runner(args.runner) if args.runner else None
     sumo_args = tuple(getattr(args, "sumo_args", ()) or ())
     if sumo_args and run_fn is None:  # a custom run function reads them its own way
@@ -140,6 +150,7 @@ def handle(args: argparse.Namespace) -> int:
     both = sorted(set(overrides) & set(vary))
     if both:
         raise UserError(f"{both[0]} is given with both --set and --vary; keep one")
+    _check_size(len(scenarios), len(controllers), len(seeds), vary, ngsim is not None)
     if run_fn is None:
         from itertools import product
 
@@ -157,7 +168,11 @@ def handle(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(str(exc)) from None
     if args.dry_run:
-        scan = ResultStore(args.out).scan()
+        try:
+            scan = ResultStore(args.out).scan()
+        except OSError as exc:
+            raise UserError(f"--out {args.out!r}: cannot read the store ({exc}); make it "
+                            "readable") from None
         status = scan.statuses
         keys = list(dict.fromkeys(s.key for s in specs))
         ok = sum(status.get(k) == "ok" for k in keys)
@@ -199,12 +214,49 @@ def handle(args: argparse.Namespace) -> int:
         runs = ResultStore(args.out).load_runs().set_index("run_key")
         print(f"sweep: {len(failed)} run(s) of this matrix are stored as failed, e.g.:")
         for key in failed[:5]:
-            err = str(runs.at[key, "error"]).splitlines()[0][:200]
+            err = (str(runs.at[key, "error"]).splitlines() or [""])[0][:200]
             print(f"  {key}: {err}")
         print("sweep: the tracebacks are in the `traceback` column of "
               f"{os.path.join(args.out, 'runs')}; re-run with --retry-failed to retry them")
         return 1
     return 0
+
+
+def _check_store_readable(out: str) -> None:
+    """Refuse an ``--out`` a dry run cannot read (it writes nothing, so it needs no more)."""
+    from pathlib import Path
+
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out {out!r} is an existing file, not a folder; give the folder of "
+                        "a result store")
+    runs = path / "runs"
+    if runs.is_dir() and not os.access(runs, os.R_OK | os.X_OK):
+        raise UserError(f"--out {out!r}: {str(runs)!r} is not readable; make it readable to "
+                        "count its runs")
+
+
+def _check_size(n_scenarios: int, n_controllers: int, n_seeds: int,
+                vary: dict[str, list[str]], ngsim: bool) -> None:
+    """Refuse a matrix of more than MAX_RUNS runs before any spec is built.
+
+    With ``ngsim`` the number of segments is not known yet: the count is per segment.
+    """
+    import math
+
+    n_sets = math.prod(len(v) for v in vary.values())
+    n = (1 if ngsim else n_scenarios) * n_controllers * n_seeds * n_sets
+    if n <= MAX_RUNS:
+        return
+    if ngsim:
+        what = f"{n_controllers} controllers x {n_seeds} seeds per segment"
+    else:
+        what = f"{n_scenarios} scenarios x {n_controllers} controllers x {n_seeds} seeds"
+    if vary:
+        what += f" x {n_sets} parameter sets"
+    raise UserError(f"this sweep would be {'at least ' if ngsim else ''}{n:,} runs ({what}); "
+                    f"one sweep is at most {MAX_RUNS:,} runs: give fewer seeds, or split it "
+                    "with --seed-range into several sweeps into the same --out")
 
 
 def _ngsim_specs(args: argparse.Namespace, controllers: list[str], seeds: list[int],

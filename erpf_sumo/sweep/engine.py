@@ -42,7 +42,7 @@ from erpf_sumo.errors import UserError
 from erpf_sumo.outputs import check_out_dir
 from erpf_sumo.sweep.execute import FAILED, RunFn, RunOutcome, execute_run, key_columns
 from erpf_sumo.sweep.spec import RunSpec
-from erpf_sumo.sweep.store import ResultStore
+from erpf_sumo.sweep.store import ResultStore, StoreWriteError
 
 
 @dataclass(frozen=True)
@@ -137,6 +137,13 @@ def run_sweep(
     Returns
     -------
     SweepSummary
+
+    Raises
+    ------
+    UserError
+        Bad arguments, or (:class:`StoreWriteError`) a file of the store could not be
+        written: the sweep stops (the pool's workers end with their current run), every
+        run stored before stays stored, and running the same sweep again resumes.
     """
     t0 = time.perf_counter()
     unique: dict[str, RunSpec] = {}
@@ -178,7 +185,15 @@ def run_sweep(
         bar = _progress_bar(len(pending), progress)
 
         def record(outcome: RunOutcome) -> None:
-            store.write(outcome)
+            try:
+                store.write(outcome)
+            except StoreWriteError as exc:
+                stored = len(unique) - len(pending) + counts["done"] + counts["failed"]
+                raise UserError(
+                    f"{exc}; the sweep stopped with {stored} of its {len(unique)} runs stored "
+                    "(that run and the runs in flight are not); free disk space or make "
+                    f"{store.root} writable, then run the same command again to resume"
+                ) from None
             if outcome.ok:
                 counts["done"] += 1
             else:
@@ -190,6 +205,7 @@ def run_sweep(
             if on_outcome is not None:
                 on_outcome(outcome)
 
+        finished = False
         try:
             if pending:
                 if client is not None:
@@ -197,12 +213,22 @@ def run_sweep(
                 else:
                     n = min(workers or os.cpu_count() or 1, len(pending))
                     _run_local(pending, n, run_fn, max_tasks_per_child, record, timeout_s)
+            finished = True
         finally:
             if bar is not None:
                 bar.close()
             if own_client:
                 client.close()
-            store.consolidate()
+            try:
+                store.consolidate()
+            except StoreWriteError as exc:
+                # readers unify the schemas anyway; only a sweep that finished says so
+                if finished:
+                    raise UserError(
+                        f"{exc}; every run is stored, but the runs files could not be given "
+                        f"one schema; free disk space or make {store.root} writable and run "
+                        "the same command again (nothing is re-run)"
+                    ) from None
     return SweepSummary(
         out=store.root,
         total=len(unique),
@@ -415,7 +441,13 @@ class _exclusive:
             import fcntl
         except ImportError:  # not POSIX: no lock
             return self
-        self.fh = open(self.path, "a+")
+        try:
+            self.fh = open(self.path, "a+")
+        except OSError as exc:
+            raise UserError(
+                f"cannot create the lock file {self.path} ({exc.strerror or exc}); "
+                "make the store writable or choose another --out"
+            ) from None
         try:
             fcntl.flock(self.fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:

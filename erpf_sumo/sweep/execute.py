@@ -7,7 +7,9 @@ here, on the worker, so that the client only writes bytes to disk.
 
 The run function is injectable: any picklable callable ``run_fn(spec) -> result`` where
 ``result`` has ``summary`` (a JSON-able dict), ``steps`` (a DataFrame) and optionally
-``neighbours`` (a DataFrame or None); a result that also has ``steps_table`` /
+``neighbours`` (a DataFrame or None); a run whose function returns anything else (None, a
+string) is recorded as failed, and so is one whose function raises, whatever it raises
+(``SystemExit`` included) except ``KeyboardInterrupt``. A result that also has ``steps_table`` /
 ``neighbours_table`` (``pyarrow.Table``, as :class:`~erpf_sumo.sim.runner.RunResult` does)
 is encoded from those, without a pandas round trip. A spec may name its own (``RunSpec.runner``,
 ``MODULE:FUNCTION``, imported on the worker: e.g. ``ngsim_import.sweep:run_spec`` for NGSIM
@@ -27,7 +29,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
@@ -195,12 +197,18 @@ def execute_run(
             with _time_limit(timeout_s):
                 result = fn(spec)
             error = tb = None
-        except Exception as exc:  # every failure is recorded, none stops a sweep
+        except KeyboardInterrupt:  # the user stops the sweep
+            raise
+        except BaseException as exc:  # any other failure (SystemExit too) is recorded
             result = getattr(exc, "partial", None)  # SimulationError carries the partial log
             error = f"{type(exc).__name__}: {exc}"
             tb = traceback.format_exc()
             _close_libsumo_quietly()
     elapsed = time.perf_counter() - t0
+    if error is None:
+        error = _not_a_result(result)
+        if error is not None:
+            result = None
 
     row: dict[str, Any] = {}
     summary = getattr(result, "summary", None) if result is not None else None
@@ -233,6 +241,16 @@ def execute_run(
                 row["traceback"] = traceback.format_exc()
             steps = neighbours = None
     return RunOutcome(spec=spec, row=row, steps=steps, neighbours=neighbours)
+
+
+def _not_a_result(result: Any) -> str | None:
+    """Why ``result`` is not what a run function must return (None when it is)."""
+    if isinstance(getattr(result, "summary", None), Mapping) and (
+            hasattr(result, "steps") or hasattr(result, "steps_table")):
+        return None
+    what = "None" if result is None else f"a {type(result).__name__} ({str(result)[:60]!r})"
+    return (f"the runner returned {what}, not a result with .summary (a dict), .steps and "
+            "optionally .neighbours")
 
 
 def _encode_table(table: Any, spec: RunSpec) -> bytes | None:

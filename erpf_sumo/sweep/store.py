@@ -25,6 +25,7 @@ runs a damaged run of its matrix again; the report skips damaged files and names
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 from collections.abc import Iterable, Sequence
@@ -47,6 +48,9 @@ HEAD = ("run_key", "scenario", "controller", "seed", "param_hash", "overrides", 
         "error")
 TAIL = ("traceback", "elapsed_s", "host", "code", "logs")
 
+# Columns a runs file must have; a Parquet file in runs/ without them is not one.
+KEY_COLUMNS = ("run_key", "scenario", "controller", "seed", "run_status")
+
 # Columns that measure wall time, hence differ between two runs of one seed.
 TIMING_MARKERS = ("solve_time", "elapsed", "wall", "host")
 
@@ -67,8 +71,10 @@ class StoreScan:
         readable and complete.
     damaged : dict
         ``path -> reason`` (one line) of every file that cannot be read: a runs file or a
-        log that is truncated or not Parquet, a log with other rows than its run recorded,
-        or one its run did not write. The run key of a path is its stem.
+        log that is truncated or not Parquet, a runs file without the runs columns or with
+        a column whose type does not merge with the other runs files', a log with other
+        rows than its run recorded, or one its run did not write. The run key of a path is
+        its stem.
     """
 
     statuses: dict[str, str] = field(default_factory=dict)
@@ -103,8 +109,16 @@ class ResultStore:
             d = self.root / name
             if d.exists() and not d.is_dir():
                 raise UserError(f"{d} exists and is not a directory; choose another --out")
-            d.mkdir(parents=True, exist_ok=True)
-        self.remove_temporaries()
+            try:
+                d.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise UserError(f"cannot create the store folder {d} ({_os_reason(exc)}); "
+                                "choose another --out, a folder you can write to") from None
+        try:
+            self.remove_temporaries()
+        except OSError as exc:
+            raise UserError(f"cannot remove temporaries in {self.root} ({_os_reason(exc)}); "
+                            "make the store writable or choose another --out") from None
         return self
 
     def remove_temporaries(self) -> int:
@@ -132,17 +146,24 @@ class ResultStore:
     def scan(self) -> StoreScan:
         """Check every stored run's files by their Parquet footers (cheap: no data read).
 
-        A run is stored when its runs file is readable and each log its row records is
-        readable with the recorded number of rows where it is present (a log that is absent
-        is not damage: a store may be copied without its logs). Logs of rows written before
-        rows recorded their logs need only be readable.
+        A run is stored when its runs file is readable, has the runs columns with types
+        that merge with the other runs files' (:func:`_compatible`), and each log its row
+        records is readable with the recorded number of rows where it is present (a log
+        that is absent is not damage: a store may be copied without its logs). Logs of rows
+        written before rows recorded their logs need only be readable.
         """
         import pyarrow.parquet as pq
 
         scan = StoreScan()
+        schemas = {}
         for p in self.run_files():
             try:
-                names = pq.read_schema(p).names
+                schema = pq.read_schema(p)
+                names = schema.names
+                why = _not_runs_schema(schema)
+                if why is not None:
+                    scan.damaged[p] = why
+                    continue
                 cols = ["run_status"] + (["logs"] if "logs" in names else [])
                 t = pq.read_table(p, columns=cols)
                 status = str(t.column("run_status")[0].as_py())
@@ -150,6 +171,7 @@ class ResultStore:
             except Exception as exc:
                 scan.damaged[p] = _unreadable(exc)
                 continue
+            schemas[p] = schema
             recorded = _parse_logs(logs)
             bad = False
             for kind in LOG_KINDS:
@@ -159,11 +181,19 @@ class ResultStore:
                     bad = True
             if not bad:
                 scan.statuses[p.stem] = status
+        for p, why in _compatible(schemas)[1].items():
+            scan.damaged[p] = why
+            scan.statuses.pop(p.stem, None)
         return scan
 
     # ----------------------------------------------------------------- writing
     def write(self, outcome: RunOutcome) -> None:
-        """Store one run: logs first, then its row (each file atomically)."""
+        """Store one run: logs first, then its row (each file atomically).
+
+        A file that cannot be written (a full disk, no permission) raises
+        :class:`StoreWriteError` naming it; the run's row is then not written, so the run
+        is not stored and a later sweep runs it again.
+        """
         key = outcome.spec.key
         written = []
         for kind, blob in (("steps", outcome.steps), ("neighbours", outcome.neighbours)):
@@ -172,17 +202,23 @@ class ResultStore:
                 path.unlink(missing_ok=True)  # no stale log from an earlier attempt
             else:
                 written.append(f"{kind}={_blob_rows(blob)}")
-                _atomic_write(path, blob)
+                self._write_file(path, blob)
         table = self._row_table({**outcome.row, "logs": ";".join(written)})
         import pyarrow.parquet as pq
 
         buf = io.BytesIO()
         pq.write_table(table, buf)
-        _atomic_write(self.runs_dir / f"{key}.parquet", buf.getvalue())
+        self._write_file(self.runs_dir / f"{key}.parquet", buf.getvalue())
+
+    def _write_file(self, path: Path, blob: bytes) -> None:
+        try:
+            _atomic_write(path, blob)
+        except OSError as exc:
+            raise StoreWriteError(path, exc) from exc
 
     def _known_schema(self) -> pa.Schema | None:
         if self._schema is None:
-            schemas = _schemas(self.run_files()[:50])  # enough to see every summary column
+            schemas = _runs_schemas(self.run_files()[:50])  # enough to see every summary column
             if schemas:
                 self._schema = _unify(list(schemas.values()))
         return self._schema
@@ -223,11 +259,11 @@ class ResultStore:
         may be all-null in one run and typed in another. Parquet dataset readers take the
         schema of one file, so after this every runs file has the same schema and
         ``pandas.read_parquet(DIR / "runs")`` returns every column. Returns the number of
-        files rewritten.
+        files rewritten. Raises :class:`StoreWriteError` when a file cannot be rewritten.
         """
         import pyarrow.parquet as pq
 
-        schemas = _schemas(self.run_files())  # an unreadable file is left as it is
+        schemas = _runs_schemas(self.run_files())  # an unreadable or foreign file is left as is
         if not schemas:
             return 0
         target = _order(_unify(list(schemas.values())))
@@ -238,7 +274,7 @@ class ResultStore:
             table = _conform(pq.read_table(p), target)
             buf = io.BytesIO()
             pq.write_table(table, buf)
-            _atomic_write(p, buf.getvalue())
+            self._write_file(p, buf.getvalue())
             n += 1
         self._schema = target
         return n
@@ -247,12 +283,13 @@ class ResultStore:
     def load_runs(self) -> pd.DataFrame:
         """All readable runs files, one row each (schemas unified).
 
-        Runs files that cannot be read are left out; :meth:`scan` names them.
+        Runs files that cannot be read, that lack the runs columns or whose column types do
+        not merge with the others' are left out; :meth:`scan` names them.
         """
         import pandas as pd
         import pyarrow.parquet as pq
 
-        schemas = _schemas(self.run_files())
+        schemas = _runs_schemas(self.run_files())
         files = list(schemas)
         if not files:
             return pd.DataFrame(columns=list(HEAD + TAIL))
@@ -315,6 +352,29 @@ class ResultStore:
         return pa.concat_tables([_conform(t, target) for t in tables]).to_pandas()
 
 
+class StoreWriteError(UserError):
+    """A file of the store could not be written (a full disk, no permission).
+
+    Attributes
+    ----------
+    path : Path
+        The file that was being written.
+    os_error : OSError
+    """
+
+    def __init__(self, path: Path, os_error: OSError) -> None:
+        self.path = path
+        self.os_error = os_error
+        super().__init__(f"writing {path} failed ({_os_reason(os_error)})")
+
+
+def _os_reason(exc: OSError) -> str:
+    """``[Errno 28] No space left on device`` without the file name."""
+    if exc.strerror:
+        return f"[Errno {exc.errno}] {exc.strerror}" if exc.errno is not None else exc.strerror
+    return str(exc) or type(exc).__name__
+
+
 def _unreadable(exc: BaseException) -> str:
     """One line saying why a Parquet file cannot be read."""
     text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -334,6 +394,67 @@ def _schemas(files: Iterable[Path]) -> dict[Path, pa.Schema]:
         except Exception:  # reported by scan(); readers skip it
             continue
     return out
+
+
+def _runs_schemas(files: Iterable[Path]) -> dict[Path, pa.Schema]:
+    """The schemas of the runs files among ``files`` that can be read together."""
+    return _compatible(_schemas(files))[0]
+
+
+def _not_runs_schema(schema: pa.Schema) -> str | None:
+    """Why a file with ``schema`` is not a runs file (None when it is one)."""
+    missing = [c for c in KEY_COLUMNS if c not in schema.names]
+    if not missing:
+        return None
+    return (f"not a runs file (no column {', '.join(missing)}; a file of another kind "
+            "copied into runs/?)")
+
+
+def _compatible(schemas: dict[Path, pa.Schema]) -> tuple[dict[Path, pa.Schema], dict[Path, str]]:
+    """Split runs files into those whose schemas unify and the others, with why.
+
+    Files without the runs columns are refused. The others are unified in order of how
+    many files share a schema (most first; on a tie, the first file by name first), so a
+    file whose column has a type that cannot be merged (a string among numbers) is the one
+    refused, not the many that agree.
+    """
+    import pyarrow as pa
+
+    bad: dict[Path, str] = {}
+    groups: dict[tuple, list[Path]] = {}
+    for p, s in schemas.items():
+        why = _not_runs_schema(s)
+        if why is not None:
+            bad[p] = why
+            continue
+        groups.setdefault(tuple((f.name, str(f.type)) for f in s), []).append(p)
+    target = None
+    for sig in sorted(groups, key=lambda g: -len(groups[g])):  # sorted() is stable
+        paths = groups[sig]
+        s = schemas[paths[0]]
+        try:
+            target = s.remove_metadata() if target is None else _unify([target, s])
+        except (pa.ArrowTypeError, pa.ArrowInvalid, pa.ArrowNotImplementedError) as exc:
+            bad.update(dict.fromkeys(paths, _type_conflict(target, s, exc)))
+    good = {p: s for p, s in schemas.items() if p not in bad}
+    return good, bad
+
+
+def _type_conflict(target: pa.Schema, schema: pa.Schema, exc: Exception) -> str:
+    """One line naming the column of ``schema`` whose type does not merge with ``target``."""
+    import pyarrow as pa
+
+    for f in schema:
+        if f.name not in target.names:
+            continue
+        other = target.field(f.name)
+        try:
+            _unify([pa.schema([other]), pa.schema([f])])
+        except (pa.ArrowTypeError, pa.ArrowInvalid, pa.ArrowNotImplementedError):
+            return (f"column {f.name} is {f.type}, in the other runs files it is {other.type}, "
+                    "so it cannot be read with them")
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return f"its columns cannot be read with the other runs files' ({text[:160]})"
 
 
 def _blob_rows(blob: bytes) -> int:
@@ -383,11 +504,16 @@ def _check_log(path: Path, recorded: dict[str, int] | None) -> str | None:
 def _atomic_write(path: Path, blob: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(blob)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(blob)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError:  # a full disk: no half-written temporary is left behind
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise
 
 
 def _unify(schemas: list[pa.Schema]) -> pa.Schema:
@@ -419,4 +545,4 @@ def _conform(table: pa.Table, target: pa.Schema) -> pa.Table:
     return pa.Table.from_arrays(cols, schema=target)
 
 
-__all__ = ["FAILED", "OK", "ResultStore", "StoreScan", "is_timing_column"]
+__all__ = ["FAILED", "OK", "ResultStore", "StoreScan", "StoreWriteError", "is_timing_column"]

@@ -8,6 +8,8 @@ are part of the run key like any other parameter:
 - ``fake.fail_seed=K``    raise for seed K while the file ``fake.marker`` exists
 - ``fake.crash_seed=K``   kill the worker process (os._exit) for seed K while the marker exists
 - ``fake.hang_seed=K``    sleep 60 s for seed K (a hung run)
+- ``fake.exit_seed=K``    raise SystemExit(3) for seed K
+- ``fake.returns=WHAT``   return None (``none``) or a string (``text``) instead of a result
 """
 
 from __future__ import annotations
@@ -80,7 +82,7 @@ def _result(spec) -> FakeResult:
     return FakeResult(summary, steps, neighbours)
 
 
-def fake_run(spec) -> FakeResult:
+def fake_run(spec) -> FakeResult | str | None:
     opts = dict(spec.overrides)
     if "fake.pid_dir" in opts:  # which processes ran runs (for the tests of stopping)
         (Path(opts["fake.pid_dir"]) / str(os.getpid())).touch()
@@ -88,6 +90,10 @@ def fake_run(spec) -> FakeResult:
         time.sleep(float(opts["fake.sleep_s"]))
     if opts.get("fake.hang_seed") == str(spec.seed):
         time.sleep(60.0)
+    if opts.get("fake.exit_seed") == str(spec.seed):
+        raise SystemExit(3)
+    if opts.get("fake.returns") in ("none", "text"):
+        return None if opts["fake.returns"] == "none" else "done"
     armed = "fake.marker" in opts and Path(opts["fake.marker"]).exists()
     if armed and opts.get("fake.crash_seed") == str(spec.seed):
         os._exit(3)

@@ -7,15 +7,19 @@ Most cases use the deterministic fake run function of ``sweep_fakes`` through th
 
 from __future__ import annotations
 
+import errno
 import os
 from pathlib import Path
 
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from sweep_fakes import N_STEPS, expected_summary, fake_run
 
+import erpf_sumo.sweep.store as store_mod
 from erpf_sumo.cli import main as cli_main
+from erpf_sumo.sweep.cli import MAX_RUNS
 from erpf_sumo.sweep.execute import execute_run
 from erpf_sumo.sweep.spec import RunSpec, build_matrix
 from erpf_sumo.sweep.store import ResultStore
@@ -73,6 +77,99 @@ def test_out_in_a_read_only_folder_is_refused_before_any_run(tmp_path, capsys,
         ro.chmod(0o755)
 
 
+def test_out_that_cannot_be_created_is_one_line(capsys) -> None:
+    # Linux's /proc takes no new folders, not even from root (for whom os.access says
+    # writable)
+    code, out, err = _sweep(capsys, Path("/proc/erpf-sumo-no-such/store"))
+    assert code == 2 and out == ""
+    assert "/proc" in _error_line(err)
+    assert not Path("/proc/erpf-sumo-no-such").exists()
+
+
+def test_dry_run_reads_a_read_only_store(tmp_path, capsys, monkeypatch) -> None:
+    store = tmp_path / "store"
+    assert _sweep(capsys, store)[0] == 0
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: (
+        False if Path(p) == store and mode & os.W_OK else real_access(p, mode, **kw)))
+    store.chmod(0o555)
+    try:
+        code = cli_main(["sweep", *FAKE, "--seeds", "3", "--out", str(store), "--dry-run"])
+        cap = capsys.readouterr()
+        assert code == 0, cap.err
+        assert "3 runs (1 scenarios x 1 controllers x 3 seeds): 2 stored, 0 stored as failed, " \
+               "1 to run" in cap.out
+        code, _, err = _sweep(capsys, store, "--seeds", "3")  # a real sweep still refuses it
+        assert code == 2 and "is not writable" in _error_line(err)
+    finally:
+        store.chmod(0o755)
+
+
+# ---------------------------------------------------------------------- store writes failing
+def _fail_writes_from(monkeypatch, n: int, how: str) -> list[Path]:
+    """Make the store's writes fail from the ``n``-th file on (a disk that fills up, or a
+    folder made read-only); returns the paths of the attempts that failed."""
+    real_fsync, real_write = os.fsync, store_mod._atomic_write
+    calls, failed = [0], []
+
+    def fsync(fd: int) -> None:  # the real write, with the disk full when it is flushed
+        calls[0] += 1
+        if calls[0] >= n:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real_fsync(fd)
+
+    def atomic_write(path: Path, blob: bytes) -> None:
+        calls[0] += 1
+        if calls[0] >= n:
+            failed.append(path)
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path))
+        real_write(path, blob)
+
+    if how == "full":
+        monkeypatch.setattr(os, "fsync", fsync)
+    else:
+        monkeypatch.setattr(store_mod, "_atomic_write", atomic_write)
+    return failed
+
+
+@pytest.mark.parametrize(("how", "reason"), [("full", "[Errno 28] No space left on device"),
+                                             ("denied", "[Errno 13] Permission denied")])
+def test_a_store_write_failing_mid_sweep_stops_and_keeps_the_stored_runs(
+        tmp_path, capsys, monkeypatch, how, reason) -> None:
+    store = tmp_path / "store"
+    assert _sweep(capsys, store)[0] == 0
+    before = {p: p.read_bytes() for p in store.glob("*/*.parquet")}
+    # each run writes 3 files (steps, neighbours, then its row): the 2nd new run's row fails
+    _fail_writes_from(monkeypatch, 6, how)
+    code, out, err = _sweep(capsys, store, "--seeds", "6", "--workers", "2")
+    assert code == 2 and out == ""
+    line = _error_line(err)
+    assert f"writing {store}/runs/" in line and f".parquet failed ({reason})" in line
+    assert "the sweep stopped with 3 of its 6 runs stored" in line
+    assert "free disk space or make" in line and "run the same command again to resume" in line
+    assert {p: p.read_bytes() for p in before} == before
+    statuses = ResultStore(store).scan().statuses
+    assert len(statuses) == 3 and set(statuses.values()) == {"ok"}
+    assert not list(store.glob("*/.*.tmp"))  # no half-written temporary is left
+
+    monkeypatch.undo()
+    code, out, _ = _sweep(capsys, store, "--seeds", "6")
+    assert code == 0
+    assert "6 runs: 3 already stored, 3 done, 0 failed" in out
+    assert {p: p.read_bytes() for p in before} == before
+
+
+def test_store_write_names_the_file_that_failed(tmp_path, monkeypatch) -> None:
+    store = ResultStore(tmp_path).open()
+    failed = _fail_writes_from(monkeypatch, 3, "denied")
+    spec = RunSpec("lane_change", "mpc", 0)
+    with pytest.raises(store_mod.StoreWriteError) as exc:
+        store.write(execute_run(spec, fake_run))
+    assert exc.value.path == store.runs_dir / f"{spec.key}.parquet" == failed[0]
+    assert str(exc.value) == (f"writing {exc.value.path} failed ([Errno 13] Permission denied)")
+    assert store.scan().statuses == {}  # the logs were written, the row was not: not stored
+
+
 # ---------------------------------------------------------------------- seeds
 @pytest.mark.parametrize(("args", "message"), [
     (["--seed-range", "2147483647:2147483649"],
@@ -89,6 +186,30 @@ def test_seeds_outside_sumo_range_are_refused_up_front(tmp_path, capsys, args, m
     assert code == 2
     assert message in _error_line(err)
     assert not out.exists()  # nothing stored, not even as failed runs
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--seeds", "100000000"], "this sweep would be 100,000,000 runs (1 scenarios x 1 "
+     "controllers x 100000000 seeds); one sweep is at most 1,000,000 runs: give fewer seeds, "
+     "or split it with --seed-range into several sweeps into the same --out"),
+    (["--seed-range", "0:2147483648"], "this sweep would be 2,147,483,648 runs"),
+    (["--seeds", "400000", "--vary", "k=1,2,3"],
+     "1,200,000 runs (1 scenarios x 1 controllers x 400000 seeds x 3 parameter sets)"),
+])
+def test_a_matrix_over_the_run_limit_is_refused_up_front(tmp_path, capsys, args,
+                                                         message) -> None:
+    out = tmp_path / "store"
+    code = cli_main(["sweep", *FAKE, *args, "--out", str(out), "--dry-run"])
+    assert code == 2
+    assert message in _error_line(capsys.readouterr().err)
+    assert not out.exists()
+
+
+def test_the_run_limit_is_in_the_help(capsys) -> None:
+    assert MAX_RUNS == 1_000_000
+    with pytest.raises(SystemExit):
+        cli_main(["sweep", "--help"])
+    assert "one sweep is at most 1,000,000 runs" in " ".join(capsys.readouterr().out.split())
 
 
 def test_the_largest_seed_runs(tmp_path, capsys) -> None:
@@ -256,6 +377,64 @@ def _raise(spec):
     raise RuntimeError("boom")
 
 
+# ---------------------------------------------------------------------- run functions
+def test_a_run_function_raising_system_exit_is_stored_as_failed(tmp_path, capsys) -> None:
+    store = tmp_path / "store"
+    code, out, _ = _sweep(capsys, store, "--set", "fake.exit_seed=1")
+    assert code == 1  # a sweep with failed runs
+    assert "2 runs: 0 already stored, 1 done, 1 failed" in out
+    runs = pd.read_parquet(store / "runs").set_index("seed")
+    assert runs.at[0, "run_status"] == "ok"
+    assert runs.at[1, "run_status"] == "failed" and runs.at[1, "error"] == "SystemExit: 3"
+    assert "raise SystemExit(3)" in runs.at[1, "traceback"]
+    assert f"{runs.at[1, 'run_key']}: SystemExit: 3" in out
+
+
+def test_execute_run_records_base_exceptions_but_not_a_keyboard_interrupt() -> None:
+    spec = RunSpec("lane_change", "mpc", 0)
+
+    def exits(spec):
+        raise SystemExit("stopped")
+
+    def interrupted(spec):
+        raise KeyboardInterrupt
+
+    outcome = execute_run(spec, exits)
+    assert not outcome.ok and outcome.row["error"] == "SystemExit: stopped"
+    with pytest.raises(KeyboardInterrupt):
+        execute_run(spec, interrupted)
+
+
+@pytest.mark.parametrize(("returns", "what"), [("none", "None"), ("text", "a str ('done')")])
+def test_a_run_function_returning_no_result_is_stored_as_failed(tmp_path, capsys, returns,
+                                                                what) -> None:
+    store = tmp_path / "store"
+    code, out, _ = _sweep(capsys, store, "--set", f"fake.returns={returns}")
+    assert code == 1
+    assert "2 runs: 0 already stored, 0 done, 2 failed" in out
+    runs = pd.read_parquet(store / "runs")
+    assert (runs["run_status"] == "failed").all()
+    assert (runs["error"] == f"the runner returned {what}, not a result with .summary (a dict), "
+            ".steps and optionally .neighbours").all()
+    assert not list((store / "steps").iterdir()) and not list((store / "neighbours").iterdir())
+
+
+def test_a_result_without_a_summary_dict_is_a_failed_run() -> None:
+    class NoSteps:
+        summary = {"collisions": 0}
+
+    class NotADict:
+        summary = "ok"
+        steps = None
+
+    spec = RunSpec("lane_change", "mpc", 0)
+    for result, what in ((NoSteps(), "a NoSteps"), (NotADict(), "a NotADict")):
+        outcome = execute_run(spec, lambda s, r=result: r)
+        assert not outcome.ok
+        assert outcome.row["error"].startswith(f"the runner returned {what} (")
+    assert execute_run(spec, fake_run).ok
+
+
 # ---------------------------------------------------------------------- report
 @pytest.mark.parametrize(("how", "runs_in_table"), [("runs", 1), ("steps", 2),
                                                     ("neighbours", 2)])
@@ -292,6 +471,88 @@ def test_report_with_no_readable_run_is_one_line(tmp_path, capsys) -> None:
     assert "none of the 2 runs files in" in line
     assert "not a complete Parquet file (truncated or overwritten)" in line
     assert not (store / "report.md").exists()
+
+
+def test_report_skips_a_foreign_file_in_runs(tmp_path, capsys) -> None:
+    store = tmp_path / "store"
+    assert _sweep(capsys, store)[0] == 0
+    stray = store / "runs" / "stray.parquet"  # a steps log copied into runs/
+    stray.write_bytes((store / "steps" / f"{KEY0}.parquet").read_bytes())
+    kept = stray.read_bytes()
+
+    code = cli_main(["report", str(store)])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    assert "report: skipped 1 unreadable file(s) of the store" in cap.err
+    assert "  runs/stray.parquet: not a runs file (no column run_status; " in cap.err
+    assert "| `runs/stray.parquet` | not a runs file" in (store / "report.md").read_text()
+    assert pd.read_csv(store / "stats.csv")["runs"].tolist() == [2]
+    # the sweep neither counts it nor rewrites it when it unifies the runs files
+    code, out, _ = _sweep(capsys, store)
+    assert code == 0 and "2 runs: 2 already stored, 0 done" in out
+    assert stray.read_bytes() == kept
+    assert len(ResultStore(store).load_runs()) == 2
+
+
+def test_report_lists_a_failed_run_with_an_empty_error(tmp_path, capsys) -> None:
+    store = tmp_path / "store"
+    marker = tmp_path / "armed"
+    marker.touch()
+    fail = ["--set", "fake.fail_seed=1", "--set", f"fake.marker={marker}"]
+    assert _sweep(capsys, store, *fail)[0] == 1
+    path = next(p for p in (store / "runs").iterdir()
+                if pq.read_table(p)["run_status"][0].as_py() == "failed")
+    t = pq.read_table(path)
+    i = t.column_names.index("error")
+    pq.write_table(t.set_column(i, t.field(i), pa.array([""], t.field(i).type)), path)
+
+    code = cli_main(["report", str(store)])
+    assert code == 0, capsys.readouterr().err
+    assert f"| `{path.stem}` | (no error recorded) |" in (store / "report.md").read_text()
+
+
+def test_report_skips_a_runs_file_with_a_column_of_another_type(tmp_path, capsys) -> None:
+    store = tmp_path / "store"
+    assert cli_main(["sweep", *FAKE, "--seeds", "3", "--out", str(store)]) == 0
+    path = store / "runs" / f"{KEY0}.parquet"  # first by name: the two others outvote it
+    t = pq.read_table(path)
+    i = t.column_names.index("min_clearance_m")
+    pq.write_table(t.set_column(i, "min_clearance_m", t.column(i).cast(pa.string())), path)
+    reason = ("column min_clearance_m is string, in the other runs files it is double, so it "
+              "cannot be read with them")
+
+    code = cli_main(["report", str(store)])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    assert f"  runs/{KEY0}.parquet: {reason}" in cap.err
+    assert f"| `runs/{KEY0}.parquet` | {reason} |" in (store / "report.md").read_text()
+    assert pd.read_csv(store / "stats.csv")["runs"].tolist() == [2]
+    # the sweep redoes that run, as it does a truncated one
+    code = cli_main(["sweep", *FAKE, "--seeds", "3", "--out", str(store)])
+    cap = capsys.readouterr()
+    assert code == 0 and "3 runs: 2 already stored, 1 done, 0 failed" in cap.out
+    assert f"runs/{KEY0}.parquet: {reason}" in cap.err
+    assert pd.read_parquet(store / "runs")["min_clearance_m"].dtype == "float64"
+
+
+@pytest.mark.parametrize(("name", "kind"), [("figures", "file"), ("report.md", "folder"),
+                                            ("stats.csv", "folder")])
+def test_report_with_a_path_in_the_way_is_one_line(tmp_path, capsys, name, kind) -> None:
+    store = tmp_path / "store"
+    assert _sweep(capsys, store)[0] == 0
+    in_the_way = store / name
+    if kind == "file":
+        in_the_way.write_text("x\n")
+    else:
+        in_the_way.mkdir()
+    kept = {p: p.read_bytes() for p in store.glob("*/*.parquet")}
+    assert cli_main(["report", str(store)]) == 2
+    line = _error_line(capsys.readouterr().err, "report")
+    assert f"{in_the_way} is in the way: it is a {kind}" in line
+    assert "move or delete it" in line
+    assert (in_the_way.read_text() == "x\n") if kind == "file" else in_the_way.is_dir()
+    assert {p: p.read_bytes() for p in kept} == kept
+    assert not (store / "stats.csv").is_file() and not (store / "report.md").is_file()
 
 
 @pytest.mark.parametrize("seed", ["-1", "2147483648"])
