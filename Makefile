@@ -50,8 +50,9 @@ setup: $(STAMP)
 run: $(STAMP)
 	$(VENV)/bin/erpf-sumo run $(SCENARIO) --out $(OUT)/run
 
+# The tests in one process per core (pytest-xdist); each SUMO run is its own process anyway.
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check erpf_sumo ngsim_import tests bench examples setup.py
