@@ -156,6 +156,8 @@ def handle(args: argparse.Namespace) -> int:
 
         for values in product(*vary.values()):
             _check_overrides({**overrides, **dict(zip(vary, values, strict=True))}, controllers)
+        if ngsim is None:
+            _check_scenario_files(scenarios, configs)
     try:
         if ngsim is not None:
             specs = _ngsim_specs(args, controllers, list(seeds), overrides, sumo_args)
@@ -353,6 +355,21 @@ def _scenarios(names: list[str] | None) -> tuple[list[str], dict[str, str]]:
     if len(set(out)) != len(out):
         raise UserError(f"--scenarios names a scenario twice: {out}")
     return out, configs
+
+
+def _check_scenario_files(scenarios: list[str], configs: dict[str, str]) -> None:
+    """Each scenario's config, route files and net as the runner reads them before SUMO
+    starts (:func:`erpf_sumo.sim.scenario.read_scenario`), so that a malformed or missing
+    file is one error before anything runs, not a failed run per controller and seed."""
+    from erpf_sumo.scenarios import resolve_config
+    from erpf_sumo.sim.scenario import read_scenario
+
+    for name in scenarios:
+        config = configs.get(name) or resolve_config(name)
+        try:
+            read_scenario(config)
+        except UserError as exc:
+            raise UserError(f"--scenarios {name}: {exc}") from None
 
 
 def _controllers(names: list[str] | None) -> list[str]:

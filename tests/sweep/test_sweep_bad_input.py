@@ -603,3 +603,36 @@ def test_report_on_a_folder_without_runs_is_one_line(tmp_path, capsys, kind) -> 
     line = _error_line(capsys.readouterr().err, "report")
     assert f"{target} holds no runs (no {target}/runs/*.parquet)" in line
     assert (target.read_text() == "not a store\n") if kind == "file" else not target.exists()
+
+
+@pytest.mark.parametrize("damage", ["route file", "net missing"])
+def test_a_scenario_file_that_cannot_be_read_stops_the_sweep_before_any_run(
+        tmp_path, capsys, damage) -> None:
+    import shutil
+
+    from erpf_sumo.sim.scenario import read_scenario
+
+    repo = Path(__file__).resolve().parents[2]
+    nets, routes = tmp_path / "nets", tmp_path / "routes"  # the config's ../routes layout
+    nets.mkdir()
+    routes.mkdir()
+    cfg = nets / "hw.sumocfg"
+    shutil.copy(repo / "sumo_nets" / "highway3.sumocfg", cfg)
+    shutil.copy(repo / "sumo_nets" / "road3.net.xml", nets / "road3.net.xml")
+    route = routes / "highway3.rou.xml"
+    shutil.copy(repo / "routes" / "highway3.rou.xml", route)
+    read_scenario(cfg)  # the copy is a valid scenario
+    if damage == "route file":
+        route.write_text(route.read_text()[:300])  # cut mid-element
+        want = "highway3.rou.xml: malformed XML at line"
+    else:
+        (nets / "road3.net.xml").unlink()
+        want = "road3.net.xml' not found"
+    store = tmp_path / "store"
+    code = cli_main(["sweep", "--scenarios", str(cfg), "--controllers", "erpf", "mpc",
+                     "--seeds", "3", "--end", "1", "--no-progress", "--out", str(store)])
+    line = _error_line(capsys.readouterr().err)
+    assert code == 2
+    assert line.startswith("erpf-sumo sweep: error: --scenarios hw: ")
+    assert want in line
+    assert not any((store / "runs").glob("*.parquet"))  # nothing ran
