@@ -644,7 +644,14 @@ def _footprints_at(rec: Recorded, tau: float, skip: int) -> tuple[FloatArray, ..
 def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
                  entry: float) -> float | None:
     """The ego's front position [m] at ``tau`` for vehicle index ``i`` (behind it, or in its
-    place), or None where the ego does not fit there.
+    place), or None where the ego does not fit there (:func:`_fit_at`)."""
+    return _fit_at(rec, i, tau, replace, gap, entry)[0]
+
+
+def _fit_at(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
+            entry: float) -> tuple[float | None, str]:
+    """(the ego's front position [m] at ``tau`` for vehicle index ``i``, behind it or in its
+    place, "") where the ego fits there, else (None, why it does not).
 
     Behind a leader the ego keeps ``gap`` m to the vehicle directly ahead of it in the
     leader's lane (the leader, or the last recorded vehicle between). It fits when the
@@ -658,7 +665,7 @@ def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
     lane = int(rec.lane_id[sl][min(np.searchsorted(rec.t[sl], tau - 1e-9),
                                    sl.stop - sl.start - 1)])
     if lane > N_MAIN or y < 0.0:
-        return None
+        return None, f"the vehicle is on the on-ramp (NGSIM lane {lane})"
     y_c = (N_MAIN - lane + 0.5) * LANE_WIDTH
     cx, cy, h, length, width, vx = _footprints_at(rec, tau, i)
     lane_mates = np.abs(cy - y_c) < 0.5 * (EGO_WIDTH + width)  # in the ego's lane
@@ -678,20 +685,26 @@ def _start_front(rec: Recorded, i: int, tau: float, replace: bool, gap: float,
                 front = ahead_rear - min(gap, 0.5 * (space - EGO_LENGTH))
                 break
             ahead_rear = min(ahead_rear, rears[f]) if np.isfinite(f) else ahead_rear
-    if front - EGO_LENGTH < max(entry, 0.0) or front < EGO_LENGTH:
-        return None
+    rear = front - EGO_LENGTH
+    if rear < max(entry, 0.0):
+        where = (f"where recorded vehicles enter the section ({entry:.1f} m)" if entry > 0.0
+                 else "the section's start (0 m)")
+        return None, f"its rear would be at {rear:.1f} m, before {where}"
     if cx.size:
         ego = (front - 0.5 * EGO_LENGTH, y_c, 0.0, EGO_LENGTH, EGO_WIDTH)
-        if float(geometry.clearance(ego, cx, cy, h, length, width).min()) < START_CLEARANCE:
-            return None
+        clr = geometry.clearance(ego, cx, cy, h, length, width)
+        if float(clr.min()) < START_CLEARANCE:
+            return None, (f"it would be {float(clr.min()):.2f} m from a recorded vehicle "
+                          f"(at least {START_CLEARANCE:g} m needed)")
         v0 = math.hypot(vx_i, vy_i)
         dx = cx - (front - 0.5 * EGO_LENGTH)
         bumper = np.abs(dx) - 0.5 * (EGO_LENGTH + length)  # bumper-to-bumper gaps
         closing = np.where(dx >= 0.0, v0 - vx, vx - v0)
         if np.any(lane_mates & (bumper - np.maximum(closing, 0.0) * START_HORIZON
                                 < START_CLEARANCE)):
-            return None
-    return float(front)
+            return None, (f"a recorded vehicle in its lane would close to within "
+                          f"{START_CLEARANCE:g} m of it within {START_HORIZON:g} s")
+    return float(front), ""
 
 
 def _first_fit(rec: Recorded, i: int, replace: bool, gap: float
@@ -776,7 +789,7 @@ def plan_replay(cfg: ReplayConfig) -> ReplayPlan:
     v0 = float(max(np.hypot(vx, vy), 0.0))
     v_mean = float(np.mean(np.hypot(rec.vx[sl], rec.vy[sl])))
     # where the search found room (the reloaded window lacks the samples before its start)
-    spot = fit[1] if fit is not None else _start_front(
+    spot, why = (fit[1], "") if fit is not None else _fit_at(
         rec, ai, TAU0, replace, cfg.gap, entry_front(rec, skip=ai if replace else None))
     if replace:
         leader = cfg.leader if cfg.leader is not None else _leader_ahead(rec, ai, TAU0, lane)
@@ -788,13 +801,11 @@ def plan_replay(cfg: ReplayConfig) -> ReplayPlan:
         v_ref = cfg.v_ref if cfg.v_ref is not None else max(1.5 * v_mean, v_mean + 3.0)
     if spot is None:
         where = "in the place of" if replace else "behind"
+        gap = "" if replace else f" with --gap {cfg.gap:g}"
         raise UserError(
-            f"the ego does not fit {where} vehicle {anchor} at the window start (its rear is "
-            f"at {x - rec.length[ai]:.1f} m of the section; the ego's rear must be "
-            f"{max(entry_front(rec, skip=ai if replace else None), 0.0):.1f} m or more into "
-            f"it, beyond where recorded vehicles enter, and {START_CLEARANCE:g} m from every "
-            "recorded vehicle); start the window later, or leave out --window (the replay then "
-            "starts when the ego fits)" + ("" if replace else " or reduce --gap")
+            f"the ego does not fit {where} vehicle {anchor} at the window start{gap}: {why}; "
+            "start the window later, or leave out --window (the replay then starts when the "
+            "ego fits)" + ("" if replace else ", or reduce --gap")
         )
     ego_front = spot
     params: dict[str, str] = {

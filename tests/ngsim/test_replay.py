@@ -123,10 +123,11 @@ def test_replay_bad_input(truck_dataset: Path, tmp_path: Path) -> None:
         r"there: 36",
     ):
         run_replay(ReplayConfig(truck_dataset, tmp_path, leader=99))
-    # With a window, the ego must fit behind the leader at its start (0.1 s: rear at 15.8 m).
+    # With a window, the ego must fit behind the leader at its start (0.1 s: the leader's
+    # rear at 15.8 m, so 15 m behind it the ego's 5 m reach back to 15.8 - 15 - 5 = -4.2 m).
     with pytest.raises(UserError, match=r"the ego does not fit behind vehicle 36 at the "
-                       r"window start \(its rear is at 15.8 m of the section; the ego's rear "
-                       r"must be 0.0 m or more into it"):
+                       r"window start with --gap 15: its rear would be at -4.2 m, before "
+                       r"the section's start \(0 m\); start the window later"):
         run_replay(ReplayConfig(truck_dataset, tmp_path, leader=36, gap=15.0, window=(0, 20)))
     with pytest.raises(UserError, match=r"the ego never fits 600 m behind it while vehicle 36 "
                        r"is on the mainline"):

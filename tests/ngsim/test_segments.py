@@ -96,7 +96,9 @@ def test_the_printed_replay_is_the_sweeps_and_is_accepted(
     # replay with the segment's own window is refused, as the sweep's start shows.
     seg = dataset_segments(str(derived_dataset))
     assert (int(seg.vehicle_id[0]), seg.side[0], seg.t_start[0]) == (1, "left", 4.5)
-    with pytest.raises(UserError, match="the ego does not fit behind vehicle 1 at the window"):
+    with pytest.raises(UserError, match=r"the ego does not fit behind vehicle 1 at the window "
+                       r"start with --gap 15: its rear would be at 23.5 m, before where "
+                       r"recorded vehicles enter the section \(26.6 m\)"):
         plan_replay(ReplayConfig(data=derived_dataset, out=tmp_path, leader=1,
                                  window=(4.5, 10.5)))
     argv = _hint(derived_dataset, capsys)
