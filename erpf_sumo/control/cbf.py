@@ -53,10 +53,9 @@ from numpy.typing import NDArray
 from erpf_sumo.control.base import Command, Observation
 from erpf_sumo.control.mpc import RiskEvaluator, RiskMPC, StepProblem
 from erpf_sumo.control.params import CBFParams, MPCParams
-from erpf_sumo.control.qp import INF
+from erpf_sumo.control.qp import INF, solved
 
 FloatArray = NDArray[np.float64]
-_SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
 W_F = 1e4
 W_R = 1e2
 REAR_SLACK = float(np.sqrt(W_F / W_R))
@@ -244,7 +243,7 @@ class CBFController:
             self._solver.update(q=q, l=l_all, u=u_all, Ax=Ax)
         res = self._solver.solve(raise_error=False)
         self.osqp_s += perf_counter() - t_osqp
-        ok = int(res.info.status_val) == _SOLVED
+        ok = solved(res.info)
         info["cbf_status"] = str(res.info.status)
         if not ok:
             return False, u_nom, info, int(res.info.iter)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import osqp
@@ -31,6 +32,17 @@ from erpf_sumo.control.params import MPCParams
 FloatArray = NDArray[np.float64]
 INF = 1e30
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+_SIGINT = int(osqp.SolverStatus.OSQP_SIGINT)
+
+
+def solved(info: Any) -> bool:
+    """Whether OSQP's ``info`` says solved. A solve that a Ctrl-C stopped raises
+    KeyboardInterrupt here: OSQP takes SIGINT for itself during a solve and only returns a
+    status, which would otherwise look like a failed QP and be driven on from."""
+    status = int(info.status_val)
+    if status == _SIGINT:
+        raise KeyboardInterrupt("OSQP was interrupted (Ctrl-C)")
+    return status == _SOLVED
 
 
 @dataclass
@@ -178,7 +190,7 @@ class _Base:
             info, x = core.info, core.solution.x
         self.osqp_s += time.perf_counter() - t0
         self._first = False
-        ok = int(info.status_val) == _SOLVED
+        ok = solved(info)
         return np.array(x), ok, str(info.status), int(info.iter)
 
 

@@ -62,8 +62,6 @@ __all__ = ["RunConfig", "RunResult", "SimContext", "SimulationError", "Simulatio
 _END_MARGIN = 1.0  # [m] the ego may not get closer than this to the end of its route
 _DEFAULT_END = 20.0  # [s] when neither --end nor the config's <end> says
 _END_EPS = 1e-6  # [s] a control step starting this close to the end is not run
-_INTERRUPTED = "interrupted"  # OSQP's status of a solve a Ctrl-C (SIGINT) stopped
-_SOLVER_STATUS_KEYS = ("qp_status", "cbf_status")  # diagnostics holding the solver's status
 _SCALARS = (bool, int, float, str)  # diagnostics np.isscalar is True for, checked first
 _OFF_ROAD_TOL = 5e-3  # [m] footprint beyond a road edge by more than this is off the road
 
@@ -517,8 +515,6 @@ class _Run:
                 f"{type(exc).__name__}: {exc}"
             ) from exc
         wall = time.perf_counter() - t0
-        if _solver_interrupted(cmd):
-            raise KeyboardInterrupt  # the Ctrl-C the QP solver caught: stop as for any other
         if not (math.isfinite(cmd.accel) and math.isfinite(cmd.v_lat)):
             raise SimulationError(
                 f"controller {self.cfg.controller!r} returned a non-finite command "
@@ -687,15 +683,6 @@ class _Run:
         steps, neighbours = logs.tables()
         return RunResult(summary, steps, neighbours, list(self.warnings),
                          lanes_table(ego.table))
-
-
-def _solver_interrupted(cmd: Command) -> bool:
-    """OSQP catches a Ctrl-C that arrives during a solve and only returns the status
-    "interrupted" (the controllers then fall back): True when the command's status or its
-    solver status diagnostic (``qp_status``, ``cbf_status``; read without computing the lazy
-    ones) ends so."""
-    statuses = [cmd.status, *(cmd.diagnostics.get(k) for k in _SOLVER_STATUS_KEYS)]
-    return any(isinstance(v, str) and v.endswith(_INTERRUPTED) for v in statuses)
 
 
 def run_scenario(

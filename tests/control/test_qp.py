@@ -218,3 +218,24 @@ def test_fast_cost_paths_equal_the_reference_formulas(rng) -> None:
                                    tracking_cost_batch(p, S, U, s_ref, u_prev), rtol=1e-12)
         assert ctrl.tracking(S[0], U[0], prob) == pytest.approx(
             tracking_cost(p, S[0], U[0], s_ref, u_prev), rel=1e-12)
+
+
+def test_a_solve_ctrl_c_stopped_raises_keyboard_interrupt() -> None:
+    """OSQP takes SIGINT for itself during a solve and returns the status OSQP_SIGINT; the
+    QP raises KeyboardInterrupt then, rather than report a failed QP to fall back from."""
+    import osqp
+
+    class Stopped:
+        status_val = int(osqp.SolverStatus.OSQP_SIGINT)
+
+    class Solved:
+        status_val = int(osqp.SolverStatus.OSQP_SOLVED)
+
+    class Failed:
+        status_val = int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED)
+
+    from erpf_sumo.control.qp import solved
+
+    assert solved(Solved()) is True and solved(Failed()) is False
+    with pytest.raises(KeyboardInterrupt):
+        solved(Stopped())

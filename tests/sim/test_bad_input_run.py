@@ -451,23 +451,24 @@ def test_ctrl_c_keeps_the_logs_so_far(tmp_path: Path, capsys: pytest.CaptureFixt
 def test_ctrl_c_the_qp_solver_caught_stops_the_run(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    # OSQP takes a Ctrl-C during a solve for itself and only returns status "interrupted".
-    from erpf_sumo.control.base import Command, make_controller
+    # OSQP takes a Ctrl-C during a solve for itself and only returns the status SIGINT:
+    # the 4th QP of mpc's run reports it, as OSQP would.
+    import osqp
 
-    cls = type(make_controller("sim-test"))
-    real = cls.step
-    calls = []
+    from erpf_sumo.control import qp
 
-    def step(self: object, obs: object) -> Command:
-        cmd = real(self, obs)
+    real, calls = qp.solved, []
+
+    class Stopped:
+        status_val = int(osqp.SolverStatus.OSQP_SIGINT)
+
+    def solved(info: object) -> bool:
         calls.append(1)
-        if len(calls) == 4:
-            cmd.diagnostics["qp_status"] = "interrupted"
-        return cmd
+        return real(Stopped() if len(calls) == 4 else info)
 
-    monkeypatch.setattr(cls, "step", step)
+    monkeypatch.setattr(qp, "solved", solved)
     out = user_dir(tmp_path)
-    rc, stdout, err = cli(capsys, "overtake", "--controller", "sim-test", "--end", "inf",
+    rc, stdout, err = cli(capsys, "overtake", "--controller", "mpc", "--end", "inf",
                           "--out", str(out))
     assert rc == 130 and stdout == ""
     assert err.strip().splitlines()[-1].startswith(
