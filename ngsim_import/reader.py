@@ -361,8 +361,15 @@ def _location_mask(
     loc = loc.combine_chunks() if isinstance(loc, pa.ChunkedArray) else loc
     if pa.types.is_dictionary(loc.type):
         loc = loc.cast(pa.string())
-    hit = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc)), location.lower())
-    return np.asarray(pc.fill_null(hit, False).to_numpy(zero_copy_only=False), dtype=bool)
+    hit = _is_location(loc, location)
+    return np.asarray(hit.to_numpy(zero_copy_only=False), dtype=bool)
+
+
+def _is_location(names: pa.Array, location: str) -> pa.BooleanArray:
+    """Whether each of ``names`` (a string array) is ``location``: trimmed, case-insensitive;
+    False where null."""
+    return pc.fill_null(pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(names)),
+                                 location.lower()), False)
 
 
 def _filter_location(
@@ -375,16 +382,13 @@ def _filter_location(
     loc = block.column("Location")
     loc = loc.combine_chunks() if isinstance(loc, pa.ChunkedArray) else loc
     if pa.types.is_dictionary(loc.type):
-        hit = pc.fill_null(
-            pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc.dictionary)), location.lower()),
-            False,
-        )
+        hit = _is_location(loc.dictionary, location)
         if loc.null_count == 0 and pc.all(hit).as_py() is not False:
             return block  # every dictionary entry (hence every row) matches
-        mask = pc.take(hit, loc.indices)
+        mask = pc.fill_null(pc.take(hit, loc.indices), False)
     else:
-        mask = pc.equal(pc.utf8_lower(pc.utf8_trim_whitespace(loc)), location.lower())
-    return block.filter(pc.fill_null(mask, False))
+        mask = _is_location(loc, location)
+    return block.filter(mask)
 
 
 def _convert_block(

@@ -209,12 +209,11 @@ def replay_hint(
     import math
     import tempfile
 
-    from ngsim_import.dataset import open_dataset
     from ngsim_import.replay import ReplayConfig, plan_replay
+    from ngsim_import.sweep import period_span
 
-    info = open_dataset(path)
-    entry = info.periods[period]
-    span = math.floor((float(entry["t_end"]) - float(entry["t_start"])) * 10 + 1e-6) / 10
+    # the sweep's window end, cut to the 0.1 s the printed --window shows
+    span = math.floor(period_span(path, period)[1] * 10 + 1e-6) / 10
     out = Path(tempfile.gettempdir())  # planning writes nothing
     for row in seg.head(max_tries).itertuples(index=False):
         vid, side, t0 = int(row.vehicle_id), str(row.side), round(float(row.t_start), 1)

@@ -44,7 +44,8 @@ HUMAN = "human"
 MIN_PRESENT = 10.0  # [s] default shortest presence of a replaced driver
 
 
-def _period(dataset: str | Path, period: str | None) -> tuple[str, float]:
+def period_span(dataset: str | Path, period: str | None) -> tuple[str, float]:
+    """(the period ``period`` of ``dataset`` resolves to, its length [s])."""
     from ngsim_import.dataset import open_dataset, resolve_period
 
     info = open_dataset(dataset)
@@ -87,7 +88,7 @@ def segment_specs(
     Segments of one leader starting at the same time (left and right) are one run.
     """
     ds = Path(dataset).resolve()
-    per, span = _period(ds, period)
+    per, span = period_span(ds, period)
     seg = dataset_segments(str(ds), per, params)
     seg = seg.assign(t0=seg.t_start.round(1)).drop_duplicates(["vehicle_id", "t0"])
     if n_segments is not None:
@@ -123,7 +124,7 @@ def replace_candidates(
     """
     if not (math.isfinite(min_present) and min_present > 0):
         raise UserError(f"--min-present {min_present}: must be a finite number of seconds > 0")
-    per, span = _period(dataset, period)
+    per, span = period_span(dataset, period)
     w0, w1 = window if window is not None else (0.0, span)
     rec = load_recorded(dataset, per, (w0, w1))
     rows = []
@@ -155,7 +156,7 @@ def replace_specs(
     """One replay per replaceable vehicle (:func:`replace_candidates`) for every controller
     and seed, and one ``human`` run per vehicle (the first seed: it has no randomness)."""
     ds = Path(dataset).resolve()
-    per, span = _period(ds, period)
+    per, span = period_span(ds, period)
     w1 = window[1] if window is not None else span
     cand = replace_candidates(ds, per, window, min_present)
     if n_vehicles is not None:

@@ -49,7 +49,7 @@ HEAD = ("run_key", "scenario", "controller", "seed", "param_hash", "overrides", 
 TAIL = ("traceback", "elapsed_s", "host", "code", "logs")
 
 # Columns a runs file must have; a Parquet file in runs/ without them is not one.
-KEY_COLUMNS = ("run_key", "scenario", "controller", "seed", "run_status")
+RUNS_COLUMNS = ("run_key", "scenario", "controller", "seed", "run_status")
 
 # Columns that measure wall time, hence differ between two runs of one seed.
 TIMING_MARKERS = ("solve_time", "elapsed", "wall", "host")
@@ -403,7 +403,7 @@ def _runs_schemas(files: Iterable[Path]) -> dict[Path, pa.Schema]:
 
 def _not_runs_schema(schema: pa.Schema) -> str | None:
     """Why a file with ``schema`` is not a runs file (None when it is one)."""
-    missing = [c for c in KEY_COLUMNS if c not in schema.names]
+    missing = [c for c in RUNS_COLUMNS if c not in schema.names]
     if not missing:
         return None
     return (f"not a runs file (no column {', '.join(missing)}; a file of another kind "

@@ -42,6 +42,13 @@ def _error_line(err: str, command: str = "sweep") -> str:
     return lines[0]
 
 
+def _not_writable(store: Path, monkeypatch) -> None:
+    """``store`` reads as not writable (os.access), even to root."""
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: (
+        False if Path(p) == store and mode & os.W_OK else real_access(p, mode, **kw)))
+
+
 def _truncate(path: Path) -> None:
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
@@ -89,9 +96,7 @@ def test_out_that_cannot_be_created_is_one_line(capsys) -> None:
 def test_dry_run_reads_a_read_only_store(tmp_path, capsys, monkeypatch) -> None:
     store = tmp_path / "store"
     assert _sweep(capsys, store)[0] == 0
-    real_access = os.access
-    monkeypatch.setattr(os, "access", lambda p, mode, **kw: (
-        False if Path(p) == store and mode & os.W_OK else real_access(p, mode, **kw)))
+    _not_writable(store, monkeypatch)
     store.chmod(0o555)
     try:
         code = cli_main(["sweep", *FAKE, "--seeds", "3", "--out", str(store), "--dry-run"])
@@ -566,9 +571,7 @@ def test_report_seed_outside_sumo_range_is_refused(tmp_path, capsys, seed) -> No
 def test_report_into_a_read_only_store_is_refused(tmp_path, capsys, monkeypatch) -> None:
     store = tmp_path / "store"
     assert _sweep(capsys, store)[0] == 0
-    real_access = os.access
-    monkeypatch.setattr(os, "access", lambda p, mode, **kw: (
-        False if Path(p) == store and mode & os.W_OK else real_access(p, mode, **kw)))
+    _not_writable(store, monkeypatch)
     assert cli_main(["report", str(store)]) == 2
     assert f"{store} is not writable" in _error_line(capsys.readouterr().err, "report")
     assert not (store / "figures").exists() and not (store / "report.md").exists()
